@@ -1,0 +1,221 @@
+"""The ``vinenav`` command line: one sub-command per stage, each parses, calls, prints."""
+
+from __future__ import annotations
+
+import functools
+import shlex
+import sys
+from collections.abc import Callable, Sequence
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from vinenav import __version__
+from vinenav.errors import VinenavError
+from vinenav.evaluation.alignment import AlignMethod
+from vinenav.evaluation.association import AssociationMode
+from vinenav.evaluation.evaluate import THESIS_RE_LENGTHS_M, EvaluationOptions
+from vinenav.evaluation.pairs import DeltaUnit
+from vinenav.pipeline.evaluate import EvaluateOutcome, EvaluateRequest, run_evaluate
+
+app = typer.Typer(
+    name="vinenav",
+    help="Localization of a vineyard ground robot, and proof of how well it is localized.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+# Piped output (logs, CI) gets a fixed width wide enough for the statistics tables.
+console = Console(width=None if sys.stdout.isatty() else 120)
+MULTI_VALUE_OPTIONS = ("--delta", "--re-lengths")
+EXIT_BAD_INPUT = 2
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+class TrajectoryFormat(StrEnum):
+    """Trajectory file formats ``evaluate`` reads."""
+
+    TUM = "tum"
+    KITTI = "kitti"
+    EUROC = "euroc"
+    BAG = "bag"
+
+
+def expand_multi_value(
+    argv: Sequence[str], options: Sequence[str] = MULTI_VALUE_OPTIONS
+) -> list[str]:
+    """Turn ``--delta 0.5 1 1.5`` into ``--delta 0.5 --delta 1 --delta 1.5`` (click needs one value
+    per flag); a value is taken while the next word parses as a number."""
+    out: list[str] = []
+    current: str | None = None
+    for word in argv:
+        if current is not None and _is_number(word):
+            out.extend((current, word))
+            continue
+        current = None
+        if word in options:
+            current = word
+            continue
+        out.append(word)
+    return out
+
+
+def _is_number(word: str) -> bool:
+    try:
+        float(word)
+    except ValueError:
+        return False
+    return True
+
+
+def reports_errors(func: F) -> F:
+    """Turn a :class:`VinenavError` into one line on stderr and exit code 2."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except VinenavError as exc:
+            typer.echo(f"vinenav: error: {exc}", err=True)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"vinenav {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    """vinenav: localization for a vineyard robot, scored like the SLAM community does."""
+
+
+@app.command("evaluate")
+@reports_errors
+def evaluate_command(
+    ref: Annotated[Path, typer.Argument(help="Reference (ground-truth) trajectory.")],
+    est: Annotated[list[Path], typer.Argument(help="One or more estimated trajectories.")],
+    fmt: Annotated[
+        TrajectoryFormat | None,
+        typer.Option("--format", help="File format of all inputs (default: detected per file)."),
+    ] = None,
+    topic: Annotated[
+        str | None,
+        typer.Option(help="Pose topic of the estimates in bags (Odometry, PoseStamped…)."),
+    ] = None,
+    ref_topic: Annotated[
+        str | None, typer.Option(help="Pose topic of the reference bag (default: --topic).")
+    ] = None,
+    align: Annotated[
+        AlignMethod, typer.Option(help="Alignment: se3, sim3, scale, posyaw (4-DoF), origin, none.")
+    ] = AlignMethod.SE3,
+    n_to_align: Annotated[
+        int | None, typer.Option(help="Align on the first N associated poses only.", min=1)
+    ] = None,
+    t_max_diff: Annotated[
+        float, typer.Option(help="Max stamp difference for association, seconds.", min=0.0)
+    ] = 0.01,
+    t_offset: Annotated[
+        float, typer.Option(help="Added to the estimates' stamps before association, seconds.")
+    ] = 0.0,
+    one_to_one: Annotated[
+        bool,
+        typer.Option(help="Unique pairs, closest first (TUM associate.py) instead of nearest."),
+    ] = False,
+    delta: Annotated[
+        list[float] | None,
+        typer.Option(help="RPE deltas (several allowed: --delta 0.5 1 1.5). Default: 1 frame."),
+    ] = None,
+    delta_unit: Annotated[
+        DeltaUnit, typer.Option(help="Unit of the RPE deltas: f (frames), m, rad, deg.")
+    ] = DeltaUnit.FRAMES,
+    all_pairs: Annotated[
+        bool, typer.Option(help="RPE over all pairs instead of consecutive pairs.")
+    ] = False,
+    re_lengths: Annotated[
+        list[float] | None,
+        typer.Option(
+            help="RE sub-trajectory lengths in metres (default: the thesis' 0.5 1.0 1.5)."
+        ),
+    ] = None,
+    no_re: Annotated[bool, typer.Option("--no-re", help="Skip the sub-trajectory RE.")] = False,
+    out: Annotated[
+        Path | None, typer.Option(help="Folder for per-pose CSV, figures and index.html.")
+    ] = None,
+    json_path: Annotated[
+        Path | None, typer.Option("--json", help="Write the statistics to this JSON file.")
+    ] = None,
+) -> None:
+    """Score estimated trajectories against a reference: ATE, RPE and RE (Zhang & Scaramuzza).
+
+    Poses are associated by nearest stamp within --t-max-diff (evo's rule), the estimate is aligned
+    (--align), and statistics (rmse, mean, median, std, min, max, sse, n) are printed per estimate.
+    """
+    options = EvaluationOptions(
+        align=align,
+        n_to_align=n_to_align,
+        t_max_diff=t_max_diff,
+        t_offset_s=t_offset,
+        association=AssociationMode.ONE_TO_ONE if one_to_one else AssociationMode.NEAREST,
+        rpe_deltas=tuple(delta) if delta else (1.0,),
+        rpe_unit=delta_unit,
+        all_pairs=all_pairs,
+        re_lengths_m=() if no_re else tuple(re_lengths or THESIS_RE_LENGTHS_M),
+    )
+    request = EvaluateRequest(
+        ref_path=ref,
+        est_paths=est,
+        fmt=fmt.value if fmt else None,
+        topic=topic,
+        ref_topic=ref_topic,
+        options=options,
+        out_dir=out,
+        json_path=json_path,
+        command=shlex.join(["vinenav", *sys.argv[1:]]),
+    )
+    with console.status("evaluating…") as status:
+        outcome = run_evaluate(request, on_step=lambda msg: status.update(msg))
+    print_outcome(outcome)
+
+
+def print_outcome(outcome: EvaluateOutcome) -> None:
+    """One statistics table per estimate, then notes and where the outputs went."""
+    columns = ("rmse", "mean", "median", "std", "min", "max", "n")
+    for name, summary in outcome.summary["estimates"].items():
+        table = Table(title=f"{name} vs {outcome.ref.name}", title_justify="left")
+        table.add_column("metric")
+        for column in columns:
+            table.add_column(column, justify="right")
+        rows = [("ATE (m)", summary["ate"]), ("ATE rot (deg)", summary["ate_rot_deg"])]
+        unit = outcome.summary["options"]["rpe_unit"]
+        rows += [(f"RPE {k} {unit} (m)", v) for k, v in summary["rpe"].items()]
+        rows += [(f"RE {k} m (m)", v) for k, v in summary["re"].items()]
+        rows += [(f"RE {k} m (%)", v) for k, v in summary["re_pct"].items()]
+        for label, stats in rows:
+            table.add_row(label, *(_cell(stats[c]) for c in columns))
+        console.print(table)
+        for note in summary["notes"]:
+            console.print(f"[yellow]note:[/yellow] {name}: {note}")
+    if outcome.report_path is not None:
+        console.print(f"report: {outcome.report_path}")
+
+
+def _cell(value: float | int) -> str:
+    return str(value) if isinstance(value, int) else f"{value:.6f}"
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Console-script entry point."""
+    args = expand_multi_value(sys.argv[1:] if argv is None else argv)
+    app(args=args, prog_name="vinenav")

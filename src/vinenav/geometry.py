@@ -1,0 +1,91 @@
+"""SO(3)/SE(3)/Sim(3) helpers over :mod:`scipy.spatial.transform`, batched over leading axes.
+
+Conventions: quaternions are ``quat_xyzw`` (scipy's order, as in ROS messages); homogeneous
+transforms are ``T_a_b`` (4x4) taking points from frame ``b`` to frame ``a``; angles in radians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+Array = NDArray[np.float64]
+
+
+def check_points(points: Array, name: str = "points") -> Array:
+    """Return ``points`` as a float64 (N, 3) array or raise ``ValueError`` naming the shape."""
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (N, 3), got {arr.shape}")
+    return arr
+
+
+def check_quats_xyzw(quats: Array, name: str = "quat_xyzw") -> Array:
+    """Return unit quaternions (N, 4) in xyzw order; raise ``ValueError`` on shape or zero norm."""
+    arr = np.asarray(quats, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 4:
+        raise ValueError(f"{name} must have shape (N, 4), got {arr.shape}")
+    norms = np.linalg.norm(arr, axis=1)
+    if np.any(~np.isfinite(norms)) or np.any(norms < 1e-12):
+        raise ValueError(f"{name} holds zero-norm or non-finite quaternions")
+    return np.asarray(arr / norms[:, None], dtype=np.float64)
+
+
+def matrices_from_quats_xyzw(quats_xyzw: Array) -> Array:
+    """Rotation matrices (N, 3, 3) from quaternions (N, 4), xyzw order (normalised first)."""
+    return np.asarray(Rotation.from_quat(quats_xyzw).as_matrix(), dtype=np.float64)
+
+
+def quats_xyzw_from_matrices(rotations: Array) -> Array:
+    """Unit quaternions (N, 4), xyzw order with w >= 0, from rotation matrices (N, 3, 3)."""
+    quats = Rotation.from_matrix(rotations).as_quat()
+    sign = np.where(quats[:, 3] < 0.0, -1.0, 1.0)
+    return np.asarray(quats * sign[:, None], dtype=np.float64)
+
+
+def poses_from_parts(positions_xyz: Array, rotations: Array) -> Array:
+    """Homogeneous transforms (N, 4, 4) from positions (N, 3) and rotation matrices (N, 3, 3)."""
+    n = positions_xyz.shape[0]
+    poses = np.zeros((n, 4, 4))
+    poses[:, :3, :3] = rotations
+    poses[:, :3, 3] = positions_xyz
+    poses[:, 3, 3] = 1.0
+    return poses
+
+
+def inverse_poses(poses: Array) -> Array:
+    """Inverse of rigid transforms (…, 4, 4) using ``R^T`` and ``-R^T t``."""
+    rot_t = np.swapaxes(poses[..., :3, :3], -1, -2)
+    inv = np.zeros_like(poses)
+    inv[..., :3, :3] = rot_t
+    inv[..., :3, 3] = -np.einsum("...ij,...j->...i", rot_t, poses[..., :3, 3])
+    inv[..., 3, 3] = 1.0
+    return inv
+
+
+def relative_poses(poses_a: Array, poses_b: Array) -> Array:
+    """``inv(A) @ B`` for stacks of rigid transforms (…, 4, 4)."""
+    return inverse_poses(poses_a) @ poses_b
+
+
+def rotation_angles(rotations: Array) -> Array:
+    """Angle (rad, in [0, pi]) of the logarithm of each rotation matrix (N, 3, 3)."""
+    rotvecs = Rotation.from_matrix(rotations).as_rotvec()
+    return np.asarray(np.linalg.norm(rotvecs, axis=-1), dtype=np.float64)
+
+
+def yaw_rotation(yaw_rad: float) -> Array:
+    """Rotation matrix (3, 3) about +z by ``yaw_rad``."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaws_from_matrices(rotations: Array) -> Array:
+    """Yaw (rad, wrapped to (-pi, pi]) of ZYX Euler angles for rotation matrices (N, 3, 3)."""
+    return np.arctan2(rotations[..., 1, 0], rotations[..., 0, 0])
+
+
+def wrap_angle(angles: Array) -> Array:
+    """Wrap angles (rad) to [-pi, pi)."""
+    return (np.asarray(angles) + np.pi) % (2.0 * np.pi) - np.pi

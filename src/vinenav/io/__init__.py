@@ -1,0 +1,1 @@
+"""File formats: trajectories, bags. Formats only, no algorithms."""

@@ -1,0 +1,133 @@
+"""``vinenav evaluate`` as a user runs it: a separate process, real files, exit codes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.synthetic import smooth_trajectory, write_tum_plain
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "tum_freiburg1_xyz"
+GT = EXAMPLES / "freiburg1_xyz-groundtruth.txt"
+EST = EXAMPLES / "freiburg1_xyz-rgbdslam.txt"
+
+
+def vinenav(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "vinenav", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+
+
+def test_help_explains_the_options():
+    proc = vinenav("evaluate", "--help")
+    assert proc.returncode == 0
+    for flag in ("--align", "--delta", "--delta-unit", "--t-max-diff", "--re-lengths", "--json"):
+        assert flag in proc.stdout
+
+
+def test_demo_equivalent_run_writes_json_csv_figures_and_report(tmp_path: Path):
+    out = tmp_path / "report"
+    proc = vinenav(
+        "evaluate",
+        GT,
+        EST,
+        "--align",
+        "se3",
+        "--delta",
+        "0.5",
+        "1",
+        "--delta-unit",
+        "m",
+        "--out",
+        out,
+        "--json",
+        out / "summary.json",
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "index.html" in proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    stats = summary["estimates"]["freiburg1_xyz-rgbdslam"]
+    assert stats["ate"]["rmse"] == pytest.approx(0.013470088849733695, rel=1e-9)
+    assert stats["rpe"]["0.5"]["rmse"] == pytest.approx(0.02408216318478095, rel=1e-9)
+    assert set(stats["rpe"]) == {"0.5", "1"}
+    assert set(stats["re"]) == {"0.5", "1", "1.5"}
+    assert stats["n"] == 785
+    assert (out / "index.html").stat().st_size > 1000
+    assert len(list(out.glob("*.png"))) >= 4
+    assert len(list(out.glob("*.csv"))) >= 3
+
+
+def test_two_estimates_with_the_same_stem_get_distinct_names(tmp_path: Path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    for sub in ("a", "b"):
+        (tmp_path / sub / "est.txt").write_bytes(EST.read_bytes())
+    out = tmp_path / "s.json"
+    proc = vinenav(
+        "evaluate", GT, tmp_path / "a" / "est.txt", tmp_path / "b" / "est.txt", "--json", out
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert set(json.loads(out.read_text())["estimates"]) == {"est", "est_2"}
+
+
+def bad_file(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+GOOD_LINE = "1.0 0 0 0 0 0 0 1\n"
+BAD_INPUTS = {
+    "empty": ("", "no poses"),
+    "columns": ("# t x y z qx qy qz qw\n1.0 0 0 0 0 0 1\n", "8"),
+    "non_numeric": (GOOD_LINE + "2.0 0 abc 0 0 0 0 1\n", "ty"),
+    "nan": (GOOD_LINE + "2.0 0 0 nan 0 0 0 1\n", "tz"),
+    "unsorted": (GOOD_LINE + "3.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 0 1\n", "line 3|:3"),
+    "duplicate": (GOOD_LINE + "1.0 0 0 0 0 0 0 1\n", ":2"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_INPUTS))
+def test_bad_estimate_file_is_one_clear_line_and_exit_2(tmp_path: Path, case: str):
+    text, expected = BAD_INPUTS[case]
+    path = bad_file(tmp_path, f"{case}.txt", text)
+    existing = tmp_path / "keep.json"
+    existing.write_text('{"kept": true}')
+    proc = vinenav("evaluate", GT, path, "--format", "tum", "--json", existing)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert path.name in lines[0]
+    assert any(part in lines[0] for part in expected.split("|")), lines[0]
+    assert existing.read_text() == '{"kept": true}'
+
+
+def test_no_time_overlap_and_too_few_poses(tmp_path: Path):
+    ref = smooth_trajectory(300)
+    write_tum_plain(ref, str(tmp_path / "ref.txt"))
+    late = type(ref)(ref.stamps_s + 1e5, ref.positions_xyz, ref.quats_xyzw)
+    write_tum_plain(late, str(tmp_path / "late.txt"))
+    proc = vinenav("evaluate", tmp_path / "ref.txt", tmp_path / "late.txt")
+    assert proc.returncode == 2
+    assert "overlap" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    two = ref.select(np.array([10, 20]))
+    write_tum_plain(two, str(tmp_path / "two.txt"))
+    proc = vinenav("evaluate", tmp_path / "ref.txt", tmp_path / "two.txt")
+    assert proc.returncode == 2
+    assert "at least 3" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_missing_file_is_a_clear_error(tmp_path: Path):
+    proc = vinenav("evaluate", GT, tmp_path / "nope.txt", "--format", "tum")
+    assert proc.returncode == 2
+    assert "nope.txt" in proc.stderr and "Traceback" not in proc.stderr
