@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import functools
+import importlib
 import shlex
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from vinenav import __version__
+from vinenav.commands.common import console, reports_errors
 from vinenav.errors import VinenavError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.association import AssociationMode
@@ -29,11 +29,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
-# Piped output (logs, CI) gets a fixed width wide enough for the statistics tables.
-console = Console(width=None if sys.stdout.isatty() else 120)
 MULTI_VALUE_OPTIONS = ("--delta", "--re-lengths")
-EXIT_BAD_INPUT = 2
-F = TypeVar("F", bound=Callable[..., Any])
 
 
 class TrajectoryFormat(StrEnum):
@@ -70,20 +66,6 @@ def _is_number(word: str) -> bool:
     except ValueError:
         return False
     return True
-
-
-def reports_errors(func: F) -> F:
-    """Turn a :class:`VinenavError` into one line on stderr and exit code 2."""
-
-    @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return func(*args, **kwargs)
-        except VinenavError as exc:
-            typer.echo(f"vinenav: error: {exc}", err=True)
-            raise typer.Exit(EXIT_BAD_INPUT) from None
-
-    return wrapper  # type: ignore[return-value]
 
 
 def _version(value: bool) -> None:
@@ -213,6 +195,100 @@ def print_outcome(outcome: EvaluateOutcome) -> None:
 
 def _cell(value: float | int) -> str:
     return str(value) if isinstance(value, int) else f"{value:.6f}"
+
+
+@app.command(
+    "fuse",
+    context_settings={"ignore_unknown_options": True},
+    epilog="--static-tf PARENT CHILD X Y Z YAW PITCH ROLL (repeatable): a fixed transform "
+    "T_parent_child as static_transform_publisher takes it (metres, radians, angles in its "
+    "order yaw pitch roll), e.g. --static-tf base_link imu_link 0 -0.3 0.52 -1.570796327 0 "
+    "1.570796327. Transforms recorded on /tf_static are used too.",
+)
+@reports_errors
+def fuse_command(
+    bags: Annotated[
+        list[str],
+        typer.Argument(
+            help="ROS 1 or ROS 2 bags (read together in record order), and --static-tf groups.",
+            metavar="BAG [BAG ...]",
+        ),
+    ],
+    params: Annotated[
+        Path, typer.Option("--params", help="robot_localization parameter YAML (ROS 1 or 2).")
+    ],
+    node: Annotated[
+        str | None, typer.Option(help="Node of the YAML to use when it holds several.")
+    ] = None,
+    tum: Annotated[
+        Path | None, typer.Option("--tum", help="Write the filtered poses as a TUM file.")
+    ] = None,
+    out_bag: Annotated[
+        Path | None,
+        typer.Option("--out-bag", help="Write /odometry/filtered to this rosbag2 (MCAP) folder."),
+    ] = None,
+    final_pose: Annotated[
+        bool, typer.Option("--final-pose", help="End with the line 'final_position x y z'.")
+    ] = False,
+    rl_differential_covariance: Annotated[
+        bool,
+        typer.Option(
+            "--rl-differential-covariance",
+            help="Differential velocity covariance as robot_localization computes it (x dt).",
+        ),
+    ] = False,
+) -> None:
+    """Fuse bag sensor topics with a robot_localization EKF/UKF configuration.
+
+    Prints per sensor how many measurements were fused, rejected (Mahalanobis gate) and skipped.
+    """
+    from rich.progress import Progress
+
+    from vinenav.pipeline.fuse import FuseRequest, run_fuse, static_transforms_from_words
+
+    bag_paths, transforms = static_transforms_from_words(bags)
+    request = FuseRequest(
+        bag_paths=bag_paths,
+        params_path=params,
+        node=node,
+        tum_path=tum,
+        out_bag=out_bag,
+        static_transforms=transforms,
+        rl_differential_covariance=rl_differential_covariance,
+    )
+    with Progress(console=console, transient=True) as progress:
+        task = progress.add_task("fusing (bag seconds)", total=None)
+        outcome = run_fuse(
+            request,
+            on_progress=lambda done, total: progress.update(task, completed=done, total=total),
+        )
+    for warning in outcome.warnings:
+        console.print(f"[yellow]warning:[/yellow] {warning}", highlight=False)
+    table = Table(title=f"{outcome.filter_type} {outcome.node}", title_justify="left")
+    for column in ("sensor", "messages", "fused", "rejected", "skipped", "stale", "duplicate",
+                   "dropped_components", "fixed_variances", "late"):  # fmt: skip
+        table.add_column(column, justify="left" if column == "sensor" else "right")
+    for name, counts in outcome.counts.items():
+        table.add_row(name, *(str(counts[c]) for c in (
+            "messages", "fused", "rejected", "skipped", "stale", "duplicate",
+            "dropped_components", "fixed_variances", "late")))  # fmt: skip
+    console.print(table)
+    console.print(f"published states: {outcome.outputs}", highlight=False)
+    for label, path in (("tum", outcome.tum_path), ("bag", outcome.out_bag)):
+        if path is not None:
+            console.print(f"{label}: {path}", highlight=False)
+    if final_pose:
+        if outcome.final_position is None:
+            raise VinenavError("the filter produced no state (no usable measurement)")
+        x, y, z = outcome.final_position
+        typer.echo(f"final_position {x!r} {y!r} {z!r}")
+
+
+# Sub-commands of the other stages live in vinenav.commands.<module>; each module's
+# register(app) adds them here (one line per module).
+COMMAND_MODULES: tuple[str, ...] = ()
+for _module in COMMAND_MODULES:
+    importlib.import_module(f"vinenav.commands.{_module}").register(app)
 
 
 def main(argv: Sequence[str] | None = None) -> None:

@@ -29,7 +29,9 @@ def check_quats_xyzw(quats: Array, name: str = "quat_xyzw") -> Array:
     norms = np.linalg.norm(arr, axis=1)
     if np.any(~np.isfinite(norms)) or np.any(norms < 1e-12):
         raise ValueError(f"{name} holds zero-norm or non-finite quaternions")
-    return np.asarray(arr / norms[:, None], dtype=np.float64)
+    # Quaternions that are unit to within rounding are kept bit for bit (files round-trip).
+    unit = np.abs(norms - 1.0) <= 4.0 * np.finfo(np.float64).eps
+    return np.where(unit[:, None], arr, arr / norms[:, None])
 
 
 def matrices_from_quats_xyzw(quats_xyzw: Array) -> Array:

@@ -121,6 +121,238 @@ class Trajectory:
             frame_id=self.frame_id,
         )
 
-    def with_name(self, name: str) -> Trajectory:
-        """The same poses under another label."""
-        return Trajectory(self.stamps_s, self.positions_xyz, self.quats_xyzw, name, self.frame_id)
+
+# --- Stamped sensor messages (the inputs of ``fusion``) -------------------------------------------
+#
+# Each mirrors one ROS message: stamps are the header stamps in float64 seconds, vectors are float64
+# arrays in the frame named by ``frame_id`` (or ``child_frame_id`` for twists of odometry), and
+# covariances are row-major matrices in the message's own order (x y z roll pitch yaw for 6x6).
+# Values are stored as given: a NaN or a negative variance is the consumer's to judge.
+
+
+@dataclass(frozen=True, eq=False)
+class ImuSample:
+    """A ``sensor_msgs/Imu``: orientation of ``frame_id`` in an ENU world frame, rates and forces.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        frame_id: the frame the IMU is mounted in (its data are expressed in it).
+        quat_xyzw: (4,) orientation quaternion, xyzw.
+        orientation_cov: (3, 3) covariance of roll, pitch, yaw, rad²; ``[0, 0] == -1`` means
+            "no orientation" (message convention).
+        angular_velocity: (3,) rad/s about x, y, z of ``frame_id``.
+        angular_velocity_cov: (3, 3) (rad/s)².
+        linear_acceleration: (3,) m/s², specific force (gravity included unless removed upstream).
+        linear_acceleration_cov: (3, 3) (m/s²)².
+    """
+
+    stamp_s: float
+    frame_id: str
+    quat_xyzw: Array
+    orientation_cov: Array
+    angular_velocity: Array
+    angular_velocity_cov: Array
+    linear_acceleration: Array
+    linear_acceleration_cov: Array
+
+
+@dataclass(frozen=True, eq=False)
+class PoseSample:
+    """A ``geometry_msgs/PoseWithCovarianceStamped``: pose of a body in ``frame_id``.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        frame_id: the fixed frame of the pose.
+        position_xyz: (3,) metres.
+        quat_xyzw: (4,) orientation quaternion, xyzw.
+        pose_cov: (6, 6) covariance of x y z (m) and roll pitch yaw (rad).
+    """
+
+    stamp_s: float
+    frame_id: str
+    position_xyz: Array
+    quat_xyzw: Array
+    pose_cov: Array
+
+
+@dataclass(frozen=True, eq=False)
+class TwistSample:
+    """A ``geometry_msgs/TwistWithCovarianceStamped``: body velocities expressed in ``frame_id``.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        frame_id: the (body) frame the velocities are expressed in.
+        linear_velocity: (3,) m/s.
+        angular_velocity: (3,) rad/s.
+        twist_cov: (6, 6) covariance of vx vy vz (m/s) and wx wy wz (rad/s).
+    """
+
+    stamp_s: float
+    frame_id: str
+    linear_velocity: Array
+    angular_velocity: Array
+    twist_cov: Array
+
+
+@dataclass(frozen=True, eq=False)
+class OdometrySample:
+    """A ``nav_msgs/Odometry``: pose of ``child_frame_id`` in ``frame_id``, twist in the child.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        frame_id: the fixed frame of the pose (``odom``, ``map``…).
+        child_frame_id: the body frame; the twist is expressed in it.
+        position_xyz: (3,) metres.
+        quat_xyzw: (4,) orientation quaternion, xyzw.
+        pose_cov: (6, 6) covariance of x y z (m) and roll pitch yaw (rad).
+        linear_velocity: (3,) m/s in ``child_frame_id``.
+        angular_velocity: (3,) rad/s in ``child_frame_id``.
+        twist_cov: (6, 6) covariance of the twist.
+    """
+
+    stamp_s: float
+    frame_id: str
+    child_frame_id: str
+    position_xyz: Array
+    quat_xyzw: Array
+    pose_cov: Array
+    linear_velocity: Array
+    angular_velocity: Array
+    twist_cov: Array
+
+
+@dataclass(frozen=True, eq=False)
+class StaticTransform:
+    """A fixed transform ``T_parent_child`` (a ``/tf_static`` entry): child to parent coordinates.
+
+    Attributes:
+        parent_frame: the frame the child is placed in (``header.frame_id``).
+        child_frame: the placed frame (``child_frame_id``).
+        translation_xyz: (3,) origin of the child in the parent, metres.
+        quat_xyzw: (4,) orientation of the child in the parent, xyzw.
+    """
+
+    parent_frame: str
+    child_frame: str
+    translation_xyz: Array
+    quat_xyzw: Array
+
+
+# --- Raw sensor messages (what the simulator records and the front-ends consume) ---------------
+
+
+@dataclass(frozen=True, eq=False)
+class NavSatFixSample:
+    """A ``sensor_msgs/NavSatFix`` plus the receiver's fix quality.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        frame_id: the antenna frame.
+        latitude_deg: WGS-84 latitude, degrees (north positive).
+        longitude_deg: WGS-84 longitude, degrees (east positive).
+        altitude_m: height above the WGS-84 ellipsoid, metres.
+        status: NavSatStatus: -1 no fix, 0 fix, 1 SBAS-augmented, 2 ground-based augmentation
+            (RTK float and fixed are 2).
+        position_cov: (3, 3) covariance in the local ENU frame at the fix, m² (row-major ENU).
+        cov_type: NavSatFix covariance type: 0 unknown, 1 approximated, 2 diagonal known, 3 known.
+        fix_quality: NMEA GGA quality: 0 invalid, 1 single, 2 DGPS, 4 RTK fixed, 5 RTK float,
+            6 dead reckoning (what ``status`` cannot tell apart).
+    """
+
+    stamp_s: float
+    frame_id: str
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float
+    status: int
+    position_cov: Array
+    cov_type: int
+    fix_quality: int
+
+
+@dataclass(frozen=True, eq=False)
+class JointStateSample:
+    """A ``sensor_msgs/JointState``: wheel joints by name.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        names: joint names (e.g. ``front_left_wheel``).
+        positions_rad: (N,) joint angles, radians (empty if not reported).
+        velocities_rad_s: (N,) joint rates, rad/s (empty if not reported).
+    """
+
+    stamp_s: float
+    names: tuple[str, ...]
+    positions_rad: Array
+    velocities_rad_s: Array
+
+
+@dataclass(frozen=True, eq=False)
+class LaserScanSample:
+    """A ``sensor_msgs/LaserScan`` of a 2-D LiDAR; beam ``k`` points at ``angle_min + k·inc``.
+
+    Attributes:
+        stamp_s: header stamp (time of the first beam), seconds.
+        frame_id: the scanner frame (x forward, z up; angles counter-clockwise about z).
+        angle_min_rad: angle of the first beam, radians.
+        angle_increment_rad: angle between beams, radians.
+        range_min_m: shortest valid range, metres.
+        range_max_m: longest valid range, metres.
+        ranges_m: (N,) ranges, metres; values outside [range_min, range_max] or non-finite are
+            no return.
+        intensities: (N,) return intensities in the device's units (empty if not reported).
+        time_increment_s: time between beams, seconds.
+        scan_time_s: time between scans, seconds.
+    """
+
+    stamp_s: float
+    frame_id: str
+    angle_min_rad: float
+    angle_increment_rad: float
+    range_min_m: float
+    range_max_m: float
+    ranges_m: Array
+    intensities: Array
+    time_increment_s: float = 0.0
+    scan_time_s: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class CameraInfoSample:
+    """A ``sensor_msgs/CameraInfo``: pinhole intrinsics of an image stream.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        frame_id: the optical frame (z forward, x right, y down).
+        width: image width, pixels.
+        height: image height, pixels.
+        K: (3, 3) camera matrix ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``, pixels.
+        D: distortion coefficients (``plumb_bob``: k1 k2 t1 t2 k3); empty when rectified.
+        distortion_model: e.g. ``plumb_bob``.
+    """
+
+    stamp_s: float
+    frame_id: str
+    width: int
+    height: int
+    K: Array
+    D: Array
+    distortion_model: str = "plumb_bob"
+
+
+@dataclass(frozen=True, eq=False)
+class ImageSample:
+    """A ``sensor_msgs/Image`` decoded to an array.
+
+    Attributes:
+        stamp_s: header stamp, seconds.
+        frame_id: the optical frame.
+        encoding: ROS encoding: ``rgb8``/``bgr8`` (H, W, 3) uint8, ``mono8`` (H, W) uint8,
+            ``16UC1`` (H, W) uint16 depth in millimetres, ``32FC1`` (H, W) float32 depth in metres.
+        data: the pixels, shaped as the encoding says.
+    """
+
+    stamp_s: float
+    frame_id: str
+    encoding: str
+    data: NDArray[np.generic]

@@ -1,0 +1,454 @@
+"""The 15-state filter core: measurements, the shared predict/correct cycle, and the EKF.
+
+Layering follows robot_localization: the state layout and motion model (:mod:`.model`) →
+:class:`Measurement` (which states it measures, values, covariance, gate) → :class:`FilterBase`
+(time handling, first-measurement initialisation, clean-up of measurement values and covariances,
+control input, process noise, gating) → :class:`Ekf` / :class:`~vinenav.fusion.ukf.Ukf`, which
+override only :meth:`FilterBase.predict` and :meth:`FilterBase.correct`.
+
+Notation (robot_localization's): ``x`` state, ``P`` its covariance, ``F`` transfer matrix, ``J`` its
+Jacobian, ``Q`` process noise (per second: ``P += Q dt``), ``H`` the selector of measured states,
+``R`` measurement covariance, ``S = H P Hᵀ + R`` innovation covariance, ``K`` Kalman gain.
+Times are float seconds on the measurements' clock.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vinenav.errors import VinenavError
+from vinenav.fusion import model
+from vinenav.fusion.model import STATE_SIZE, Array
+
+MIN_VARIANCE = 1e-9
+"""Measurement variances below this are raised to it (robot_localization's floor)."""
+MAX_VARIANCE = 1e12
+"""Measurement variances above this are lowered to it: such a component carries no information,
+and larger values (1e308) would overflow ``S`` and its inverse."""
+
+FUSED, REJECTED, SKIPPED, INITIALIZED = "fused", "rejected", "skipped", "initialized"
+_ANGLE_SET = frozenset(model.ANGLES)
+
+
+class FilterError(VinenavError, ValueError):
+    """A filter set up with matrices of the wrong shape or non-finite values."""
+
+
+class Measurement:
+    """One measurement of some of the 15 state variables at one time.
+
+    Attributes:
+        stamp_s: measurement time, seconds.
+        indices: (m,) state indices measured, ascending (see :mod:`.model`).
+        values: (m,) measured values in the state's units and frames (body-frame velocities).
+        covariance: (m, m) measurement covariance ``R``.
+        mahalanobis_threshold: gate in standard deviations: the measurement is rejected when
+            ``νᵀ S⁻¹ ν >= threshold²`` (``inf``: never).
+        sensor: label for statistics (``odom0_twist``…).
+    """
+
+    __slots__ = ("covariance", "indices", "mahalanobis_threshold", "sensor", "stamp_s", "values")
+
+    def __init__(
+        self,
+        stamp_s: float,
+        indices: NDArray[np.intp],
+        values: Array,
+        covariance: Array,
+        mahalanobis_threshold: float = math.inf,
+        sensor: str = "",
+    ) -> None:
+        self.stamp_s = float(stamp_s)
+        self.indices = indices
+        self.values = values
+        self.covariance = covariance
+        self.mahalanobis_threshold = float(mahalanobis_threshold)
+        self.sensor = sensor
+
+    @classmethod
+    def from_state_vectors(
+        cls,
+        stamp_s: float,
+        values: Array,
+        covariance: Array,
+        update_mask: NDArray[Any] | list[bool],
+        mahalanobis_threshold: float = math.inf,
+        sensor: str = "",
+    ) -> Measurement:
+        """Build from a full (15,) value vector, (15, 15) covariance and (15,) boolean mask."""
+        indices = np.flatnonzero(np.asarray(update_mask, dtype=bool)).astype(np.intp)
+        values = np.asarray(values, dtype=np.float64)
+        covariance = np.asarray(covariance, dtype=np.float64)
+        return cls(
+            stamp_s,
+            indices,
+            values[indices].copy(),
+            covariance[np.ix_(indices, indices)].copy(),
+            mahalanobis_threshold,
+            sensor,
+        )
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """robot_localization's control term: commanded body velocities become accelerations.
+
+    Attributes:
+        update_mask: (6,) which of vx vy vz vroll vpitch vyaw the command drives.
+        timeout_s: a command older than this counts as zero.
+        acceleration_limits, acceleration_gains, deceleration_limits, deceleration_gains: (6,)
+            per-variable limits (m/s², rad/s²) and gains (1/s).
+    """
+
+    update_mask: tuple[bool, ...] = (False,) * 6
+    timeout_s: float = 0.0
+    acceleration_limits: tuple[float, ...] = (1.0,) * 6
+    acceleration_gains: tuple[float, ...] = (1.0,) * 6
+    deceleration_limits: tuple[float, ...] = (1.0,) * 6
+    deceleration_gains: tuple[float, ...] = (1.0,) * 6
+
+
+@dataclass(frozen=True)
+class FilterSnapshot:
+    """A copy of everything the filter carries between measurements (for history and replay)."""
+
+    state: Array
+    covariance: Array
+    last_time_s: float
+    initialized: bool
+    control: Array = field(default_factory=lambda: np.zeros(6))
+    control_stamp_s: float = -math.inf
+
+
+def check_square(matrix: Array | None, name: str, default: Array) -> Array:
+    """``matrix`` as a finite symmetric (15, 15) float array (a copy), ``default`` when ``None``."""
+    if matrix is None:
+        return default.copy()
+    arr = np.array(matrix, dtype=np.float64)
+    if arr.shape == (STATE_SIZE,):
+        arr = np.diag(arr)
+    if arr.shape != (STATE_SIZE, STATE_SIZE):
+        raise FilterError(f"{name} must be (15, 15) or its (15,) diagonal, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise FilterError(f"{name} holds NaN or inf")
+    return 0.5 * (arr + arr.T)
+
+
+def _default_process_noise() -> Array:
+    return np.diag(
+        [
+            0.05,
+            0.05,
+            0.06,
+            0.03,
+            0.03,
+            0.06,
+            0.025,
+            0.025,
+            0.04,
+            0.01,
+            0.01,
+            0.02,
+            0.01,
+            0.01,
+            0.015,
+        ]
+    )
+
+
+class FilterBase:
+    """Time handling and measurement bookkeeping shared by the EKF and the UKF (template method).
+
+    Subclasses implement :meth:`predict` (advance ``x``, ``P`` by ``dt``) and :meth:`correct`
+    (fuse one cleaned measurement); :meth:`process_measurement` drives them.
+
+    Args:
+        process_noise: ``Q`` per second (15, 15) or its diagonal (default robot_localization's).
+        initial_covariance: ``P`` before the first measurement (default ``1e-9 I``).
+        initial_state: ``x`` before the first measurement (default zeros).
+        dynamic_process_noise: scale the pose block of ``Q`` by the squared norm of the twist.
+        control: the control term's settings, or ``None`` for no control input.
+    """
+
+    def __init__(
+        self,
+        process_noise: Array | None = None,
+        initial_covariance: Array | None = None,
+        initial_state: Array | None = None,
+        dynamic_process_noise: bool = False,
+        control: ControlConfig | None = None,
+    ) -> None:
+        self.process_noise = check_square(process_noise, "process_noise", _default_process_noise())
+        self._initial_covariance = check_square(
+            initial_covariance, "initial_covariance", np.eye(STATE_SIZE) * 1e-9
+        )
+        init = np.zeros(STATE_SIZE) if initial_state is None else np.array(initial_state, float)
+        if init.shape != (STATE_SIZE,) or not np.all(np.isfinite(init)):
+            raise FilterError(f"initial_state must be 15 finite numbers, got shape {init.shape}")
+        self._initial_state = init
+        self.dynamic_process_noise = dynamic_process_noise
+        self.control = control
+        self._control_mask = (
+            [i for i, on in enumerate(control.update_mask) if on] if control is not None else []
+        )
+        self.reset()
+
+    # --- state access --------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget every measurement: back to the initial state and covariance, uninitialised."""
+        self._x = self._initial_state.copy()
+        self._P = self._initial_covariance.copy()
+        self.initialized = False
+        self.last_time_s = -math.inf
+        self._command = np.zeros(6)
+        self._command_stamp_s = -math.inf
+        self.dropped_components = 0
+        self.fixed_variances = 0
+
+    @property
+    def state(self) -> Array:
+        """A copy of ``x`` (15,)."""
+        return self._x.copy()
+
+    @property
+    def covariance(self) -> Array:
+        """A copy of ``P`` (15, 15)."""
+        return self._P.copy()
+
+    def snapshot(self) -> FilterSnapshot:
+        """Everything needed to come back to this moment with :meth:`restore`."""
+        return FilterSnapshot(
+            self._x.copy(),
+            self._P.copy(),
+            self.last_time_s,
+            self.initialized,
+            self._command.copy(),
+            self._command_stamp_s,
+        )
+
+    def restore(self, snap: FilterSnapshot) -> None:
+        """Return to a :meth:`snapshot` (the snapshot itself is not modified)."""
+        self._x = snap.state.copy()
+        self._P = snap.covariance.copy()
+        self.last_time_s = snap.last_time_s
+        self.initialized = snap.initialized
+        self._command = snap.control.copy()
+        self._command_stamp_s = snap.control_stamp_s
+
+    def set_control(self, command: Array, stamp_s: float) -> None:
+        """The latest commanded body twist (6,) (m/s, rad/s) and its time, seconds."""
+        self._command = np.array(command, dtype=np.float64).reshape(6)
+        self._command_stamp_s = float(stamp_s)
+
+    # --- the cycle -----------------------------------------------------------------------------
+    def process_measurement(self, meas: Measurement) -> str:
+        """Predict to the measurement's time (if later than the filter's) and correct with it.
+
+        The first measurement initialises the states it measures (values and covariance block).
+        A measurement older than the filter time is corrected without prediction and leaves the
+        filter time unchanged (robot_localization's rule).
+
+        Returns:
+            ``"fused"``, ``"rejected"`` (failed the Mahalanobis gate), ``"skipped"`` (nothing
+            usable: every component non-finite) or ``"initialized"``.
+        """
+        prepared = self._prepare(meas)
+        if prepared is None:
+            return SKIPPED
+        indices, z, R = prepared
+        if not self.initialized:
+            # (0) First measurement: x and the P block of the measured states come from it.
+            self._x[indices] = z
+            self._P[np.ix_(indices, indices)] = R
+            self._wrap_angles()
+            self.initialized = True
+            self.last_time_s = meas.stamp_s
+            return INITIALIZED
+        dt = meas.stamp_s - self.last_time_s
+        if dt > 0.0:
+            self.predict(meas.stamp_s, dt)
+        saved_x, saved_P = self._x.copy(), self._P.copy()
+        accepted = self.correct(indices, z, R, meas.mahalanobis_threshold)
+        if accepted and not self._finite():
+            self._x, self._P = saved_x, saved_P
+            accepted = False
+        if dt >= 0.0:
+            self.last_time_s = meas.stamp_s
+        return FUSED if accepted else REJECTED
+
+    def predict_to(self, time_s: float) -> None:
+        """Advance the state to ``time_s`` without a measurement (sensor timeout), if later."""
+        if self.initialized and time_s > self.last_time_s:
+            self.predict(time_s, time_s - self.last_time_s)
+            self.last_time_s = time_s
+
+    def predict(self, stamp_s: float, dt: float) -> None:
+        """Advance ``x`` and ``P`` by ``dt`` > 0 seconds to ``stamp_s`` (subclass hook)."""
+        raise NotImplementedError
+
+    def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
+        """Fuse measured values ``z`` of states ``indices`` with covariance ``R`` (subclass hook).
+
+        Returns ``False`` (leaving ``x``, ``P`` untouched) when the Mahalanobis gate rejects it.
+        """
+        raise NotImplementedError
+
+    # --- helpers shared by the subclasses ------------------------------------------------------
+    def _prepare(self, meas: Measurement) -> tuple[NDArray[np.intp], Array, Array] | None:
+        """Drop NaN/inf components, repair the covariance; ``None`` if nothing is left.
+
+        Components whose value or variance is NaN/inf are dropped (counted in
+        ``dropped_components``); non-finite covariances between components become 0; negative
+        variances are made positive and variances are clamped to [MIN_VARIANCE, MAX_VARIANCE]
+        (counted in ``fixed_variances`` unless only raised to the floor).
+        """
+        z = meas.values
+        R = meas.covariance
+        indices = meas.indices
+        diag = np.diagonal(R)
+        keep = np.isfinite(z) & np.isfinite(diag)
+        if not keep.all():
+            self.dropped_components += int(np.count_nonzero(~keep))
+            indices, z, R = indices[keep], z[keep], R[np.ix_(keep, keep)]
+            diag = np.diagonal(R)
+        if indices.size == 0:
+            return None
+        bad_diag = (diag < MIN_VARIANCE) | (diag > MAX_VARIANCE)
+        needs_fix = bool(bad_diag.any()) or not bool(np.isfinite(R).all())
+        if indices.size > 1 or needs_fix:
+            R = np.where(np.isfinite(R), R, 0.0)
+            R = 0.5 * R + 0.5 * R.T
+        if needs_fix:
+            fixed = np.clip(np.abs(np.diagonal(R)), MIN_VARIANCE, MAX_VARIANCE)
+            self.fixed_variances += int(np.count_nonzero((diag < 0.0) | (diag > MAX_VARIANCE)))
+            R = R.copy()
+            np.fill_diagonal(R, fixed)
+            # Off-diagonals may not exceed what the repaired variances allow.
+            bound = np.sqrt(np.outer(fixed, fixed))
+            R = np.clip(R, -bound, bound)
+            np.fill_diagonal(R, fixed)
+        return indices, z, R
+
+    def _innovation(self, indices: NDArray[np.intp], z: Array, predicted: Array) -> Array:
+        """``ν = z - ẑ`` with roll, pitch and yaw differences wrapped to [-pi, pi]."""
+        nu = z - predicted
+        for k, i in enumerate(indices.tolist()):
+            if i in _ANGLE_SET:
+                nu[k] = model.wrap_angle(float(nu[k]))
+        return nu
+
+    @staticmethod
+    def passes_gate(nu: Array, S_inv: Array, threshold: float) -> bool:
+        """robot_localization's gate: accept when ``νᵀ S⁻¹ ν < threshold²`` (in sigmas)."""
+        if threshold == math.inf:
+            return True
+        d2 = float(nu @ S_inv @ nu)
+        return d2 < threshold * threshold
+
+    def _apply_control(self, stamp_s: float, dt: float) -> None:
+        """Turn the latest command into accelerations: angular rates += acc dt, linear a = acc."""
+        if self.control is None or not self._control_mask:
+            return
+        cfg = self.control
+        timed_out = stamp_s - self._command_stamp_s >= cfg.timeout_s
+        for i in self._control_mask:
+            acc = model.control_acceleration(
+                float(self._x[model.VX + i]),
+                0.0 if timed_out else float(self._command[i]),
+                cfg.acceleration_limits[i],
+                cfg.acceleration_gains[i],
+                cfg.deceleration_limits[i],
+                cfg.deceleration_gains[i],
+            )
+            if i < 3:
+                self._x[model.AX + i] = acc
+            else:
+                self._x[model.VX + i] += acc * dt
+
+    def _process_noise(self, dt: float) -> Array:
+        """``Q dt``; with dynamic noise the pose block is scaled by ``|twist|²`` first."""
+        if not self.dynamic_process_noise:
+            return self.process_noise * dt
+        Q = self.process_noise.copy()
+        speed2 = float(self._x[model.TWIST] @ self._x[model.TWIST])
+        Q[model.POSE, model.POSE] *= speed2
+        return Q * dt
+
+    def _wrap_angles(self) -> None:
+        for i in model.ANGLES:
+            self._x[i] = model.wrap_angle(float(self._x[i]))
+
+    def _finite(self) -> bool:
+        return math.isfinite(float(self._x.sum()) + float(self._P.sum()))
+
+
+def small_inverse(S: Array) -> Array:
+    """Inverse of a small symmetric positive definite matrix (closed form up to 2x2)."""
+    m = S.shape[0]
+    if m == 1:
+        return np.array([[1.0 / float(S[0, 0])]])
+    if m == 2:
+        a, b, c, d = float(S[0, 0]), float(S[0, 1]), float(S[1, 0]), float(S[1, 1])
+        det = a * d - b * c
+        return np.array([[d / det, -b / det], [-c / det, a / det]])
+    return np.asarray(np.linalg.inv(S), dtype=np.float64)
+
+
+class Ekf(FilterBase):
+    """Extended Kalman filter over the omnidirectional model (robot_localization's ``Ekf``)."""
+
+    def __init__(
+        self,
+        process_noise: Array | None = None,
+        initial_covariance: Array | None = None,
+        initial_state: Array | None = None,
+        dynamic_process_noise: bool = False,
+        control: ControlConfig | None = None,
+    ) -> None:
+        super().__init__(
+            process_noise, initial_covariance, initial_state, dynamic_process_noise, control
+        )
+        self._F = model.new_transfer()
+        self._J = model.new_transfer()
+        self._eye = np.eye(STATE_SIZE)
+
+    def predict(self, stamp_s: float, dt: float) -> None:
+        """EKF prediction over ``dt`` seconds."""
+        # (1) Control: commanded velocities become accelerations in x.
+        self._apply_control(stamp_s, dt)
+        # (2) F and its Jacobian J at the current x.
+        model.transfer_and_jacobian(self._x, dt, self._F, self._J)
+        # (3) Project the state: x = F x, angles wrapped.
+        self._x = self._F @ self._x
+        self._wrap_angles()
+        # (4) Project the covariance: P = J P Jᵀ + Q dt.
+        J = self._J
+        self._P = J @ self._P @ J.T + self._process_noise(dt)
+
+    def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
+        """EKF correction with the selector ``H`` of ``indices`` (Joseph-form covariance)."""
+        P = self._P
+        # (1) P Hᵀ is the measured columns of P; S = H P Hᵀ + R; K = P Hᵀ S⁻¹.
+        PHt = P[:, indices]
+        S = PHt[indices, :] + R
+        S_inv = small_inverse(S)
+        # (2) Innovation ν = z - H x, angles wrapped.
+        nu = self._innovation(indices, z, self._x[indices])
+        # (3) Mahalanobis gate on νᵀ S⁻¹ ν.
+        if not self.passes_gate(nu, S_inv, threshold):
+            return False
+        K = PHt @ S_inv
+        # (4) x = x + K ν.
+        self._x = self._x + K @ nu
+        # (5) Joseph form: P = (I - K H) P (I - K H)ᵀ + K R Kᵀ.
+        A = self._eye.copy()
+        A[:, indices] -= K
+        P_new = A @ P @ A.T + K @ R @ K.T
+        self._P = 0.5 * (P_new + P_new.T)
+        self._wrap_angles()
+        return True

@@ -1,0 +1,327 @@
+"""The localizer: robot_localization's filter node without ROS.
+
+Messages are fed in the order they arrive (``receive_s``, the bag's record time; the header stamp
+when not given). Each is checked (stamp not older than, nor equal to, the sensor's previous one),
+prepared into measurements (:mod:`.prepare`) and put in a queue ordered by stamp. A cycle runs
+every ``1 / frequency`` seconds of arrival time: it fuses the queued measurements whose stamps are
+not in the future, predicts to the cycle time after a ``sensor_timeout`` without data (or always
+with ``predict_to_current_time``), and publishes the state (stamp = filter time) when its stamp is
+newer than the last one published.
+
+A measurement older than the filter time is fused without prediction (robot_localization's rule)
+unless ``smooth_lagged_data`` is on: then the filter rewinds to the newest saved state before it
+and replays the later measurements (``history_length`` seconds are kept).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from vinenav.errors import VinenavError
+from vinenav.fusion.config import LocalizerConfig, SensorConfig
+from vinenav.fusion.filter import (
+    FUSED,
+    INITIALIZED,
+    REJECTED,
+    SKIPPED,
+    Ekf,
+    FilterBase,
+    FilterSnapshot,
+    Measurement,
+)
+from vinenav.fusion.frames import TransformTree
+from vinenav.fusion.model import Array, quat_from_rpy
+from vinenav.fusion.prepare import MeasurementBuilder, Sample, SensorMemory, check_sample
+from vinenav.fusion.ukf import Ukf
+from vinenav.types import StaticTransform
+
+
+class LocalizerError(VinenavError, ValueError):
+    """A sample fed to a sensor that does not exist or expects another message type."""
+
+
+@dataclass
+class SensorStats:
+    """Counts for one sensor (measurements are the parts of messages: pose, twist, accel).
+
+    Attributes:
+        messages: messages received.
+        fused: measurements accepted by the filter (the first one initialises it).
+        rejected: measurements refused by the Mahalanobis gate.
+        skipped: measurements with no usable component (all NaN/inf, or nothing configured
+            survived the transform).
+        stale: messages dropped because their stamp is older than the sensor's previous one.
+        duplicate: messages dropped because their stamp equals the sensor's previous one.
+        dropped_components: NaN/inf values or variances left out of otherwise used measurements.
+        fixed_variances: negative or huge (> 1e12) variances repaired.
+        late: measurements older than the filter time (fused without prediction, or replayed).
+        replayed: measurements fused again after a rewind (``smooth_lagged_data``).
+    """
+
+    messages: int = 0
+    fused: int = 0
+    rejected: int = 0
+    skipped: int = 0
+    stale: int = 0
+    duplicate: int = 0
+    dropped_components: int = 0
+    fixed_variances: int = 0
+    late: int = 0
+    replayed: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        """The counts by name."""
+        return {f.name: int(getattr(self, f.name)) for f in fields(self)}
+
+
+@dataclass(frozen=True, eq=False)
+class FilteredState:
+    """One output of the localizer (a ``nav_msgs/Odometry`` on ``/odometry/filtered``).
+
+    Attributes:
+        stamp_s: the filter time, seconds.
+        state: (15,) ``x`` (see :mod:`.model`): pose in ``frame_id``, twist in ``child_frame_id``.
+        covariance: (15, 15) ``P``.
+        frame_id: the world frame; child_frame_id: the body frame.
+    """
+
+    stamp_s: float
+    state: Array
+    covariance: Array
+    frame_id: str
+    child_frame_id: str
+
+    @property
+    def position_xyz(self) -> Array:
+        """(3,) position, m."""
+        return self.state[0:3].copy()
+
+    @property
+    def quat_xyzw(self) -> Array:
+        """(4,) orientation quaternion, xyzw."""
+        return quat_from_rpy(*(float(v) for v in self.state[3:6]))
+
+
+def make_filter(config: LocalizerConfig) -> FilterBase:
+    """The EKF or UKF the configuration asks for."""
+    args = (
+        config.process_noise_covariance,
+        config.initial_estimate_covariance,
+        config.initial_state,
+        config.dynamic_process_noise_covariance,
+        config.control,
+    )
+    if config.filter_type == "ukf":
+        return Ukf(*args, alpha=config.alpha, kappa=config.kappa, beta=config.beta)
+    return Ekf(*args)
+
+
+class Localizer:
+    """Queue, cycle, history and outputs around an :class:`Ekf` or :class:`Ukf`.
+
+    Args:
+        config: the settings.
+        transforms: static transforms (``T_parent_child``) between sensor frames and base_link.
+        on_output: called with each published :class:`FilteredState` (none kept otherwise but
+            the latest, :attr:`latest`).
+        warn: called with warning texts (default: collected in :attr:`warnings`).
+    """
+
+    def __init__(
+        self,
+        config: LocalizerConfig,
+        transforms: Iterable[StaticTransform] = (),
+        on_output: Callable[[FilteredState], None] | None = None,
+        warn: Callable[[str], None] | None = None,
+    ) -> None:
+        self.config = config
+        self.filter = make_filter(config)
+        self.warnings: list[str] = []
+        self._warn = warn or self.warnings.append
+        self.tree = TransformTree(transforms)
+        self.builder = MeasurementBuilder(config, self.tree, self._warn)
+        self.sensors: dict[str, SensorConfig] = {s.name: s for s in config.sensors}
+        self.by_topic: dict[str, list[SensorConfig]] = {}
+        for s in config.sensors:
+            self.by_topic.setdefault(s.topic, []).append(s)
+        self.stats: dict[str, SensorStats] = {s.name: SensorStats() for s in config.sensors}
+        self._memory: dict[str, SensorMemory] = {s.name: SensorMemory() for s in config.sensors}
+        self._on_output = on_output
+        self.latest: FilteredState | None = None
+        self.outputs_published = 0
+        self._period = 1.0 / config.frequency
+        self._next_cycle_s: float | None = None
+        self._last_receive_s = -math.inf
+        self._queue: list[tuple[float, int, Measurement, bool]] = []
+        self._seq = 0
+        self._last_published_s = -math.inf
+        self._history_states: deque[FilterSnapshot] = deque()
+        self._history_measurements: deque[tuple[int, Measurement]] = deque()
+
+    # --- input ---------------------------------------------------------------------------------
+    def add_transform(self, tf: StaticTransform) -> None:
+        """Add a static transform (e.g. one read later from ``/tf_static``)."""
+        self.tree.add(tf)
+
+    def feed_topic(self, topic: str, sample: Sample, receive_s: float | None = None) -> None:
+        """Feed a message of ``topic`` to every sensor reading that topic (none: ignored)."""
+        for sensor in self.by_topic.get(topic, ()):
+            self.feed(sensor.name, sample, receive_s)
+
+    def feed(self, sensor_name: str, sample: Sample, receive_s: float | None = None) -> None:
+        """Feed one message to sensor ``sensor_name`` (``odom0``…), arriving at ``receive_s``.
+
+        Cycles due before the arrival run first. Raises :class:`LocalizerError` for an unknown
+        sensor or a sample of the wrong type.
+        """
+        sensor = self.sensors.get(sensor_name)
+        if sensor is None:
+            raise LocalizerError(f"no sensor named {sensor_name!r}")
+        if not check_sample(sensor, sample):
+            raise LocalizerError(
+                f"sensor {sensor_name} ({sensor.kind}) cannot read a {type(sample).__name__}"
+            )
+        arrival = float(sample.stamp_s if receive_s is None else receive_s)
+        if math.isfinite(arrival):
+            self.advance(arrival)
+        stats = self.stats[sensor_name]
+        stats.messages += 1
+        memory = self._memory[sensor_name]
+        stamp = float(sample.stamp_s)
+        if not math.isfinite(stamp) or stamp < memory.last_stamp_s:
+            stats.stale += 1
+            return
+        if stamp == memory.last_stamp_s:
+            stats.duplicate += 1
+            return
+        for meas in self.builder.build(sensor, sample, memory, self.filter.state):
+            self._push(meas, False)
+        memory.last_stamp_s = stamp
+
+    def _push(self, meas: Measurement, replay: bool) -> None:
+        heapq.heappush(self._queue, (meas.stamp_s, self._seq, meas, replay))
+        self._seq += 1
+
+    # --- cycles --------------------------------------------------------------------------------
+    def advance(self, now_s: float) -> None:
+        """Run every cycle due before ``now_s`` (arrival clock, seconds)."""
+        if self._next_cycle_s is None:
+            self._next_cycle_s = now_s
+        self._last_receive_s = max(self._last_receive_s, now_s)
+        while self._next_cycle_s < now_s:
+            self.cycle(self._next_cycle_s)
+            self._next_cycle_s += self._period
+
+    def finish(self) -> FilteredState | None:
+        """End of input: fuse everything still queued, publish, and return the latest output."""
+        if self._next_cycle_s is not None:
+            end = max([self._last_receive_s] + [entry[0] for entry in self._queue])
+            self.advance(end)
+            self.cycle(end)
+        return self.latest
+
+    def cycle(self, now_s: float) -> None:
+        """One filter cycle at ``now_s``: integrate, maybe predict, publish, trim history."""
+        self._integrate(now_s)
+        flt = self.filter
+        if flt.initialized:
+            stamp = flt.last_time_s
+            if stamp > self._last_published_s or self.config.permit_corrected_publication:
+                out = FilteredState(
+                    stamp,
+                    flt.state,
+                    flt.covariance,
+                    self.config.world_frame,
+                    self.config.output_child_frame,
+                )
+                self.latest = out
+                self.outputs_published += 1
+                self._last_published_s = stamp
+                if self._on_output is not None:
+                    self._on_output(out)
+        if self.config.smooth_lagged_data:
+            self._trim_history(flt.last_time_s - self.config.history_length)
+
+    def _integrate(self, now_s: float) -> None:
+        flt = self.filter
+        queue = self._queue
+        predict_now = self.config.predict_to_current_time
+        if queue:
+            if self.config.smooth_lagged_data and queue[0][0] < flt.last_time_s:
+                self._revert_to(queue[0][0])
+            while queue and queue[0][0] <= now_s:
+                _stamp, _, meas, replay = heapq.heappop(queue)
+                self._process(meas, replay)
+                if self.config.smooth_lagged_data:
+                    self._history_measurements.append((self._seq, meas))
+                    self._seq += 1
+                    if not queue or queue[0][0] != flt.last_time_s:
+                        self._history_states.append(flt.snapshot())
+        elif flt.initialized and now_s - flt.last_time_s >= self.config.timeout_s:
+            predict_now = True
+        if flt.initialized and predict_now:
+            flt.predict_to(now_s)
+
+    def _process(self, meas: Measurement, replay: bool) -> None:
+        flt = self.filter
+        stats = self.stats[meas.sensor.rsplit("_", 1)[0]]
+        dropped, fixed = flt.dropped_components, flt.fixed_variances
+        late = flt.initialized and meas.stamp_s < flt.last_time_s
+        result = flt.process_measurement(meas)
+        if replay:
+            stats.replayed += 1
+            return
+        stats.late += int(late)
+        stats.dropped_components += flt.dropped_components - dropped
+        stats.fixed_variances += flt.fixed_variances - fixed
+        if result in (FUSED, INITIALIZED):
+            stats.fused += 1
+        elif result == REJECTED:
+            stats.rejected += 1
+        elif result == SKIPPED:
+            stats.skipped += 1
+
+    # --- history (smooth_lagged_data) ----------------------------------------------------------
+    def _revert_to(self, stamp_s: float) -> None:
+        """Rewind to the newest saved state strictly before ``stamp_s``; re-queue what followed."""
+        states = self._history_states
+        oldest: FilterSnapshot | None = None
+        while states and states[-1].last_time_s >= stamp_s:
+            oldest = states.pop()
+        target = states[-1] if states else oldest
+        if target is None:
+            return
+        if not states:
+            self._warn(
+                f"history_length too short to rewind to {stamp_s:.6f} s; "
+                f"rewound to {target.last_time_s:.6f} s"
+            )
+            states.append(target)
+        self.filter.restore(target)
+        history = self._history_measurements
+        while history and history[-1][1].stamp_s >= stamp_s:
+            _, meas = history.pop()
+            if meas.stamp_s >= target.last_time_s:
+                self._push(meas, True)
+
+    def _trim_history(self, cutoff_s: float) -> None:
+        while self._history_measurements and self._history_measurements[0][1].stamp_s < cutoff_s:
+            self._history_measurements.popleft()
+        while len(self._history_states) > 1 and self._history_states[0].last_time_s < cutoff_s:
+            self._history_states.popleft()
+
+    # --- summaries -----------------------------------------------------------------------------
+    def counts(self) -> dict[str, dict[str, int]]:
+        """Per sensor, its :class:`SensorStats` as a dict."""
+        return {name: st.as_dict() for name, st in self.stats.items()}
+
+
+def final_position(localizer: Localizer) -> Array | None:
+    """The position (3,) of the latest output, or ``None`` before the first."""
+    return None if localizer.latest is None else np.array(localizer.latest.state[0:3])

@@ -1,0 +1,206 @@
+"""State layout and the omnidirectional 3-D kinematic model shared by the EKF and the UKF.
+
+The state ``x`` has 15 entries (``STATE_SIZE``), in robot_localization's order::
+
+    0 x   1 y   2 z          position of base_link in the world frame, m
+    3 roll 4 pitch 5 yaw     orientation of base_link in the world frame (ZYX Euler), rad
+    6 vx  7 vy  8 vz         linear velocity in the body frame, m/s
+    9 vroll 10 vpitch 11 vyaw  angular velocity in the body frame, rad/s
+    12 ax 13 ay 14 az        linear acceleration in the body frame, m/s²
+
+Over a step ``dt`` the body velocity and acceleration are held (``v += a dt``), the position
+moves by the body displacement ``u = v dt + a dt²/2`` rotated into the world by ``R(roll, pitch,
+yaw) = Rz Ry Rx``, and the Euler angles move by ``E(roll, pitch) w dt`` where ``E`` maps body
+rates to Euler-angle rates. Written as ``x' = F(x) x`` with ``F`` the transfer matrix; the
+Jacobian ``J = d(F(x) x)/dx`` adds the derivatives of ``R`` and ``E`` with respect to the angles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+STATE_SIZE = 15
+X, Y, Z, ROLL, PITCH, YAW = 0, 1, 2, 3, 4, 5
+VX, VY, VZ, VROLL, VPITCH, VYAW = 6, 7, 8, 9, 10, 11
+AX, AY, AZ = 12, 13, 14
+STATE_NAMES: tuple[str, ...] = (
+    "x", "y", "z", "roll", "pitch", "yaw",
+    "vx", "vy", "vz", "vroll", "vpitch", "vyaw",
+    "ax", "ay", "az",
+)  # fmt: skip
+ANGLES = (ROLL, PITCH, YAW)
+POSE = slice(0, 6)
+TWIST = slice(6, 12)
+ACCEL = slice(12, 15)
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` (rad) wrapped to [-pi, pi]."""
+    if -math.pi <= angle <= math.pi:
+        return angle
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
+    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` (3, 3): body-frame vectors to world-frame vectors."""
+    sr, cr = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    sy, cy = math.sin(yaw), math.cos(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def rpy_from_rotation(rot: Array) -> tuple[float, float, float]:
+    """ZYX Euler angles (roll, pitch, yaw), rad, of a rotation matrix (3, 3)."""
+    pitch = math.asin(max(-1.0, min(1.0, -float(rot[2, 0]))))
+    roll = math.atan2(float(rot[2, 1]), float(rot[2, 2]))
+    yaw = math.atan2(float(rot[1, 0]), float(rot[0, 0]))
+    return roll, pitch, yaw
+
+
+def rotation_from_quat(quat_xyzw: Array) -> Array:
+    """Rotation matrix (3, 3) of a quaternion xyzw (normalised here; zero-norm gives identity)."""
+    qx, qy, qz, qw = (float(v) for v in quat_xyzw)
+    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if not n > 1e-12 or not math.isfinite(n):
+        return np.eye(3)
+    qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
+    return np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+            [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+            [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
+
+
+def quat_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
+    """Quaternion xyzw (4,) of ZYX Euler angles (rad), ``w >= 0``."""
+    hr, hp, hy = 0.5 * roll, 0.5 * pitch, 0.5 * yaw
+    sr, cr = math.sin(hr), math.cos(hr)
+    sp, cp = math.sin(hp), math.cos(hp)
+    sy, cy = math.sin(hy), math.cos(hy)
+    quat = np.array(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
+    return -quat if quat[3] < 0.0 else quat
+
+
+def transfer_and_jacobian(x: Array, dt: float, F: Array, J: Array) -> None:
+    """Fill the transfer matrix ``F`` (x' = F x) and its Jacobian ``J`` at ``x`` over ``dt`` s.
+
+    ``F`` and ``J`` are (15, 15) work arrays overwritten in place (their entries outside the
+    model's blocks must already hold the identity pattern, as :func:`new_transfer` gives).
+    """
+    roll, pitch, yaw = float(x[ROLL]), float(x[PITCH]), float(x[YAW])
+    sr, cr = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    sy, cy = math.sin(yaw), math.cos(yaw)
+    cpi = 1.0 / cp if abs(cp) > 1e-12 else math.copysign(1e12, cp)
+    tp = sp * cpi
+    rot = np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+    euler = np.array([[1.0, sr * tp, cr * tp], [0.0, cr, -sr], [0.0, sr * cpi, cr * cpi]])
+    half_dt2 = 0.5 * dt * dt
+    # Blocks of F: position from body velocity/acceleration, angles from body rates, v from a.
+    F[0:3, 6:9] = rot * dt
+    F[0:3, 12:15] = rot * half_dt2
+    F[3:6, 9:12] = euler * dt
+    F[6, 12] = F[7, 13] = F[8, 14] = dt
+    J[...] = F
+    # dp'/d(angles): R [e_x]x u, Rz Ry [e_y]x Rx u, [e_z]x R u with u the body displacement.
+    ux = float(x[VX]) * dt + float(x[AX]) * half_dt2
+    uy = float(x[VY]) * dt + float(x[AY]) * half_dt2
+    uz = float(x[VZ]) * dt + float(x[AZ]) * half_dt2
+    J[0:3, 3] = rot @ np.array([0.0, -uz, uy])
+    # Rx u, then [e_y]x, then Rz Ry.
+    rx_u = (ux, cr * uy - sr * uz, sr * uy + cr * uz)
+    ey_cross = (rx_u[2], 0.0, -rx_u[0])
+    rz_ry = np.array([[cy * cp, -sy, cy * sp], [sy * cp, cy, sy * sp], [-sp, 0.0, cp]])
+    J[0:3, 4] = rz_ry @ np.array(ey_cross)
+    world_u = rot @ np.array([ux, uy, uz])
+    J[0, 5] = -world_u[1]
+    J[1, 5] = world_u[0]
+    J[2, 5] = 0.0
+    # d(angles')/d(roll, pitch): derivatives of E w dt.
+    wp, wy = float(x[VPITCH]) * dt, float(x[VYAW]) * dt
+    J[3, 3] = 1.0 + (cr * tp * wp - sr * tp * wy)
+    J[4, 3] = -sr * wp - cr * wy
+    J[5, 3] = cr * cpi * wp - sr * cpi * wy
+    J[3, 4] = (sr * wp + cr * wy) * cpi * cpi
+    J[4, 4] = 1.0
+    J[5, 4] = (sr * wp + cr * wy) * tp * cpi
+
+
+def new_transfer() -> Array:
+    """A (15, 15) identity work array for :func:`transfer_and_jacobian`."""
+    return np.eye(STATE_SIZE)
+
+
+def propagate_states(states: Array, dt: float) -> Array:
+    """Each row of ``states`` (n, 15) moved forward ``dt`` s by the model (a new array).
+
+    Angles are not wrapped, so that rows near +-pi stay continuous for averaging (sigma points).
+    """
+    out = states.copy()
+    roll, pitch, yaw = states[:, ROLL], states[:, PITCH], states[:, YAW]
+    sr, cr = np.sin(roll), np.cos(roll)
+    sp, cp = np.sin(pitch), np.cos(pitch)
+    sy, cy = np.sin(yaw), np.cos(yaw)
+    cp_safe = np.where(np.abs(cp) > 1e-12, cp, np.copysign(1e-12, cp))
+    half_dt2 = 0.5 * dt * dt
+    u = states[:, 6:9] * dt + states[:, 12:15] * half_dt2
+    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
+    out[:, X] += cy * cp * ux + (cy * sp * sr - sy * cr) * uy + (cy * sp * cr + sy * sr) * uz
+    out[:, Y] += sy * cp * ux + (sy * sp * sr + cy * cr) * uy + (sy * sp * cr - cy * sr) * uz
+    out[:, Z] += -sp * ux + cp * sr * uy + cp * cr * uz
+    wr, wp, wy = states[:, VROLL] * dt, states[:, VPITCH] * dt, states[:, VYAW] * dt
+    out[:, ROLL] += wr + (sr * wp + cr * wy) * sp / cp_safe
+    out[:, PITCH] += cr * wp - sr * wy
+    out[:, YAW] += (sr * wp + cr * wy) / cp_safe
+    out[:, 6:9] += states[:, 12:15] * dt
+    return out
+
+
+def control_acceleration(
+    velocity: float,
+    command: float,
+    acceleration_limit: float,
+    acceleration_gain: float,
+    deceleration_limit: float,
+    deceleration_gain: float,
+) -> float:
+    """Acceleration (m/s² or rad/s²) that drives ``velocity`` toward the commanded ``command``.
+
+    A command of the opposite sign to the velocity is treated as "stop first" (target 0); moving
+    toward a smaller speed uses the deceleration gain and limit, otherwise the acceleration ones.
+    The result is ``gain * (command - velocity)`` clipped to ``[-limit, limit]``.
+    """
+    error = command - velocity
+    keeps_direction = abs(error) <= abs(command) + 0.01
+    target = command if keeps_direction else 0.0
+    slowing = abs(target) < abs(velocity)
+    gain = deceleration_gain if slowing else acceleration_gain
+    limit = deceleration_limit if slowing else acceleration_limit
+    return max(-limit, min(limit, gain * error))

@@ -1,0 +1,394 @@
+"""From sensor messages to filter measurements (robot_localization's ``prepare*`` steps).
+
+Each message is split as robot_localization splits it: an odometry message gives a pose part
+(in ``world_frame``) and a twist part (in ``base_link_frame``); an IMU message gives an orientation
+part, an angular-velocity part and a linear-acceleration part (each skipped when the message's
+first covariance entry is -1, the ROS convention for "not provided"). Every part is transformed
+with the static transforms (rotated update masks decide which transformed variables are fused,
+covariances are rotated with the data), then:
+
+* ``differential`` pose data become the body velocity between consecutive messages, with the
+  covariance ``R_k-1ᵀ (Σ_k + Σ_k-1) R_k-1 / dt²`` (or robot_localization's ``(Σ_k + Σ_k-1) dt``
+  with ``rl_differential_covariance``);
+* ``relative`` pose data are taken relative to the sensor's first message;
+* in ``two_d_mode`` z, roll, pitch, vz, vroll, vpitch and az are measured as 0 (variance 1e-6).
+
+IMU orientation: the IMU reports ``R_world_imu``; with the mounting ``T_base_imu`` the base
+orientation is ``R_world_imu R_base_imuᵀ`` (robot_localization subtracts Euler offsets instead).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vinenav.fusion import model
+from vinenav.fusion.config import LocalizerConfig, SensorConfig
+from vinenav.fusion.filter import Measurement
+from vinenav.fusion.frames import Rigid, TransformTree
+from vinenav.fusion.model import STATE_SIZE, Array
+from vinenav.types import ImuSample, OdometrySample, PoseSample, TwistSample
+
+Sample = ImuSample | OdometrySample | PoseSample | TwistSample
+_TWO_D_STATES = (model.Z, model.ROLL, model.PITCH, model.VZ, model.VROLL, model.VPITCH, model.AZ)
+_EXPECTED = {
+    "odom": OdometrySample,
+    "pose": PoseSample,
+    "twist": TwistSample,
+    "imu": ImuSample,
+}
+
+
+@dataclass
+class SensorMemory:
+    """What one sensor's later messages depend on: last stamp, first and previous poses."""
+
+    last_stamp_s: float = -math.inf
+    initial_pose: Rigid | None = None
+    previous_pose: Rigid | None = None
+    previous_cov: Array | None = None
+
+
+def _block_rotation(R: Array) -> Array:
+    out = np.zeros((6, 6))
+    out[:3, :3] = R
+    out[3:, 3:] = R
+    return out
+
+
+def _rotate_cov(rot: Array, cov: Array) -> Array:
+    """``rot cov rotᵀ``, skipped for the identity (so that one NaN entry stays where it is)."""
+    if np.array_equal(rot, np.eye(rot.shape[0])):
+        return cov
+    return np.asarray(rot @ cov @ rot.T, dtype=np.float64)
+
+
+def _rotated_mask(R: Array, mask: Array) -> NDArray[np.bool_]:
+    """Which rows of ``R diag(mask)`` are non-zero: the variables the transformed data fuse."""
+    return np.asarray(np.linalg.norm(R * mask[None, :], axis=1) >= 1e-6, dtype=bool)
+
+
+def _cov(matrix: Array, n: int) -> Array:
+    return np.asarray(matrix, dtype=np.float64).reshape(n, n)
+
+
+class MeasurementBuilder:
+    """Turns samples of configured sensors into :class:`~vinenav.fusion.filter.Measurement` s.
+
+    Args:
+        config: the localizer settings (frames, two_d_mode, gravity, covariance convention).
+        tree: static transforms; a missing one is assumed to be the identity and reported once
+            through ``warn``.
+        warn: receives warning texts.
+    """
+
+    def __init__(
+        self, config: LocalizerConfig, tree: TransformTree, warn: Callable[[str], None]
+    ) -> None:
+        self.config = config
+        self.tree = tree
+        self.warn = warn
+        self._warned: set[tuple[str, str]] = set()
+
+    def lookup(self, target: str, source: str) -> Rigid:
+        """``T_target_source``, the identity (with one warning per pair) when unknown."""
+        T = self.tree.lookup(target, source)
+        if T is None:
+            if (target, source) not in self._warned:
+                self._warned.add((target, source))
+                self.warn(
+                    f"no transform from '{source}' to '{target}': assuming identity "
+                    "(give it with --static-tf or record /tf_static)"
+                )
+            return Rigid.identity()
+        return T
+
+    def build(
+        self, sensor: SensorConfig, sample: Sample, memory: SensorMemory, state: Array
+    ) -> list[Measurement]:
+        """The measurements of one message (0 to 3); ``state`` is the filter's current ``x``."""
+        cfg = np.asarray(sensor.config, dtype=bool)
+        out: list[Measurement] = []
+        base = self.config.base_link_frame
+        if isinstance(sample, OdometrySample):
+            if cfg[:6].any():
+                out += self._pose(
+                    sensor,
+                    sample.stamp_s,
+                    sample.frame_id,
+                    sample.position_xyz,
+                    sample.quat_xyzw,
+                    _cov(sample.pose_cov, 6),
+                    cfg[:6],
+                    False,
+                    memory,
+                    state,
+                )
+            if cfg[6:12].any():
+                out += self._twist(
+                    sensor,
+                    sample.stamp_s,
+                    sample.child_frame_id or base,
+                    sample.linear_velocity,
+                    sample.angular_velocity,
+                    _cov(sample.twist_cov, 6),
+                    cfg[6:12],
+                    state,
+                )
+        elif isinstance(sample, PoseSample):
+            if cfg[:6].any():
+                out += self._pose(
+                    sensor,
+                    sample.stamp_s,
+                    sample.frame_id,
+                    sample.position_xyz,
+                    sample.quat_xyzw,
+                    _cov(sample.pose_cov, 6),
+                    cfg[:6],
+                    False,
+                    memory,
+                    state,
+                )
+        elif isinstance(sample, TwistSample):
+            if cfg[6:12].any():
+                out += self._twist(
+                    sensor,
+                    sample.stamp_s,
+                    sample.frame_id or base,
+                    sample.linear_velocity,
+                    sample.angular_velocity,
+                    _cov(sample.twist_cov, 6),
+                    cfg[6:12],
+                    state,
+                )
+        else:
+            out += self._imu(sensor, sample, cfg, memory, state)
+        return out
+
+    # --- parts ---------------------------------------------------------------------------------
+    def _imu(
+        self, sensor: SensorConfig, imu: ImuSample, cfg: Array, memory: SensorMemory, state: Array
+    ) -> list[Measurement]:
+        out: list[Measurement] = []
+        frame = imu.frame_id or self.config.base_link_frame
+        orientation_cov = _cov(imu.orientation_cov, 3)
+        has_orientation = abs(float(orientation_cov[0, 0]) + 1.0) >= 1e-9
+        if cfg[3:6].any() and has_orientation:
+            cov6 = np.zeros((6, 6))
+            cov6[3:, 3:] = orientation_cov
+            mask6 = cfg[:6].copy()
+            mask6[:3] = False
+            out += self._pose(
+                sensor,
+                imu.stamp_s,
+                frame,
+                np.zeros(3),
+                imu.quat_xyzw,
+                cov6,
+                mask6,
+                True,
+                memory,
+                state,
+            )
+        angular_cov = _cov(imu.angular_velocity_cov, 3)
+        if cfg[9:12].any() and abs(float(angular_cov[0, 0]) + 1.0) >= 1e-9:
+            cov6 = np.zeros((6, 6))
+            cov6[3:, 3:] = angular_cov
+            mask6 = cfg[6:12].copy()
+            mask6[:3] = False
+            out += self._twist(
+                sensor, imu.stamp_s, frame, np.zeros(3), imu.angular_velocity, cov6, mask6, state
+            )
+        accel_cov = _cov(imu.linear_acceleration_cov, 3)
+        if cfg[12:15].any() and abs(float(accel_cov[0, 0]) + 1.0) >= 1e-9:
+            out.append(
+                self._accel(sensor, imu, frame, has_orientation, accel_cov, cfg[12:15], state)
+            )
+        return out
+
+    def _accel(
+        self,
+        sensor: SensorConfig,
+        imu: ImuSample,
+        frame: str,
+        has_orientation: bool,
+        cov3: Array,
+        mask3: Array,
+        state: Array,
+    ) -> Measurement:
+        acc = np.asarray(imu.linear_acceleration, dtype=np.float64).copy()
+        T = self.lookup(self.config.base_link_frame, frame)
+        if sensor.remove_gravitational_acceleration:
+            if has_orientation and np.all(np.isfinite(imu.quat_xyzw)):
+                R_world_imu = model.rotation_from_quat(imu.quat_xyzw)
+            else:
+                R_world_base = model.rotation_from_rpy(*(float(v) for v in state[3:6]))
+                R_world_imu = R_world_base @ T.R
+            # Gravity in the IMU frame: R_world_imuᵀ [0 0 g].
+            acc = acc - R_world_imu.T @ np.array([0.0, 0.0, self.config.gravitational_acceleration])
+        values = np.zeros(STATE_SIZE)
+        cov = np.zeros((STATE_SIZE, STATE_SIZE))
+        mask = np.zeros(STATE_SIZE, dtype=bool)
+        values[12:15] = T.R @ acc
+        cov[12:15, 12:15] = _rotate_cov(T.R, cov3)
+        mask[12:15] = _rotated_mask(T.R, mask3.astype(float))
+        return self._finish(
+            sensor, imu.stamp_s, values, cov, mask, sensor.acceleration_rejection_threshold, "accel"
+        )
+
+    def _twist(
+        self,
+        sensor: SensorConfig,
+        stamp_s: float,
+        frame: str,
+        linear: Array,
+        angular: Array,
+        cov6: Array,
+        mask6: NDArray[np.bool_] | Array,
+        state: Array,
+    ) -> list[Measurement]:
+        T = self.lookup(self.config.base_link_frame, frame)
+        values = np.zeros(STATE_SIZE)
+        cov = np.zeros((STATE_SIZE, STATE_SIZE))
+        mask = np.zeros(STATE_SIZE, dtype=bool)
+        # Body velocity of base_link: v_b = R v_s + t x w (w from the state), w_b = R w_s.
+        values[6:9] = T.R @ np.asarray(linear, dtype=np.float64) + np.cross(T.t, state[9:12])
+        values[9:12] = T.R @ np.asarray(angular, dtype=np.float64)
+        rot6 = _block_rotation(T.R)
+        cov[6:12, 6:12] = _rotate_cov(rot6, cov6)
+        mask_f = mask6.astype(float)
+        mask[6:9] = _rotated_mask(T.R, mask_f[:3])
+        mask[9:12] = _rotated_mask(T.R, mask_f[3:])
+        return [
+            self._finish(
+                sensor, stamp_s, values, cov, mask, sensor.twist_rejection_threshold, "twist"
+            )
+        ]
+
+    def _pose(
+        self,
+        sensor: SensorConfig,
+        stamp_s: float,
+        frame: str,
+        position: Array,
+        quat_xyzw: Array,
+        cov6: Array,
+        mask6: Array,
+        imu: bool,
+        memory: SensorMemory,
+        state: Array,
+    ) -> list[Measurement]:
+        quat = np.asarray(quat_xyzw, dtype=np.float64)
+        orientation_ok = bool(np.all(np.isfinite(quat)))
+        pose = Rigid(
+            model.rotation_from_quat(quat) if orientation_ok else np.eye(3),
+            np.asarray(position, dtype=np.float64).copy(),
+        )
+        if imu:
+            # IMU: the data describe the IMU frame; move them to base_link (R_w_b = R_w_i R_b_iᵀ).
+            T_bi = self.lookup(self.config.base_link_frame, frame)
+            pose = Rigid(pose.R @ T_bi.R.T, pose.t)
+            rot = T_bi.R
+            target = Rigid.identity()
+        elif sensor.differential:
+            target = Rigid.identity()
+            rot = np.eye(3)
+        else:
+            target = self.lookup(self.config.world_frame, frame or self.config.world_frame)
+            rot = target.R
+        rot6 = _block_rotation(rot)
+        cov6 = _rotate_cov(rot6, cov6)
+        mask_f = mask6.astype(float)
+        mask_pos = _rotated_mask(rot, mask_f[:3])
+        mask_rot = _rotated_mask(rot, mask_f[3:])
+        if sensor.differential:
+            return self._differential(
+                sensor, stamp_s, pose, cov6, mask_pos, mask_rot, memory, state
+            )
+        if sensor.relative:
+            if memory.initial_pose is None:
+                memory.initial_pose = pose
+            pose = memory.initial_pose.inverse().compose(pose)
+        pose = target.compose(pose)
+        values = np.zeros(STATE_SIZE)
+        cov = np.zeros((STATE_SIZE, STATE_SIZE))
+        mask = np.zeros(STATE_SIZE, dtype=bool)
+        values[0:3] = pose.t
+        values[3:6] = model.rpy_from_rotation(pose.R) if orientation_ok else math.nan
+        cov[0:6, 0:6] = cov6
+        mask[0:3] = mask_pos
+        mask[3:6] = mask_rot
+        return [
+            self._finish(
+                sensor, stamp_s, values, cov, mask, sensor.pose_rejection_threshold, "pose"
+            )
+        ]
+
+    def _differential(
+        self,
+        sensor: SensorConfig,
+        stamp_s: float,
+        pose: Rigid,
+        cov6: Array,
+        mask_pos: NDArray[np.bool_],
+        mask_rot: NDArray[np.bool_],
+        memory: SensorMemory,
+        state: Array,
+    ) -> list[Measurement]:
+        out: list[Measurement] = []
+        prev, prev_cov = memory.previous_pose, memory.previous_cov
+        dt = stamp_s - memory.last_stamp_s
+        if prev is not None and prev_cov is not None and dt > 0.0:
+            delta = prev.inverse().compose(pose)
+            linear = delta.t / dt
+            angular = np.asarray(model.rpy_from_rotation(delta.R)) / dt
+            summed = cov6 + prev_cov
+            if self.config.rl_differential_covariance:
+                twist_cov = summed * dt
+            else:
+                # The position delta is expressed in the previous body frame.
+                rot6 = np.eye(6)
+                rot6[:3, :3] = prev.R.T
+                twist_cov = _rotate_cov(rot6, summed) / (dt * dt)
+            mask6 = np.concatenate((mask_pos, mask_rot))
+            out = self._twist(
+                sensor,
+                stamp_s,
+                self.config.base_link_frame,
+                linear,
+                angular,
+                twist_cov,
+                mask6,
+                state,
+            )
+        memory.previous_pose = pose
+        memory.previous_cov = cov6
+        return out
+
+    def _finish(
+        self,
+        sensor: SensorConfig,
+        stamp_s: float,
+        values: Array,
+        cov: Array,
+        mask: Array,
+        threshold: float,
+        part: str,
+    ) -> Measurement:
+        if self.config.two_d_mode:
+            for i in _TWO_D_STATES:
+                values[i] = 0.0
+                cov[i, i] = 1e-6
+                mask[i] = True
+        return Measurement.from_state_vectors(
+            stamp_s, values, cov, mask, threshold, f"{sensor.name}_{part}"
+        )
+
+
+def check_sample(sensor: SensorConfig, sample: object) -> bool:
+    """True when ``sample`` has the message type ``sensor`` reads."""
+    return isinstance(sample, _EXPECTED[sensor.kind])

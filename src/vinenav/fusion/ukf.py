@@ -1,0 +1,114 @@
+"""Unscented Kalman filter over the same model and measurement handling as the EKF.
+
+Sigma points (scaled unscented transform, parameters ``alpha``, ``kappa``, ``beta`` as
+robot_localization's ``Ukf``) are drawn from ``x`` and ``P``: ``χ₀ = x``, ``χᵢ = x ± columns of
+chol((n + λ) P)`` with ``λ = α²(n + κ) - n``. In the prediction every sigma point goes through
+the full non-linear model (robot_localization multiplies all of them by the transfer matrix of the
+mean instead); the correction redraws them from the current ``x``, ``P`` so that the process
+noise added by the prediction is part of ``Pzz`` (the additive-noise UKF). Only :meth:`predict`
+and :meth:`correct` differ from :class:`~vinenav.fusion.filter.FilterBase`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vinenav.fusion import model
+from vinenav.fusion.filter import ControlConfig, FilterBase, FilterError, small_inverse
+from vinenav.fusion.model import STATE_SIZE, Array
+
+_ANGLE_COLUMNS = list(model.ANGLES)
+
+
+def sqrt_psd(A: Array) -> Array:
+    """A factor ``L`` with ``L Lᵀ = A`` (Cholesky, else eigenvalues clipped at 0)."""
+    try:
+        return np.asarray(np.linalg.cholesky(A), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        w, V = np.linalg.eigh(0.5 * (A + A.T))
+        return np.asarray(V * np.sqrt(np.clip(w, 0.0, None)), dtype=np.float64)
+
+
+class Ukf(FilterBase):
+    """Unscented Kalman filter (robot_localization's ``filter_type: ukf``).
+
+    Args:
+        alpha, kappa, beta: unscented transform parameters (robot_localization's defaults
+            0.001, 0, 2).
+        Other arguments as :class:`~vinenav.fusion.filter.FilterBase`.
+    """
+
+    def __init__(
+        self,
+        process_noise: Array | None = None,
+        initial_covariance: Array | None = None,
+        initial_state: Array | None = None,
+        dynamic_process_noise: bool = False,
+        control: ControlConfig | None = None,
+        alpha: float = 0.001,
+        kappa: float = 0.0,
+        beta: float = 2.0,
+    ) -> None:
+        super().__init__(
+            process_noise, initial_covariance, initial_state, dynamic_process_noise, control
+        )
+        n = STATE_SIZE
+        lam = alpha * alpha * (n + kappa) - n
+        if not (n + lam) > 0.0 or not all(map(math.isfinite, (alpha, kappa, beta))):
+            raise FilterError(f"UKF parameters give n + lambda = {n + lam} <= 0")
+        self.scale = n + lam
+        count = 2 * n + 1
+        self.mean_weights = np.full(count, 1.0 / (2.0 * self.scale))
+        self.covariance_weights = self.mean_weights.copy()
+        self.mean_weights[0] = lam / self.scale
+        self.covariance_weights[0] = self.mean_weights[0] + (1.0 - alpha * alpha + beta)
+
+    def sigma_points(self) -> Array:
+        """(31, 15) sigma points of the current ``x``, ``P``."""
+        L = sqrt_psd(self.scale * self._P)
+        return np.vstack((self._x, self._x + L.T, self._x - L.T))
+
+    def predict(self, stamp_s: float, dt: float) -> None:
+        """UKF prediction over ``dt`` seconds."""
+        # (1) Control: commanded velocities become accelerations in x.
+        self._apply_control(stamp_s, dt)
+        # (2) Sigma points from x and P, each moved through the model f.
+        chi = model.propagate_states(self.sigma_points(), dt)
+        # (3) Predicted state: weighted mean of the propagated points (angles unwrapped here).
+        x_mean = self.mean_weights @ chi
+        # (4) Predicted covariance: weighted outer products of the deviations, + Q dt.
+        D = chi - x_mean
+        P = (D.T * self.covariance_weights) @ D + self._process_noise(dt)
+        self._P = 0.5 * (P + P.T)
+        self._x = x_mean
+        self._wrap_angles()
+
+    def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
+        """UKF correction for measured states ``indices``."""
+        # (1) Sigma points of the current x, P and their measurements Z = H χ.
+        chi = self.sigma_points()
+        Z = chi[:, indices]
+        z_hat = self.mean_weights @ Z
+        # (2) Pzz and the cross-covariance Pxz from the weighted deviations.
+        dZ = Z - z_hat
+        dX = chi - self._x
+        weighted = dZ.T * self.covariance_weights
+        Pzz = weighted @ dZ
+        Pxz = (weighted @ dX).T
+        # (3) S = Pzz + R and K = Pxz S⁻¹.
+        S = 0.5 * (Pzz + Pzz.T) + R
+        S_inv = small_inverse(S)
+        # (4) Innovation ν = z - ẑ (angles wrapped) and the Mahalanobis gate.
+        nu = self._innovation(indices, z, z_hat)
+        if not self.passes_gate(nu, S_inv, threshold):
+            return False
+        K = Pxz @ S_inv
+        # (5) x = x + K ν; P = P - K S Kᵀ.
+        self._x = self._x + K @ nu
+        P = self._P - K @ S @ K.T
+        self._P = 0.5 * (P + P.T)
+        self._wrap_angles()
+        return True

@@ -1,0 +1,393 @@
+"""robot_localization filter parameters (``ekf_node`` / ``ukf_node``) from users' YAML files.
+
+Two layouts are read: ROS 2 (``<node_name>: ros__parameters: {...}``, possibly under namespaces;
+``node`` picks one when several nodes are present) and ROS 1 (the parameters at the top level, or
+under one node-name key). Numbers such as ``1e-9`` that PyYAML (YAML 1.1) reads as strings are
+accepted as floats, as ROS's own parser does. Matrices are 225 row-major entries or the 15
+diagonal values. Unknown keys end up in :attr:`RlParams.warnings`; values of the wrong type or
+size raise :class:`~vinenav.errors.InputError` naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from vinenav.errors import InputError
+
+Array = NDArray[np.float64]
+STATE_SIZE = 15
+SENSOR_KINDS = ("odom", "pose", "twist", "imu")
+_SENSOR_KEY = re.compile(r"^(odom|pose|twist|imu)(\d+)(?:_(.+))?$")
+# Keys only a filter node has (navsat_transform_node also has ``frequency``).
+_FILTER_HINTS = (
+    "process_noise_covariance", "initial_estimate_covariance", "odom0", "imu0", "pose0",
+    "twist0", "world_frame", "base_link_frame", "two_d_mode", "filter_type",
+)  # fmt: skip
+
+# Parameters robot_localization's filter nodes read that change nothing here (ROS plumbing).
+_IGNORED = frozenset(
+    {
+        "use_sim_time", "clear_params", "print_diagnostics", "debug", "debug_out_file",
+        "publish_tf", "publish_acceleration", "transform_time_offset", "transform_timeout",
+        "reset_on_time_jump", "disabled_at_startup", "tf_prefix", "stamped_control",
+        "diagnostic_updater", "qos_overrides",
+    }
+)  # fmt: skip
+_SENSOR_SUFFIXES = frozenset(
+    {
+        "config", "differential", "relative", "queue_size", "nodelay", "pose_use_child_frame",
+        "rejection_threshold", "pose_rejection_threshold", "twist_rejection_threshold",
+        "linear_acceleration_rejection_threshold", "remove_gravitational_acceleration",
+    }
+)  # fmt: skip
+_FLOATS = {
+    "frequency": 30.0, "sensor_timeout": None, "history_length": 0.0,
+    "control_timeout": None, "gravitational_acceleration": 9.80665,
+    "alpha": 0.001, "kappa": 0.0, "beta": 2.0,
+}  # fmt: skip
+_BOOLS = {
+    "two_d_mode": False, "smooth_lagged_data": False, "dynamic_process_noise_covariance": False,
+    "use_control": False, "predict_to_current_time": False,
+    "permit_corrected_publication": False,
+}  # fmt: skip
+_STRINGS = {
+    "filter_type": "ekf", "map_frame": "map", "odom_frame": "odom",
+    "base_link_frame": "base_link", "base_link_frame_output": "", "world_frame": "",
+}  # fmt: skip
+_MATRICES = ("process_noise_covariance", "initial_estimate_covariance")
+_SIX = ("acceleration_limits", "acceleration_gains", "deceleration_limits", "deceleration_gains")
+
+
+@dataclass(frozen=True)
+class RlSensor:
+    """One ``odomN``/``poseN``/``twistN``/``imuN`` input as configured."""
+
+    name: str
+    kind: str
+    topic: str
+    config: tuple[bool, ...]
+    differential: bool = False
+    relative: bool = False
+    pose_rejection_threshold: float = math.inf
+    twist_rejection_threshold: float = math.inf
+    acceleration_rejection_threshold: float = math.inf
+    remove_gravitational_acceleration: bool = False
+
+
+@dataclass(frozen=True)
+class RlParams:
+    """The parameters of one robot_localization filter node (defaults: robot_localization's).
+
+    Matrices are (15, 15) arrays or ``None`` (not given); ``warnings`` lists unknown keys and
+    settings robot_localization would also have warned about.
+    """
+
+    path: str
+    node: str
+    sensors: tuple[RlSensor, ...]
+    filter_type: str = "ekf"
+    frequency: float = 30.0
+    sensor_timeout: float | None = None
+    two_d_mode: bool = False
+    smooth_lagged_data: bool = False
+    history_length: float = 0.0
+    predict_to_current_time: bool = False
+    permit_corrected_publication: bool = False
+    dynamic_process_noise_covariance: bool = False
+    process_noise_covariance: Array | None = None
+    initial_estimate_covariance: Array | None = None
+    initial_state: Array | None = None
+    use_control: bool = False
+    control_config: tuple[bool, ...] = (False,) * 6
+    control_timeout: float | None = None
+    acceleration_limits: tuple[float, ...] = (1.0,) * 6
+    acceleration_gains: tuple[float, ...] = (1.0,) * 6
+    deceleration_limits: tuple[float, ...] = (1.0,) * 6
+    deceleration_gains: tuple[float, ...] = (1.0,) * 6
+    gravitational_acceleration: float = 9.80665
+    alpha: float = 0.001
+    kappa: float = 0.0
+    beta: float = 2.0
+    map_frame: str = "map"
+    odom_frame: str = "odom"
+    base_link_frame: str = "base_link"
+    base_link_frame_output: str = ""
+    world_frame: str = "odom"
+    warnings: tuple[str, ...] = field(default=())
+
+
+class _Reader:
+    """Typed access to one node's parameter mapping, raising errors that name the key."""
+
+    def __init__(self, params: dict[str, Any], path: Path) -> None:
+        self.params = params
+        self.path = path
+
+    def error(self, key: str, message: str) -> InputError:
+        return InputError(message, path=self.path, field=key)
+
+    def number(self, key: str, value: Any) -> float:
+        if isinstance(value, bool):
+            raise self.error(key, f"expected a number, got {value!r}")
+        if isinstance(value, int | float):
+            return float(value)
+        if isinstance(value, str):
+            try:
+                return float(value.strip())
+            except ValueError:
+                pass
+        raise self.error(key, f"expected a number, got {value!r}")
+
+    def floating(self, key: str, default: float | None) -> float | None:
+        if key not in self.params:
+            return default
+        value = self.number(key, self.params[key])
+        if math.isnan(value):
+            raise self.error(key, "is NaN")
+        return value
+
+    def boolean(self, key: str, default: bool) -> bool:
+        value = self.params.get(key, default)
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+            return value.strip().lower() == "true"
+        raise self.error(key, f"expected true or false, got {value!r}")
+
+    def string(self, key: str, default: str) -> str:
+        value = self.params.get(key, default)
+        if not isinstance(value, str):
+            raise self.error(key, f"expected a string, got {value!r}")
+        return value.strip()
+
+    def bools(self, key: str, size: int) -> tuple[bool, ...] | None:
+        if key not in self.params:
+            return None
+        value = self.params[key]
+        if not isinstance(value, list) or len(value) != size:
+            got = f"{len(value)} values" if isinstance(value, list) else repr(value)
+            raise self.error(key, f"expected a list of {size} booleans, got {got}")
+        out = []
+        for item in value:
+            if isinstance(item, bool):
+                out.append(item)
+            elif isinstance(item, int) and item in (0, 1):
+                out.append(bool(item))
+            else:
+                raise self.error(key, f"expected booleans, got {item!r}")
+        return tuple(out)
+
+    def numbers(self, key: str, sizes: tuple[int, ...]) -> Array | None:
+        if key not in self.params:
+            return None
+        value = self.params[key]
+        if not isinstance(value, list) or len(value) not in sizes:
+            got = f"{len(value)} values" if isinstance(value, list) else repr(value)
+            want = " or ".join(str(s) for s in sizes)
+            raise self.error(key, f"expected a list of {want} numbers, got {got}")
+        arr = np.array([self.number(key, v) for v in value], dtype=np.float64)
+        if not np.all(np.isfinite(arr)):
+            raise self.error(key, "holds NaN or inf")
+        return arr
+
+    def matrix(self, key: str) -> Array | None:
+        flat = self.numbers(key, (STATE_SIZE, STATE_SIZE * STATE_SIZE))
+        if flat is None:
+            return None
+        if flat.size == STATE_SIZE:
+            return np.diag(flat)
+        mat = flat.reshape(STATE_SIZE, STATE_SIZE)
+        if not np.allclose(mat, mat.T, rtol=1e-9, atol=1e-12):
+            raise self.error(key, "matrix is not symmetric")
+        return mat
+
+
+def _find_nodes(doc: Any, prefix: str = "") -> dict[str, dict[str, Any]]:
+    """Every ``<name>: {ros__parameters: {...}}`` mapping in the document, by full name."""
+    found: dict[str, dict[str, Any]] = {}
+    if not isinstance(doc, dict):
+        return found
+    for key, value in doc.items():
+        if not isinstance(value, dict):
+            continue
+        name = f"{prefix}/{key}" if prefix else str(key)
+        params = value.get("ros__parameters")
+        if isinstance(params, dict):
+            found[name] = params
+        else:
+            found.update(_find_nodes(value, name))
+    return found
+
+
+def _looks_like_filter(params: dict[str, Any]) -> bool:
+    return any(key in params for key in _FILTER_HINTS)
+
+
+def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]]:
+    """The node name and its parameter mapping."""
+    nodes = _find_nodes(doc)
+    if not nodes and isinstance(doc, dict):
+        # ROS 1: flat parameters, or one level of node name.
+        if _looks_like_filter(doc):
+            nodes = {"": doc}
+        else:
+            nodes = {str(k): v for k, v in doc.items() if isinstance(v, dict)}
+    if node is not None:
+        matches = [n for n in nodes if n == node or n.rsplit("/", 1)[-1] == node.strip("/")]
+        if len(matches) != 1:
+            raise InputError(
+                f"no node {node!r} in the file; its nodes are: {', '.join(nodes) or 'none'}",
+                path=path,
+            )
+        name = matches[0]
+        if not _looks_like_filter(nodes[name]):
+            raise InputError(f"node {name!r} is not a robot_localization filter node", path=path)
+        return name, nodes[name]
+    filters = [n for n, p in nodes.items() if _looks_like_filter(p)]
+    if not filters:
+        raise InputError(
+            "not robot_localization filter parameters (no process_noise_covariance, "
+            "odom0/imu0/pose0/twist0, world_frame… in any node)",
+            path=path,
+        )
+    if len(filters) > 1:
+        raise InputError(
+            f"several filter nodes ({', '.join(filters)}); choose one with --node", path=path
+        )
+    return filters[0], nodes[filters[0]]
+
+
+def _sensors(reader: _Reader, warnings: list[str]) -> tuple[RlSensor, ...]:
+    sensors: list[RlSensor] = []
+    for kind in SENSOR_KINDS:
+        index = 0
+        while f"{kind}{index}" in reader.params:
+            name = f"{kind}{index}"
+            topic = reader.string(name, "")
+            if not topic:
+                raise reader.error(name, "topic name is empty")
+            config = reader.bools(f"{name}_config", STATE_SIZE)
+            if config is None:
+                warnings.append(f"{name}_config missing: the sensor fuses nothing")
+                config = (False,) * STATE_SIZE
+            differential = reader.boolean(f"{name}_differential", False)
+            relative = reader.boolean(f"{name}_relative", False)
+            if differential and relative:
+                warnings.append(f"{name}: both _differential and _relative; using differential")
+                relative = False
+            single = reader.floating(f"{name}_rejection_threshold", math.inf)
+            pose_thr = reader.floating(f"{name}_pose_rejection_threshold", math.inf)
+            twist_thr = reader.floating(f"{name}_twist_rejection_threshold", math.inf)
+            if kind == "pose":
+                pose_thr = single
+            elif kind == "twist":
+                twist_thr = single
+            accel_thr = reader.floating(f"{name}_linear_acceleration_rejection_threshold", math.inf)
+            if not any(config):
+                warnings.append(f"{name} ({topic}) is listed but all its config values are false")
+            sensors.append(
+                RlSensor(
+                    name=name,
+                    kind=kind,
+                    topic=topic,
+                    config=config,
+                    differential=differential,
+                    relative=relative,
+                    pose_rejection_threshold=float(pose_thr if pose_thr is not None else math.inf),
+                    twist_rejection_threshold=float(
+                        twist_thr if twist_thr is not None else math.inf
+                    ),
+                    acceleration_rejection_threshold=float(
+                        accel_thr if accel_thr is not None else math.inf
+                    ),
+                    remove_gravitational_acceleration=reader.boolean(
+                        f"{name}_remove_gravitational_acceleration", False
+                    ),
+                )
+            )
+            index += 1
+    return tuple(sensors)
+
+
+def _unknown_keys(params: dict[str, Any], sensors: tuple[RlSensor, ...]) -> list[str]:
+    names = {s.name for s in sensors}
+    known = set(_FLOATS) | set(_BOOLS) | set(_STRINGS) | set(_MATRICES) | set(_SIX)
+    known |= {"initial_state", "control_config"} | _IGNORED
+    out = []
+    for key in params:
+        match = _SENSOR_KEY.match(str(key))
+        if match:
+            name = f"{match.group(1)}{match.group(2)}"
+            suffix = match.group(3)
+            if name in names and (suffix is None or suffix in _SENSOR_SUFFIXES):
+                continue
+            out.append(f"unknown or orphan sensor parameter '{key}' ignored")
+        elif key not in known:
+            out.append(f"unknown parameter '{key}' ignored")
+    return out
+
+
+def read_rl_params(path: str | Path, node: str | None = None) -> RlParams:
+    """Read the parameters of one robot_localization filter node from a YAML file.
+
+    Args:
+        path: the YAML file (ROS 2 ``ros__parameters`` layout or ROS 1 flat).
+        node: the node name to use when the file holds several (``ekf_filter_node``…).
+
+    Raises:
+        InputError: unreadable file, not robot_localization filter parameters, no such node,
+            or a parameter of the wrong type or size (named in ``field``).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror or exc}", path=path) from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(f"not valid YAML ({exc})", path=path) from exc
+    name, params = _select(doc, path, node)
+    reader = _Reader(params, path)
+    warnings: list[str] = []
+    sensors = _sensors(reader, warnings)
+    warnings += _unknown_keys(params, sensors)
+    if not sensors:
+        warnings.append("no odomN, poseN, twistN or imuN inputs configured")
+    values: dict[str, Any] = {k: reader.floating(k, d) for k, d in _FLOATS.items()}
+    values |= {k: reader.boolean(k, d) for k, d in _BOOLS.items()}
+    values |= {k: reader.string(k, d) for k, d in _STRINGS.items()}
+    values |= {k: reader.matrix(k) for k in _MATRICES}
+    if values["filter_type"] not in ("ekf", "ukf"):
+        raise reader.error("filter_type", f"expected 'ekf' or 'ukf', got {values['filter_type']!r}")
+    if not (values["frequency"] > 0.0 and math.isfinite(values["frequency"])):
+        raise reader.error(
+            "frequency", f"must be a positive number of Hz, got {values['frequency']}"
+        )
+    values["world_frame"] = values["world_frame"] or values["odom_frame"]
+    values["initial_state"] = reader.numbers("initial_state", (STATE_SIZE,))
+    control = reader.bools("control_config", 6)
+    values["control_config"] = control if control is not None else (False,) * 6
+    for key in _SIX:
+        six = reader.numbers(key, (6,))
+        if six is not None:
+            values[key] = tuple(float(v) for v in six)
+    if "deceleration_limits" not in params and "acceleration_limits" in values:
+        values["deceleration_limits"] = values["acceleration_limits"]
+    if "deceleration_gains" not in params and "acceleration_gains" in values:
+        values["deceleration_gains"] = values["acceleration_gains"]
+    if values["use_control"] and not any(values["control_config"]):
+        warnings.append("use_control is true but control_config has no true value: no control")
+        values["use_control"] = False
+    if values["smooth_lagged_data"] and values["history_length"] < 0:
+        warnings.append("negative history_length: its absolute value is used")
+        values["history_length"] = abs(values["history_length"])
+    return RlParams(path=str(path), node=name, sensors=sensors, warnings=tuple(warnings), **values)

@@ -1,0 +1,1 @@
+"""Tests of vinenav.fusion and the fuse pipeline."""

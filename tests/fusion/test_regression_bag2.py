@@ -1,0 +1,38 @@
+"""robot_localization's own regression: test2.bag (Jackal) with its EKF and UKF parameter files.
+
+The expected final position and tolerance are read from the reference YAML's ``*_pose`` node
+(robot_localization's data file); the issue's acceptance point is the EKF one for both filters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from vinenav.pipeline.fuse import FuseRequest, run_fuse
+
+ACCEPTANCE_POINT = np.array([1.0206, 3.4292, 0.7419])
+ACCEPTANCE_TOLERANCE = {"ekf": 0.1383, "ukf": 0.2351}
+
+
+def expected(yaml_path):
+    doc = yaml.safe_load(yaml_path.read_text())
+    pose = next(v["ros__parameters"] for k, v in doc.items() if k.endswith("_pose"))
+    return np.array([pose["final_x"], pose["final_y"], pose["final_z"]]), float(pose["tolerance"])
+
+
+@pytest.mark.parametrize("filter_type", ["ekf", "ukf"])
+def test_test2_bag_final_position(shared_data, filter_type, tmp_path):
+    folder = shared_data / "robot_localization"
+    params = folder / f"test_{filter_type}_localization_node_bag2.yaml"
+    outcome = run_fuse(FuseRequest([folder / "test2.bag"], params, tum_path=tmp_path / "out.tum"))
+    assert outcome.filter_type == filter_type
+    final = np.array(outcome.final_position)
+    point, tolerance = expected(params)
+    assert np.linalg.norm(final - point) < tolerance
+    assert np.linalg.norm(final - ACCEPTANCE_POINT) < ACCEPTANCE_TOLERANCE[filter_type]
+    assert outcome.counts["odom0"]["fused"] == 3060
+    assert outcome.counts["imu0"]["rejected"] == 0
+    assert outcome.warnings == []
+    assert (tmp_path / "out.tum").stat().st_size > 0
