@@ -26,7 +26,7 @@ def check_quats_xyzw(quats: Array, name: str = "quat_xyzw") -> Array:
     arr = np.asarray(quats, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 4:
         raise ValueError(f"{name} must have shape (N, 4), got {arr.shape}")
-    norms = np.linalg.norm(arr, axis=1)
+    norms = np.sqrt(np.einsum("ij,ij->i", arr, arr))
     if np.any(~np.isfinite(norms)) or np.any(norms < 1e-12):
         raise ValueError(f"{name} holds zero-norm or non-finite quaternions")
     # Quaternions that are unit to within rounding are kept bit for bit (files round-trip).
@@ -72,9 +72,35 @@ def relative_poses(poses_a: Array, poses_b: Array) -> Array:
 
 
 def rotation_angles(rotations: Array) -> Array:
-    """Angle (rad, in [0, pi]) of the logarithm of each rotation matrix (N, 3, 3)."""
-    rotvecs = Rotation.from_matrix(rotations).as_rotvec()
-    return np.asarray(np.linalg.norm(rotvecs, axis=-1), dtype=np.float64)
+    """Angle (rad, in [0, pi]) of the logarithm of each rotation matrix (…, 3, 3).
+
+    ``atan2(‖vee(R − Rᵀ)‖ / 2, (tr R − 1) / 2)``: accurate near 0 and near pi alike (unlike
+    ``arccos`` of the trace), for orthonormal ``R``.
+    """
+    r = np.asarray(rotations, dtype=np.float64)
+    sin_axis = np.stack(
+        (r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]),
+        axis=-1,
+    )
+    sin_angle = 0.5 * np.linalg.norm(sin_axis, axis=-1)
+    cos_angle = 0.5 * (r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2] - 1.0)
+    return np.asarray(np.arctan2(sin_angle, cos_angle), dtype=np.float64)
+
+
+def quat_products_xyzw(left_xyzw: Array, right_xyzw: Array) -> Array:
+    """Hamilton products ``left ⊗ right`` of quaternions in xyzw order (broadcasting over rows);
+    the rotation ``R(left) @ R(right)``."""
+    x1, y1, z1, w1 = np.moveaxis(np.asarray(left_xyzw, dtype=np.float64), -1, 0)
+    x2, y2, z2, w2 = np.moveaxis(np.asarray(right_xyzw, dtype=np.float64), -1, 0)
+    return np.stack(
+        (
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        ),
+        axis=-1,
+    )
 
 
 def yaw_rotation(yaw_rad: float) -> Array:

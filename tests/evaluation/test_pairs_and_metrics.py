@@ -138,3 +138,13 @@ def test_too_short_re_length_is_a_note_not_a_failure():
     assert set(result.re) == {"0.1"}
     assert any("5 m" in note for note in result.notes)
     assert absolute_errors(ref, ref).trans_m.max() == 0.0
+
+
+def test_consecutive_pairs_are_exact_where_rounding_decides():
+    # Sums of 0.1 are never exact: 0.1 + 0.1 + 0.1 > 0.3, while differences of a long cumulative
+    # sum round the other way at some boundaries. The loop's answer must win every time.
+    for step, delta in ((0.1, 0.3), (0.1, 0.7), (0.01, 0.05), (0.3, 0.9)):
+        steps = np.full(5000, step)
+        assert [tuple(p) for p in pairs_by_accumulation(steps, delta).tolist()] == accumulate_loop(
+            steps, delta
+        )

@@ -56,8 +56,8 @@ class Alignment:
     def apply(self, traj: Trajectory) -> Trajectory:
         """A new trajectory with this transform applied to every pose of ``traj``."""
         positions = self.scale * traj.positions_xyz @ self.rotation.T + self.translation
-        rotations = self.rotation @ traj.rotations
-        quats = geometry.quats_xyzw_from_matrices(rotations)
+        rotation_xyzw = geometry.quats_xyzw_from_matrices(self.rotation[None])
+        quats = geometry.quat_products_xyzw(rotation_xyzw, traj.quats_xyzw)
         return Trajectory(traj.stamps_s, positions, quats, traj.name, traj.frame_id)
 
     @property

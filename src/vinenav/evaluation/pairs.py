@@ -48,30 +48,53 @@ def pairs_by_frames(n: int, delta: int, *, all_pairs: bool = False) -> PairArray
 def pairs_by_accumulation(steps: NDArray[np.float64], delta: float) -> PairArray:
     """Consecutive pairs over per-step increments ``steps`` (length N-1) accumulated to ``delta``.
 
-    The running sum restarts from zero at each pair end and is accumulated in order, so the pair
-    boundaries are exactly those of a sequential loop (no cumulative-sum rounding drift).
+    The running sum restarts from zero at each pair end and is accumulated in order, as a plain
+    loop would. Pair ends are found from one global cumulative sum; where that sum lies so close
+    to ``delta`` that its rounding could differ from the restarted sum's, the end is recomputed
+    with the restarted sum itself, so the result is exactly the loop's.
     """
     total = np.concatenate(([0.0], np.cumsum(steps)))
-    n_poses = steps.size + 1
+    n_poses = total.size
+    nxt = np.searchsorted(total, total + delta, side="left").tolist()
+    cumulative = total.tolist()
+    margin = 1e-9 * (1.0 + abs(cumulative[-1]) + delta)
     starts: list[int] = []
     ends: list[int] = []
     start = 0
     while start < n_poses - 1:
-        guess = int(np.searchsorted(total, total[start] + delta, side="left"))
-        hi = min(steps.size, max(guess + 2, start + 1))
-        while True:
-            running = np.cumsum(steps[start:hi])
-            hits = np.flatnonzero(running >= delta)
-            if hits.size or hi >= steps.size:
-                break
-            hi = min(steps.size, start + 2 * (hi - start))
-        if hits.size == 0:
+        estimate = nxt[start]
+        base = cumulative[start]
+        end: int | None = estimate
+        if estimate >= n_poses:
+            reachable = cumulative[-1] - base > delta - margin
+            end = _exact_end(steps, start, delta, n_poses - 1) if reachable else None
+        elif (
+            cumulative[estimate] - base - delta < margin
+            or delta - (cumulative[estimate - 1] - base) < margin
+        ):
+            end = _exact_end(steps, start, delta, estimate)
+        if end is None:
             break
-        end = start + int(hits[0]) + 1
         starts.append(start)
         ends.append(end)
         start = end
     return _as_pairs(starts, ends)
+
+
+def _exact_end(steps: NDArray[np.float64], start: int, delta: float, hint: int) -> int | None:
+    """The pose where the sum of ``steps[start:]``, accumulated from zero in order, reaches delta.
+
+    The search window starts at the pose ``hint`` (the cumulative-sum estimate) and widens only
+    if the restarted sum has not reached ``delta`` there.
+    """
+    stop = min(steps.size, max(hint + 2, start + 1))
+    while True:
+        hits = np.flatnonzero(np.cumsum(steps[start:stop]) >= delta)
+        if hits.size:
+            return start + int(hits[0]) + 1
+        if stop >= steps.size:
+            return None
+        stop = min(steps.size, start + 2 * (stop - start))
 
 
 def pairs_by_path_all(distances_m: NDArray[np.float64], delta: float, tol: float) -> PairArray:
