@@ -1,0 +1,439 @@
+"""Recordings of raw sensor topics: rosbag2 (MCAP) written from, and any ROS bag read as, samples.
+
+Writing (:class:`BagWriter`) produces what ``ros2 bag record -o PATH -s mcap`` would: a directory
+``PATH`` holding ``PATH.mcap`` and ``metadata.yaml`` (format version 8, whose QoS block ROS 2
+Humble parses), standard ROS 2 Humble messages with their definitions embedded, so the bag opens
+in ``ros2 bag``, Foxglove and rosbags. The log time of every message is its header stamp.
+
+Reading (:func:`read_samples`) takes ROS 1 ``.bag`` files and ROS 2 bags (directory or storage
+file, sqlite3 or MCAP), decodes each message with the bag's own definitions (rosbags' ``AnyReader``
+normalises ROS 1 type names to the ROS 2 spelling) and yields vinenav samples one at a time, in log
+time order. The per-type conversions and their conventions (stamps exact to the nanosecond, GNSS fix
+quality carried in ``NavSatStatus``…) are those of :mod:`vinenav.io.ros_convert`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import uuid
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from types import TracebackType
+from typing import Literal
+
+import yaml
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import (
+    Connection,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+
+from vinenav.errors import InputError
+from vinenav.io.bags import list_topics
+from vinenav.io.ros_convert import (
+    SAMPLE_MSGTYPES,
+    TF_MESSAGE,
+    Sample,
+    humble_typestore,
+    message_from_sample,
+    nanoseconds_from_seconds,
+    sample_from_message,
+    static_transforms_from_message,
+    tf_message_from_static_transforms,
+)
+from vinenav.types import StaticTransform
+
+PathLike = str | os.PathLike[str]
+
+BAG_VERSION: Literal[8] = 8
+"""rosbag2 metadata version written: QoS profiles as a YAML string, as ROS 2 Humble reads them."""
+
+STATIC_TF_TOPIC = "/tf_static"
+
+_NO_DURATION = QosTime(sec=0, nsec=0)
+_LATCHED_QOS = Qos(
+    history=QosHistory.KEEP_LAST,
+    depth=1,
+    reliability=QosReliability.RELIABLE,
+    durability=QosDurability.TRANSIENT_LOCAL,
+    deadline=_NO_DURATION,
+    lifespan=_NO_DURATION,
+    liveliness=QosLiveliness.AUTOMATIC,
+    liveliness_lease_duration=_NO_DURATION,
+    avoid_ros_namespace_conventions=False,
+)
+"""What tf2's static broadcaster offers: a late subscriber still gets the transforms."""
+
+
+class BagWriter:
+    """A new rosbag2 MCAP recording of vinenav samples; use it as a context manager.
+
+    The bag is built in a hidden directory beside ``path`` and renamed to ``path`` when the
+    ``with`` block ends, also when it ends by an exception or ``KeyboardInterrupt`` (which are
+    re-raised): what was written until then becomes a valid, shorter bag. Only a failure to
+    finish the bag itself removes it.
+
+    Args:
+        path: the bag directory to create; its storage file is ``path/<name>.mcap``.
+        metadata: string key/value pairs stored as ``custom_data`` in ``metadata.yaml``.
+        compress: zstd-compress the MCAP chunks (read natively by ``ros2 bag`` and Foxglove).
+        overwrite: replace an existing ``path`` (only once the new bag is complete).
+
+    Raises:
+        InputError: ``path`` exists (and not ``overwrite``), or ``metadata`` is not str -> str.
+    """
+
+    def __init__(
+        self,
+        path: PathLike,
+        *,
+        metadata: Mapping[str, str] | None = None,
+        compress: bool = False,
+        overwrite: bool = False,
+    ) -> None:
+        self.path = Path(path)
+        self._metadata = dict(metadata or {})
+        for key, value in self._metadata.items():
+            if not isinstance(key, str) or not isinstance(value, str):
+                raise InputError(
+                    f"metadata must map str to str, got {key!r}: {value!r}", path=self.path
+                )
+        self._compress = compress
+        self._overwrite = overwrite
+        self._writer: Writer | None = None
+        self._staging: Path | None = None
+        self._connections: dict[str, Connection] = {}
+        self._pending_static: list[tuple[str, list[StaticTransform]]] = []
+        self._first_stamp_s: float | None = None
+        self.message_count = 0
+        """Messages written so far (a ``/tf_static`` message counts once)."""
+
+    def __enter__(self) -> BagWriter:
+        if self._staging is not None:
+            raise InputError("a BagWriter writes one bag; it was opened before", path=self.path)
+        if self.path.exists() and not self._overwrite:
+            raise InputError("already exists; refusing to overwrite it", path=self.path)
+        # The storage file is named after its directory, so stage under a hidden parent.
+        self._staging = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex}.partial")
+        try:
+            self._staging.mkdir(parents=True)
+            writer = Writer(
+                self._staging / self.path.name,
+                version=BAG_VERSION,
+                storage_plugin=StoragePlugin.MCAP,
+            )
+            if self._compress:
+                writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+            for key, value in self._metadata.items():
+                writer.set_custom_data(key, value)
+            writer.open()
+        except Exception as exc:
+            shutil.rmtree(self._staging, ignore_errors=True)
+            raise InputError(
+                f"cannot create the bag ({type(exc).__name__}: {exc})", path=self.path
+            ) from exc
+        self._writer = writer
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self._finish()
+
+    def write(self, topic: str, sample: Sample) -> None:
+        """Append ``sample`` to ``topic`` (its type follows from the sample's class).
+
+        The log time is ``sample.stamp_s`` (nanoseconds, exact); it must not be negative.
+
+        Raises:
+            InputError: writer not open, unsupported sample, a malformed field, a negative stamp,
+                or ``topic`` already written with another type (``field`` names the topic).
+        """
+        try:
+            msgtype, message = message_from_sample(sample)
+            log_ns = nanoseconds_from_seconds(sample.stamp_s)
+        except InputError as exc:
+            raise InputError(
+                f"{type(sample).__name__}: {exc.reason}"
+                + (f" (field '{exc.field}')" if exc.field else ""),
+                path=self.path,
+                field=topic,
+            ) from exc
+        if log_ns < 0:
+            raise InputError(f"negative stamp {sample.stamp_s!r} s", path=self.path, field=topic)
+        if self._first_stamp_s is None:
+            self._first_stamp_s = sample.stamp_s
+            self._flush_static(sample.stamp_s)
+        self._append(topic, msgtype, message, log_ns)
+
+    def write_static_transforms(
+        self,
+        transforms: Sequence[StaticTransform],
+        *,
+        stamp_s: float | None = None,
+        topic: str = STATIC_TF_TOPIC,
+    ) -> None:
+        """Record ``transforms`` as one latched ``tf2_msgs/msg/TFMessage`` on ``topic``.
+
+        Args:
+            transforms: the fixed transforms ``T_parent_child``.
+            stamp_s: header stamp and log time, seconds; by default the first stamp of the bag
+                (the message waits for the first :meth:`write`; 0 if the bag gets none).
+            topic: the topic, ``/tf_static`` by default (QoS transient local, as tf2 offers).
+
+        Raises:
+            InputError: writer not open, a malformed transform, or a negative ``stamp_s``.
+        """
+        batch = list(transforms)
+        when = self._first_stamp_s if stamp_s is None else stamp_s
+        if when is None:
+            self._require_open()
+            self._static_message(topic, batch, 0.0)  # check now, write at the first stamp
+            self._pending_static.append((topic, batch))
+            return
+        self._append(topic, TF_MESSAGE, *self._static_message(topic, batch, when))
+
+    def _require_open(self) -> Writer:
+        if self._writer is None:
+            raise InputError("bag writer is not open (use it in a with-block)", path=self.path)
+        return self._writer
+
+    def _static_message(
+        self, topic: str, transforms: list[StaticTransform], stamp_s: float
+    ) -> tuple[object, int]:
+        """The TFMessage of ``transforms`` stamped ``stamp_s``, and its log time in ns."""
+        try:
+            message = tf_message_from_static_transforms(transforms, stamp_s)
+            log_ns = nanoseconds_from_seconds(stamp_s)
+        except InputError as exc:
+            raise InputError(
+                f"static transform: {exc.reason}", path=self.path, field=topic
+            ) from exc
+        if log_ns < 0:
+            raise InputError(f"negative stamp {stamp_s!r} s", path=self.path, field=topic)
+        return message, log_ns
+
+    def _flush_static(self, stamp_s: float) -> None:
+        pending, self._pending_static = self._pending_static, []
+        for topic, transforms in pending:
+            self._append(topic, TF_MESSAGE, *self._static_message(topic, transforms, stamp_s))
+
+    def _append(self, topic: str, msgtype: str, message: object, log_ns: int) -> None:
+        writer = self._require_open()
+        connection = self._connections.get(topic)
+        store = humble_typestore()
+        if connection is None:
+            qos = [_LATCHED_QOS] if msgtype == TF_MESSAGE else []
+            connection = writer.add_connection(
+                topic, msgtype, typestore=store, offered_qos_profiles=qos
+            )
+            self._connections[topic] = connection
+        elif connection.msgtype != msgtype:
+            raise InputError(
+                f"topic holds {connection.msgtype}, cannot add a {msgtype}",
+                path=self.path,
+                field=topic,
+            )
+        writer.write(connection, log_ns, store.serialize_cdr(message, msgtype))
+        self.message_count += 1
+
+    def _finish(self) -> None:
+        """Close the storage and move the bag into place (removing it if that fails)."""
+        writer, staging = self._writer, self._staging
+        if writer is None or staging is None:
+            return
+        try:
+            self._flush_static(0.0)
+            writer.close()
+            _replace(staging / self.path.name, self.path)
+            staging.rmdir()
+        except Exception as exc:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise InputError(
+                f"cannot finish the bag ({type(exc).__name__}: {exc})", path=self.path
+            ) from exc
+        finally:
+            self._writer = None
+
+
+def _replace(source: Path, target: Path) -> None:
+    """Rename ``source`` to ``target``, replacing ``target`` only once the rename can happen."""
+    if not target.exists():
+        source.rename(target)
+        return
+    backup = target.with_name(f".{target.name}.{uuid.uuid4().hex}.old")
+    target.rename(backup)
+    source.rename(target)
+    if backup.is_dir():
+        shutil.rmtree(backup)
+    else:
+        backup.unlink()
+
+
+# --- reading --------------------------------------------------------------------------------------
+
+
+@contextmanager
+def _reading(bag: Path, topic: str | None = None) -> Iterator[None]:
+    """Report any failure of rosbags inside the block as an InputError naming ``bag``.
+
+    rosbags signals damaged files with its own errors and with builtin ones (a truncated record
+    can surface as ``struct.error`` or ``OverflowError``), so the block must hold rosbags calls
+    only.
+    """
+    try:
+        yield
+    except Exception as exc:
+        raise InputError(
+            f"not a readable ROS bag ({type(exc).__name__}: {exc})", path=bag, field=topic
+        ) from exc
+
+
+@contextmanager
+def _open(path: PathLike) -> Iterator[tuple[Path, AnyReader]]:
+    bag = Path(path)
+    if not bag.exists():
+        raise InputError("no such bag file or directory", path=bag)
+    with _reading(bag):
+        reader = AnyReader([bag], default_typestore=humble_typestore())
+        reader.open()
+    try:
+        yield bag, reader
+    finally:
+        reader.close()
+
+
+def _select(reader: AnyReader, bag: Path, topics: Sequence[str] | None) -> list[Connection]:
+    """The connections to read: of ``topics`` (all checked), or of every supported topic."""
+    available = reader.topics
+    if topics is None:
+        return [c for c in reader.connections if c.msgtype in SAMPLE_MSGTYPES]
+    chosen: list[Connection] = []
+    for topic in dict.fromkeys(topics):
+        if topic not in available:
+            listing = ", ".join(sorted(available)) or "none"
+            raise InputError(
+                f"topic not in the bag; its topics are: {listing}", path=bag, field=topic
+            )
+        for connection in available[topic].connections:
+            if connection.msgtype not in SAMPLE_MSGTYPES:
+                hint = (
+                    " (read it with read_static_transforms)"
+                    if connection.msgtype == TF_MESSAGE
+                    else ""
+                )
+                raise InputError(
+                    f"unsupported message type {connection.msgtype}{hint}; supported: "
+                    f"{', '.join(SAMPLE_MSGTYPES)}",
+                    path=bag,
+                    field=topic,
+                )
+            chosen.append(connection)
+    return chosen
+
+
+def read_samples(
+    path: PathLike, topics: Sequence[str] | None = None
+) -> Iterator[tuple[str, Sample]]:
+    """Stream ``(topic, sample)`` for every message of ``topics``, in log time order.
+
+    Messages are decoded one at a time as the iterator advances (nothing is preloaded).
+
+    Args:
+        path: a ROS 1 ``.bag`` file, or a ROS 2 bag directory or storage file (sqlite3, MCAP).
+        topics: the topics to read; ``None`` reads every topic whose type
+            :mod:`vinenav.io.ros_convert` converts and skips the others (``/tf_static``, logs…).
+
+    Raises:
+        InputError: missing or unreadable bag (damaged, truncated), a requested topic absent
+            (the bag's topics are listed) or of an unsupported type (named), or a message that
+            cannot be decoded; ``path`` is the bag, ``field`` the topic when known.
+    """
+    with _open(path) as (bag, reader):
+        connections = _select(reader, bag, topics)
+        if not connections:
+            return  # (rosbags reads every connection when given none)
+        with _reading(bag):
+            messages = reader.messages(connections=connections)
+        while True:
+            with _reading(bag):
+                item = next(messages, None)
+            if item is None:
+                return
+            connection, _, raw = item
+            with _reading(bag, connection.topic):
+                message = reader.deserialize(raw, connection.msgtype)
+            try:
+                sample = sample_from_message(message, connection.msgtype)
+            except InputError as exc:
+                raise InputError(exc.reason, path=bag, field=connection.topic) from exc
+            yield connection.topic, sample
+
+
+def read_static_transforms(path: PathLike, topic: str = STATIC_TF_TOPIC) -> list[StaticTransform]:
+    """Every transform recorded on ``topic`` (none if the topic is absent), in log time order.
+
+    Raises:
+        InputError: missing or unreadable bag, or ``topic`` not of type ``tf2_msgs/msg/TFMessage``.
+    """
+    with _open(path) as (bag, reader):
+        if topic not in reader.topics:
+            return []
+        connections = reader.topics[topic].connections
+        wrong = sorted({c.msgtype for c in connections} - {TF_MESSAGE})
+        if wrong:
+            raise InputError(
+                f"expected {TF_MESSAGE}, found {', '.join(wrong)}", path=bag, field=topic
+            )
+        out: list[StaticTransform] = []
+        with _reading(bag, topic):
+            for connection, _, raw in reader.messages(connections=connections):
+                out.extend(
+                    static_transforms_from_message(reader.deserialize(raw, connection.msgtype))
+                )
+        return out
+
+
+def topic_types(path: PathLike) -> dict[str, str]:
+    """Topic -> message type (ROS 2 spelling; several types joined by ``", "``) of a bag.
+
+    Raises:
+        InputError: missing or unreadable bag.
+    """
+    return list_topics(path)
+
+
+def read_bag_metadata(path: PathLike) -> dict[str, str]:
+    """The ``custom_data`` of a ROS 2 bag directory's ``metadata.yaml`` ({} if it has none).
+
+    ROS 1 bags and bare storage files carry no such block and give {}.
+
+    Raises:
+        InputError: missing path, or a ``metadata.yaml`` that is not valid YAML.
+    """
+    bag = Path(path)
+    if not bag.exists():
+        raise InputError("no such bag file or directory", path=bag)
+    meta = bag / "metadata.yaml"
+    if not meta.is_file():
+        return {}
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise InputError(f"unreadable metadata ({exc})", path=meta) from exc
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    custom = info.get("custom_data") if isinstance(info, dict) else None
+    if not isinstance(custom, dict):
+        return {}
+    return {str(key): str(value) for key, value in custom.items()}
