@@ -8,12 +8,9 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from vinenav.errors import InputError
-from vinenav.io.bags import read_pose_topic
 from vinenav.io.ros_messages import (
-    OdometryRecord,
     read_sensor_messages,
     read_static_transforms,
-    write_odometry_bag,
 )
 from vinenav.types import ImuSample, OdometrySample, PoseSample, TwistSample
 
@@ -162,28 +159,3 @@ def test_ros1_bag(shared_data):
     msgs = list(read_sensor_messages([bag], ["/imu/data", "/jackal_velocity_controller/odom"]))
     assert len(msgs) == 6121
     assert read_static_transforms([bag]) == []
-
-
-def test_odometry_bag_round_trip_and_atomic_replace(tmp_path):
-    out = tmp_path / "filtered"
-    recs = [
-        OdometryRecord(
-            10.0 + 0.1 * k,
-            "odom",
-            "base_link",
-            np.array([k, 2.0 * k, 0.0]),
-            np.array([0, 0, 0, 1.0]),
-            np.array([1.0, 0, 0]),
-            np.zeros(3),
-            np.eye(6) * k,
-            np.eye(6) * 2 * k,
-        )
-        for k in range(5)
-    ]
-    assert write_odometry_bag(out, recs) == 5
-    assert sorted(p.name for p in out.iterdir()) == ["filtered.mcap", "metadata.yaml"]
-    traj = read_pose_topic(out, "/odometry/filtered")
-    np.testing.assert_allclose(traj.positions_xyz[:, 1], [0, 2, 4, 6, 8])
-    assert write_odometry_bag(out, recs[:2]) == 2  # replaces the old bag
-    assert len(read_pose_topic(out, "/odometry/filtered")) == 2
-    assert [p.name for p in tmp_path.iterdir()] == ["filtered"]

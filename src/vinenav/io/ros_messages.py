@@ -1,4 +1,4 @@
-"""Sensor messages of ROS 1 and ROS 2 bags as vinenav types, and filtered odometry written back.
+"""Sensor messages of ROS 1 and ROS 2 bags as vinenav types, for the fusion stage.
 
 Read: ``sensor_msgs/Imu``, ``nav_msgs/Odometry``, ``geometry_msgs/PoseWithCovarianceStamped`` and
 ``geometry_msgs/TwistWithCovarianceStamped`` become :class:`~vinenav.types.ImuSample`,
@@ -6,16 +6,12 @@ Read: ``sensor_msgs/Imu``, ``nav_msgs/Odometry``, ``geometry_msgs/PoseWithCovari
 :class:`~vinenav.types.TwistSample` (header stamps in float seconds, covariances as matrices),
 yielded in the order the bag recorded them across all topics and bags (record time = arrival
 time); ``/tf_static`` (``tf2_msgs/TFMessage``) becomes :class:`~vinenav.types.StaticTransform` s.
-
-Write: ``nav_msgs/Odometry`` with pose and twist covariance to a new rosbag2 directory with MCAP
-storage, built in a temporary directory beside the target and renamed into place.
+Writing bags is :mod:`vinenav.io.raw_bags`' job.
 """
 
 from __future__ import annotations
 
 import os
-import shutil
-import uuid
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +19,6 @@ from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from vinenav.errors import InputError
@@ -48,28 +43,6 @@ class BagMessage:
     topic: str
     receive_s: float
     sample: Sample
-
-
-@dataclass(frozen=True, eq=False)
-class OdometryRecord:
-    """A filtered state to write as ``nav_msgs/Odometry``.
-
-    Attributes:
-        stamp_s: header stamp, seconds.
-        frame_id, child_frame_id: world and body frames.
-        position_xyz: (3,) m; quat_xyzw: (4,); linear_velocity, angular_velocity: (3,) body frame.
-        pose_cov, twist_cov: (6, 6) covariances.
-    """
-
-    stamp_s: float
-    frame_id: str
-    child_frame_id: str
-    position_xyz: np.ndarray
-    quat_xyzw: np.ndarray
-    linear_velocity: np.ndarray
-    angular_velocity: np.ndarray
-    pose_cov: np.ndarray
-    twist_cov: np.ndarray
 
 
 def _stamp(header: Any) -> float:
@@ -245,79 +218,3 @@ def read_static_transforms(
         return out
     finally:
         reader.close()
-
-
-def write_odometry_bag(
-    path: PathLike, records: Iterable[OdometryRecord], topic: str = "/odometry/filtered"
-) -> int:
-    """Write ``records`` as ``nav_msgs/msg/Odometry`` on ``topic`` to a new rosbag2 MCAP folder.
-
-    The bag is built in a temporary directory beside ``path`` and renamed to ``path`` when
-    complete; an existing ``path`` is replaced only then. Returns the number of messages.
-
-    Raises:
-        InputError: the bag cannot be written.
-    """
-    target = Path(path)
-    # The storage file is named after the bag directory, so build it under a hidden parent.
-    parent = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
-    temp = parent / target.name
-    store = get_typestore(Stores.ROS2_HUMBLE)
-    T = store.types
-    count = 0
-    try:
-        parent.mkdir(parents=True)
-        with Writer(temp, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-            conn = writer.add_connection(topic, ODOMETRY, typestore=store)
-            for rec in records:
-                ns = round(rec.stamp_s * 1e9)
-                sec, nsec = divmod(ns, 1_000_000_000)
-                header = T["std_msgs/msg/Header"](
-                    stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
-                    frame_id=rec.frame_id,
-                )
-                p, q = rec.position_xyz, rec.quat_xyzw
-                pose = T["geometry_msgs/msg/Pose"](
-                    position=T["geometry_msgs/msg/Point"](
-                        x=float(p[0]), y=float(p[1]), z=float(p[2])
-                    ),
-                    orientation=T["geometry_msgs/msg/Quaternion"](
-                        x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])
-                    ),
-                )
-                vec3 = T["geometry_msgs/msg/Vector3"]
-                lin, ang = rec.linear_velocity, rec.angular_velocity
-                twist = T["geometry_msgs/msg/Twist"](
-                    linear=vec3(x=float(lin[0]), y=float(lin[1]), z=float(lin[2])),
-                    angular=vec3(x=float(ang[0]), y=float(ang[1]), z=float(ang[2])),
-                )
-                msg = T[ODOMETRY](
-                    header=header,
-                    child_frame_id=rec.child_frame_id,
-                    pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                        pose=pose, covariance=np.asarray(rec.pose_cov, dtype=np.float64).reshape(36)
-                    ),
-                    twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                        twist=twist,
-                        covariance=np.asarray(rec.twist_cov, dtype=np.float64).reshape(36),
-                    ),
-                )
-                writer.write(conn, ns, store.serialize_cdr(msg, ODOMETRY))
-                count += 1
-        backup = target.with_name(f".{target.name}.{uuid.uuid4().hex}.old")
-        had_target = target.exists()
-        if had_target:
-            target.rename(backup)
-        temp.rename(target)
-        if had_target:
-            if backup.is_dir():
-                shutil.rmtree(backup, ignore_errors=True)
-            else:
-                backup.unlink(missing_ok=True)
-        parent.rmdir()
-    except Exception as exc:
-        shutil.rmtree(parent, ignore_errors=True)
-        raise InputError(
-            f"cannot write the bag ({type(exc).__name__}: {exc})", path=target
-        ) from exc
-    return count

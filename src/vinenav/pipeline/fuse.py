@@ -20,16 +20,18 @@ from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.filter import ControlConfig
 from vinenav.fusion.localizer import FilteredState, Localizer
 from vinenav.fusion.model import quat_from_rpy
+from vinenav.io.raw_bags import BagWriter
 from vinenav.io.rl_params import RlParams, read_rl_params
 from vinenav.io.ros_messages import (
-    OdometryRecord,
     bag_time_range,
     read_sensor_messages,
     read_static_transforms,
-    write_odometry_bag,
 )
 from vinenav.io.trajectories import write_tum
-from vinenav.types import StaticTransform, Trajectory
+from vinenav.types import OdometrySample, StaticTransform, Trajectory
+
+FILTERED_TOPIC = "/odometry/filtered"
+"""Topic of the filtered odometry in the output bag (robot_localization's name)."""
 
 
 @dataclass(frozen=True)
@@ -159,18 +161,19 @@ class _Collector:
         self.twist_covs.append(out.covariance[6:12, 6:12].copy())
         self.frames = (out.frame_id, out.child_frame_id)
 
-    def records(self) -> list[OdometryRecord]:
+    def records(self) -> list[OdometrySample]:
+        """The published states as ``nav_msgs/Odometry`` samples (pose in the world frame)."""
         return [
-            OdometryRecord(
-                t,
-                self.frames[0],
-                self.frames[1],
-                x[0:3],
-                quat_from_rpy(*x[3:6]),
-                x[6:9],
-                x[9:12],
-                pc,
-                tc,
+            OdometrySample(
+                stamp_s=t,
+                frame_id=self.frames[0],
+                child_frame_id=self.frames[1],
+                position_xyz=x[0:3],
+                quat_xyzw=quat_from_rpy(*x[3:6]),
+                pose_cov=pc,
+                linear_velocity=x[6:9],
+                angular_velocity=x[9:12],
+                twist_cov=tc,
             )
             for t, x, pc, tc in zip(
                 self.stamps, self.states, self.pose_covs, self.twist_covs, strict=True
@@ -221,7 +224,9 @@ def run_fuse(
     if request.tum_path is not None and collector.stamps:
         write_tum(collector.trajectory(Path(request.tum_path).stem), request.tum_path)
     if request.out_bag is not None:
-        write_odometry_bag(request.out_bag, collector.records())
+        with BagWriter(Path(request.out_bag), overwrite=True) as writer:
+            for sample in collector.records():
+                writer.write(FILTERED_TOPIC, sample)
     position = None if final is None else tuple(float(v) for v in final.state[0:3])
     return FuseOutcome(
         node=params.node,
