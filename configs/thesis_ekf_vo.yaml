@@ -7,7 +7,9 @@ thesis_ekf_vo:
         filter_type: ekf
         frequency: 30.0
         sensor_timeout: 0.1
-        two_d_mode: false
+        # Planar: no sensor here measures z or vz, and in 3-D mode the unmeasured vertical states
+        # drift (metres within seconds on a simulated 9 m run); the thesis compares positions only.
+        two_d_mode: true
         map_frame: map
         odom_frame: odom
         base_link_frame: base_link
