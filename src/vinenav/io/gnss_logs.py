@@ -1,0 +1,487 @@
+"""GNSS receiver logs as ``sensor_msgs/NavSatFix`` streams: NMEA 0183 and RTKLIB ``.pos``.
+
+NMEA: GGA gives the fixes (position, quality, HDOP; height above the ellipsoid = MSL altitude +
+geoid separation), RMC the date, GST the position error (1-σ ellipse and latitude / longitude /
+altitude errors → ENU covariance, type known). Without GST the covariance is approximated from
+HDOP and the fix quality (``HDOP · σ_quality``, vertical twice that). Talker IDs (GP, GN, GL…)
+are ignored, and so are prefixes before ``$`` and suffixes after the checksum (Android GnssLogger
+writes ``NMEA,$GPGGA…*63,<ms>``). Sentences with a bad checksum, truncated sentences, fields out
+of range and bytes that are not NMEA (binary UBX interleaved in the log) are counted and skipped.
+The hot path is a hand-written field splitter with a vectorised checksum: ``pynmea2.parse``
+costs ~9 µs a sentence (about 115,000 lines/s), below the 200,000 lines/s this reader must reach;
+the tests check every GGA field against pynmea2.
+
+RTKLIB ``.pos``: the llh (degrees or d m s), e/n/u-baseline (relative to the header's ``ref pos``)
+and x/y/z-ECEF variants, with GPST (calendar or week/seconds) or UTC times; ``Q`` (1 fix,
+2 float, 3 SBAS, 4 DGPS, 5 single, 6 PPP) becomes the GGA quality and the standard deviations
+(``sdn sde sdu`` and the signed square roots of the covariances) the ENU covariance.
+
+Stamps are UNIX seconds (UTC); GPS time is shifted by the GPS − UTC leap seconds.
+"""
+
+from __future__ import annotations
+
+import calendar
+import math
+import re
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from datetime import date
+from pathlib import Path
+
+import numpy as np
+import pymap3d
+
+from vinenav.errors import InputError
+from vinenav.io.ros_convert import STATUS_OF_FIX_QUALITY
+from vinenav.types import Array, NavSatFixSample
+
+# Horizontal 1-σ (m) at HDOP 1 by GGA quality, for fixes that come without an error estimate.
+SIGMA_AT_UNIT_HDOP_M = {1: 2.5, 2: 0.7, 3: 2.5, 4: 0.02, 5: 0.3, 6: 10.0, 9: 1.0}
+COV_APPROXIMATED, COV_DIAGONAL_KNOWN, COV_KNOWN = 1, 2, 3
+RTKLIB_Q_TO_QUALITY = {1: 4, 2: 5, 3: 2, 4: 2, 5: 1, 6: 1}
+# GPS − UTC (s) from each date on (IERS Bulletin C).
+_LEAP_SECONDS = ((1981, 7, 1), (1982, 7, 1), (1983, 7, 1), (1985, 7, 1), (1988, 1, 1),
+                 (1990, 1, 1), (1991, 1, 1), (1992, 7, 1), (1993, 7, 1), (1994, 7, 1),
+                 (1996, 1, 1), (1997, 7, 1), (1999, 1, 1), (2006, 1, 1), (2009, 1, 1),
+                 (2012, 7, 1), (2015, 7, 1), (2017, 1, 1))  # fmt: skip
+_LEAP_STAMPS = np.array([calendar.timegm((*d, 0, 0, 0)) for d in _LEAP_SECONDS], dtype=float)
+_GPS_EPOCH_S = calendar.timegm((1980, 1, 6, 0, 0, 0))
+_FLOAT = re.compile(r"[-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
+
+
+@dataclass
+class LogStats:
+    """What a log held: lines, sentences/epochs by type, and what was skipped and why."""
+
+    lines: int = 0
+    sentences: Counter[str] = field(default_factory=Counter)
+    bad_checksum: int = 0
+    truncated: int = 0
+    not_nmea: int = 0
+    out_of_range: int = 0
+    no_fix: int = 0
+    malformed: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True, eq=False)
+class GnssLog:
+    """Fixes read from a log, in file order, with the reader's statistics and the format name."""
+
+    fixes: list[NavSatFixSample]
+    stats: LogStats
+    kind: str
+
+
+def gps_minus_utc_s(unix_s: float) -> int:
+    """Leap seconds between GPS time and UTC at a UNIX time (0 before 1981-07-01)."""
+    return int(np.searchsorted(_LEAP_STAMPS, unix_s, side="right"))
+
+
+def _status(quality: int) -> int:
+    return STATUS_OF_FIX_QUALITY.get(quality, 0)
+
+
+def _approximate_cov(quality: int, hdop_field: str) -> Array:
+    """HDOP x σ(quality) horizontally, twice that vertically (HDOP 1 when absent); read-only."""
+    sigma = SIGMA_AT_UNIT_HDOP_M.get(quality, SIGMA_AT_UNIT_HDOP_M[1])
+    try:
+        hdop = float(hdop_field)
+    except ValueError:
+        hdop = 1.0
+    h = (hdop if math.isfinite(hdop) and hdop > 0.0 else 1.0) * sigma
+    cov = np.diag([h * h, h * h, 4.0 * h * h])
+    cov.flags.writeable = False
+    return cov
+
+
+def _gst_cov(f: list[str]) -> tuple[Array, int] | None:
+    """ENU covariance from a GST: the error ellipse if given, else lat/lon/alt σ (diagonal)."""
+    try:
+        s_lat, s_lon, s_alt = float(f[6]), float(f[7]), float(f[8])
+    except (ValueError, IndexError):
+        return None
+    try:
+        major, minor, bearing = float(f[3]), float(f[4]), math.radians(float(f[5]))
+    except ValueError:
+        return np.diag([s_lon**2, s_lat**2, s_alt**2]), COV_DIAGONAL_KNOWN
+    u = np.array([math.sin(bearing), math.cos(bearing)])  # major axis, east/north
+    v = np.array([u[1], -u[0]])
+    cov = np.zeros((3, 3))
+    cov[:2, :2] = major**2 * np.outer(u, u) + minor**2 * np.outer(v, v)
+    cov[2, 2] = s_alt**2
+    return cov, COV_KNOWN
+
+
+_HEX = np.full(256, -1, dtype=np.int64)
+for _i, _c in enumerate(b"0123456789ABCDEF"):
+    _HEX[_c] = _i
+for _i, _c in enumerate(b"abcdef", start=10):
+    _HEX[_c] = _i
+
+
+def _sentence_bodies(data: bytes, stats: LogStats) -> list[str]:
+    """The bodies (between ``$`` and ``*``) of the log's sentences whose checksum is right.
+
+    Vectorised over the whole file: per line, the first ``$``, the first ``*`` after it and the
+    two hex digits after that are found with ``searchsorted``; the XOR of each body is one
+    ``bitwise_xor.reduceat``. Lines without ``$`` that are not blank count as not NMEA, as do
+    bodies with non-ASCII bytes (binary data whose checksum happens to match).
+    """
+    arr = np.frombuffer(data, dtype=np.uint8)
+    n = arr.size
+    if n == 0:
+        return []
+    newlines = np.flatnonzero(arr == 10)
+    starts = np.concatenate(([0], newlines + 1))
+    ends = np.concatenate((newlines, [n]))
+    dollars = np.flatnonzero(arr == 36)
+    dollar = np.append(dollars, n)[np.searchsorted(dollars, starts)]  # n: none
+    has_dollar = dollar < ends
+    for a, b in zip(starts[~has_dollar].tolist(), ends[~has_dollar].tolist(), strict=True):
+        if data[a:b].strip():
+            stats.not_nmea += 1
+    stats.lines += int(np.count_nonzero(has_dollar))
+    stars = np.flatnonzero(arr == 42)
+    star = np.append(stars, n)[np.searchsorted(stars, np.minimum(dollar + 1, n))]
+    ok = has_dollar & (star > dollar + 1) & (star + 3 <= ends)
+    hi = _HEX[arr[np.minimum(star + 1, n - 1)]]
+    lo = _HEX[arr[np.minimum(star + 2, n - 1)]]
+    ok &= (hi >= 0) & (lo >= 0)
+    stats.truncated += int(np.count_nonzero(has_dollar & ~ok))
+    body_start, body_end, claimed = dollar[ok] + 1, star[ok], (16 * hi + lo)[ok]
+    if body_start.size == 0:
+        return []
+    bounds = np.empty(2 * body_start.size, dtype=np.intp)
+    bounds[0::2], bounds[1::2] = body_start, body_end
+    good = np.bitwise_xor.reduceat(arr, bounds)[::2] == claimed
+    stats.bad_checksum += int(np.count_nonzero(~good))
+    text = data.decode("latin-1")  # one character per byte: offsets stay valid
+    bodies = [
+        text[a:b] for a, b in zip(body_start[good].tolist(), body_end[good].tolist(), strict=True)
+    ]
+    ascii_bodies = [b for b in bodies if b.isascii()]
+    stats.not_nmea += len(bodies) - len(ascii_bodies)
+    return ascii_bodies
+
+
+def read_nmea(path: Path, frame_id: str = "gps_link", day: date | None = None) -> GnssLog:
+    """Fixes of the GGA sentences of an NMEA log (see the module doc).
+
+    Args:
+        path: the log (any line ending; binary noise allowed).
+        frame_id: antenna frame of the fixes.
+        day: UTC date to use when the log has no RMC (else stamps count from 1970-01-01).
+
+    Raises:
+        InputError: unreadable file, or no fix (GGA of quality > 0) at all.
+    """
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", path=path) from None
+    stats = LogStats()
+    gga_bodies: list[str] = []
+    last_rmc: list[int] = []  # per GGA: index of the RMC before it (-1: none yet)
+    rmc_bodies: list[str] = []
+    gsts: dict[str, list[str]] = {}  # by time-of-day field
+    sentences: dict[str, int] = {}
+    for body in _sentence_bodies(data, stats):
+        comma = body.find(",")
+        kind = body[max(comma - 3, 0) : comma] if comma >= 0 else body[-3:]
+        sentences[kind] = sentences.get(kind, 0) + 1
+        if kind == "GGA":
+            if body.count(",") >= 11:
+                gga_bodies.append(body)
+                last_rmc.append(len(rmc_bodies) - 1)
+            else:
+                stats.truncated += 1
+        elif kind == "RMC":
+            if body.count(",") >= 9:
+                rmc_bodies.append(body)
+            else:
+                stats.truncated += 1
+        elif kind == "GST":
+            f = body.split(",")
+            if len(f) >= 9:
+                gsts[f[1]] = f
+            else:
+                stats.truncated += 1
+    stats.sentences.update(sentences)
+    # Every body kept has enough commas, so each line of the joined text matches exactly once.
+    ggas = _GGA_FIELDS.findall("\n".join(gga_bodies))
+    rmc_tods, rmc_midnights = _rmc_dates(_RMC_FIELDS.findall("\n".join(rmc_bodies)), stats)
+    if not np.isfinite(rmc_midnights).any() and ggas:
+        stats.notes.append("no RMC: the date is " + ("1970-01-01" if day is None else str(day)))
+    fallback = 0 if day is None else calendar.timegm((day.year, day.month, day.day, 0, 0, 0))
+    fixes = _fixes_from_gga(ggas, last_rmc, (rmc_tods, rmc_midnights, fallback), gsts, frame_id,
+                            stats)  # fmt: skip
+    if not fixes:
+        raise InputError(f"no position fix in the log ({_summary(stats)})", path=path)
+    return GnssLog(fixes, stats, "nmea")
+
+
+_GGA_FIELDS = re.compile(r"^[^,\n]*" + r",([^,\n]*)" * 11, re.MULTILINE)  # time … geoid sep.
+_RMC_FIELDS = re.compile(r"^[^,\n]*,([^,\n]*)(?:,[^,\n]*){7},([^,\n]*)", re.MULTILINE)
+
+
+def _seconds_of_day(hhmmss: Array) -> Array:
+    """hhmmss.ss numbers → seconds since midnight (NaN stays NaN)."""
+    hours = np.floor(hhmmss / 10000.0)
+    minutes = np.floor(hhmmss / 100.0) - 100.0 * hours
+    return np.asarray(
+        3600.0 * hours + 60.0 * minutes + (hhmmss - 10000.0 * hours - 100.0 * minutes)
+    )
+
+
+def _rmc_dates(rows: list[tuple[str, str]], stats: LogStats) -> tuple[Array, Array]:
+    """Per RMC: time of day and UNIX midnight of the date of the last valid RMC up to it.
+
+    Before the first valid RMC the first valid one is used; NaN everywhere if none is valid.
+    """
+    midnights: dict[str, float] = {}
+    for _, d in rows:
+        if d not in midnights:
+            try:
+                ymd = (2000 + int(d[4:6]), int(d[2:4]), int(d[0:2]))
+                midnights[d] = float(calendar.timegm((*ymd, 0, 0, 0))) if len(d) == 6 else math.nan
+            except ValueError:
+                midnights[d] = math.nan
+    tods = _seconds_of_day(_column(rows, 0))
+    days = np.array([midnights[d] for _, d in rows], dtype=np.float64)
+    valid = np.isfinite(tods) & np.isfinite(days)
+    stats.malformed += int(np.count_nonzero(~valid))
+    if not valid.any():
+        return np.full(len(rows) or 1, np.nan), np.full(len(rows) or 1, np.nan)
+    index = np.maximum.accumulate(np.where(valid, np.arange(len(rows)), -1))
+    index[index < 0] = int(np.flatnonzero(valid)[0])
+    return tods[index], days[index]
+
+
+def _column(rows: Sequence[Sequence[str]], k: int) -> Array:
+    """Field ``k`` of every row as floats (NaN where empty or not a number)."""
+    values = [f[k] for f in rows]
+    try:
+        return np.fromiter(map(float, values), np.float64, len(values))
+    except ValueError:
+        return np.array([_float_or_nan(v) for v in values], dtype=np.float64)
+
+
+def _float_or_nan(value: str) -> float:
+    try:
+        return float(value)
+    except ValueError:
+        return math.nan
+
+
+def _degrees_column(rows: Sequence[Sequence[str]], k: int, max_deg: float) -> Array:
+    """(d)ddmm.mmmm + hemisphere fields → signed degrees; NaN when out of range or malformed."""
+    raw = _column(rows, k)
+    deg = np.floor(raw / 100.0)
+    minutes = raw - 100.0 * deg
+    out = deg + minutes / 60.0
+    hemisphere = np.array([f[k + 1] for f in rows])
+    positive = np.isin(hemisphere, ("N", "E"))
+    negative = np.isin(hemisphere, ("S", "W"))
+    bad = (minutes >= 60.0) | (out > max_deg) | ~(positive | negative) | (raw < 0.0)
+    return np.where(bad, np.nan, np.where(negative, -out, out))
+
+
+def _fixes_from_gga(
+    rows: list[tuple[str, ...]],
+    last_rmc: list[int],
+    dates: tuple[Array, Array, int],
+    gsts: dict[str, list[str]],
+    frame_id: str,
+    stats: LogStats,
+) -> list[NavSatFixSample]:
+    """NavSatFix samples of GGA fields (time … geoid separation), column by column."""
+    if not rows:
+        return []
+    tod = _seconds_of_day(_column(rows, 0))
+    rmc_tods, rmc_midnights, fallback = dates
+    index = np.maximum(np.array(last_rmc), 0)
+    if np.isfinite(rmc_midnights).any():
+        ref_tod, midnight = rmc_tods[index], rmc_midnights[index]
+    else:
+        ref_tod, midnight = tod, np.full(tod.shape, float(fallback))
+    midnight = midnight + 86400.0 * ((tod < ref_tod - 43200.0).astype(float)
+                                     - (tod > ref_tod + 43200.0).astype(float))  # fmt: skip
+    stamps = midnight + tod
+    quality = _column(rows, 5)
+    lat, lon = _degrees_column(rows, 1, 90.0), _degrees_column(rows, 3, 180.0)
+    alt = _column(rows, 8) + np.nan_to_num(_column(rows, 10))
+    no_fix = ~(quality > 0) | np.array([not f[1] or not f[3] for f in rows])
+    malformed = ~no_fix & (~np.isfinite(alt) | ~np.isfinite(stamps))
+    out_of_range = ~no_fix & ~malformed & ~(np.isfinite(lat) & np.isfinite(lon))
+    stats.no_fix += int(np.count_nonzero(no_fix))
+    stats.malformed += int(np.count_nonzero(malformed))
+    stats.out_of_range += int(np.count_nonzero(out_of_range))
+    keep = np.flatnonzero(~(no_fix | malformed | out_of_range)).tolist()
+    approximated: dict[tuple[int, str], Array] = {}  # shared between fixes, read-only
+    fixes = []
+    columns = (stamps.tolist(), lat.tolist(), lon.tolist(), alt.tolist(), quality.tolist())
+    for i in keep:
+        f = rows[i]
+        q = int(columns[4][i])
+        gst = gsts.get(f[0]) if gsts else None
+        found = _gst_cov(gst) if gst is not None else None
+        if found is None:
+            cov = approximated.get((q, f[7]))
+            if cov is None:
+                cov = approximated[(q, f[7])] = _approximate_cov(q, f[7])
+            found = cov, COV_APPROXIMATED
+        fixes.append(NavSatFixSample(columns[0][i], frame_id, columns[1][i], columns[2][i],
+                                     columns[3][i], STATUS_OF_FIX_QUALITY.get(q, 0), found[0],
+                                     found[1], q))  # fmt: skip
+    return fixes
+
+
+def _summary(stats: LogStats) -> str:
+    found = ", ".join(f"{n} {k}" for k, n in sorted(stats.sentences.items())) or "no sentences"
+    return (f"{found}; {stats.no_fix} without fix, {stats.bad_checksum} bad checksums, "
+            f"{stats.truncated} truncated, {stats.not_nmea} non-NMEA lines")  # fmt: skip
+
+
+Geodetic = tuple[float, float, float]
+
+
+def _pos_layout(header: list[str], path: Path) -> tuple[str, str, Geodetic | None]:
+    """(position variant, time system, reference position) from the ``%`` header lines."""
+    columns = header[-1] if header else ""
+    if "e-baseline" in columns:
+        variant = "enu"
+    elif "x-ecef" in columns:
+        variant = "xyz"
+    elif "latitude(d'\")" in columns:
+        variant = "dms"
+    elif "latitude(deg)" in columns:
+        variant = "llh"
+    else:
+        raise InputError("not an RTKLIB .pos file (no column header line)", path=path)
+    time_system = "UTC" if re.search(r"\bUTC\b", columns) else "GPST"
+    ref = None
+    for line in header:
+        if line.lstrip("% ").startswith("ref pos"):
+            values = [float(v) for v in _FLOAT.findall(line.split(":", 1)[1])]
+            if len(values) == 3:
+                lat, lon, h = values
+                if abs(lat) > 90.0:  # written as ECEF
+                    lat, lon, h = pymap3d.ecef2geodetic(lat, lon, h)
+                ref = (float(lat), float(lon), float(h))
+    if variant == "enu" and ref is None:
+        raise InputError("e/n/u-baseline solution without a 'ref pos' header line", path=path)
+    return variant, time_system, ref
+
+
+def read_rtklib_pos(path: Path, frame_id: str = "gps_link") -> GnssLog:
+    """Fixes of an RTKLIB solution file (see the module doc).
+
+    Raises:
+        InputError: unreadable file, unknown layout, or no solution epoch at all.
+    """
+    try:
+        text = Path(path).read_text(encoding="ascii", errors="replace")
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", path=path) from None
+    lines = text.splitlines()
+    header = [ln for ln in lines if ln.startswith("%")]
+    variant, time_system, ref = _pos_layout(header, path)
+    origin = ref if ref is not None else (0.0, 0.0, 0.0)  # _pos_layout demands it for "enu"
+    stats = LogStats()
+    width = 3 if variant == "dms" else 1
+    rows: list[tuple[float, ...]] = []
+    for line in lines:
+        if line.startswith("%") or not line.strip():
+            continue
+        stats.lines += 1
+        tokens = line.split()
+        try:
+            if "/" in tokens[0]:
+                y, mo, d = (int(v) for v in tokens[0].split("/"))
+                h, mi, sec = tokens[1].split(":")
+                stamp = calendar.timegm((y, mo, d, int(h), int(mi), 0)) + float(sec)
+            else:
+                stamp = _GPS_EPOCH_S + int(tokens[0]) * 604800.0 + float(tokens[1])
+            if time_system == "GPST":
+                stamp -= gps_minus_utc_s(stamp)
+            rest = tokens[2:]
+            if variant == "dms":
+                lat, lon = (math.copysign(abs(float(a)) + float(b) / 60 + float(c) / 3600, float(a))
+                            for a, b, c in (rest[0:3], rest[3:6]))  # fmt: skip
+                pos = [lat, lon, float(rest[6])]
+            else:
+                pos = [float(v) for v in rest[0:3]]
+            q = int(rest[2 * width + 1])
+            sd = [float(v) for v in rest[2 * width + 3 : 2 * width + 9]]
+            if len(sd) != 6 or len(pos) != 3:
+                raise IndexError
+        except (ValueError, IndexError):
+            stats.malformed += 1
+            continue
+        stats.sentences[f"Q{q}"] += 1
+        quality = RTKLIB_Q_TO_QUALITY.get(q, 0)
+        if quality == 0:
+            stats.no_fix += 1
+            continue
+        rows.append((stamp, quality, *pos, *sd))
+    if not rows:
+        raise InputError(f"no solution epoch in the file ({stats.malformed} malformed)", path=path)
+    table = np.array(rows, dtype=np.float64)
+    geodetic, cov = _geodetic_and_enu_cov(variant, table[:, 2:5], table[:, 5:11], origin)
+    ok = (np.abs(geodetic[:, 0]) <= 90.0) & (np.abs(geodetic[:, 1]) <= 180.0)
+    ok &= np.all(np.isfinite(geodetic), axis=1)
+    stats.out_of_range += int(np.count_nonzero(~ok))
+    fixes = []
+    for i in np.flatnonzero(ok):
+        lat, lon, alt = (float(v) for v in geodetic[i])
+        quality = int(table[i, 1])
+        fixes.append(NavSatFixSample(float(table[i, 0]), frame_id, lat, lon, alt,
+                                     _status(quality), cov[i], COV_KNOWN, quality))  # fmt: skip
+    if not fixes:
+        raise InputError("no solution epoch with a valid position in the file", path=path)
+    return GnssLog(fixes, stats, f"rtklib-{variant}")
+
+
+def _geodetic_and_enu_cov(
+    variant: str, pos: Array, sd: Array, origin: Geodetic
+) -> tuple[Array, Array]:
+    """(N, 3) latitude/longitude/height and (N, 3, 3) ENU covariances of RTKLIB rows.
+
+    ``sd`` holds the six standard-deviation columns in the file's order; the last three are
+    signed square roots of covariances.
+    """
+    var = sd[:, :3] ** 2
+    c1, c2, c3 = (np.copysign(sd[:, k] ** 2, sd[:, k]) for k in (3, 4, 5))
+    if variant == "llh" or variant == "dms":  # sdn sde sdu sdne sdeu sdun
+        rows = ((var[:, 1], c1, c2), (c1, var[:, 0], c3), (c2, c3, var[:, 2]))
+    else:  # enu: sde sdn sdu sden sdnu sdue; xyz: sdx sdy sdz sdxy sdyz sdzx
+        rows = ((var[:, 0], c1, c3), (c1, var[:, 1], c2), (c3, c2, var[:, 2]))
+    cov = np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    if variant == "enu":
+        lat, lon, alt = pymap3d.enu2geodetic(pos[:, 0], pos[:, 1], pos[:, 2], *origin)
+    elif variant == "xyz":
+        lat, lon, alt = pymap3d.ecef2geodetic(pos[:, 0], pos[:, 1], pos[:, 2])
+        phi, lam = np.radians(lat), np.radians(lon)
+        sp, cp, sl, cl = np.sin(phi), np.cos(phi), np.sin(lam), np.cos(lam)
+        zero = np.zeros_like(sp)
+        R = np.stack([np.stack([-sl, cl, zero], -1), np.stack([-sp * cl, -sp * sl, cp], -1),
+                      np.stack([cp * cl, cp * sl, sp], -1)], axis=-2)  # fmt: skip
+        cov = R @ cov @ np.swapaxes(R, -1, -2)
+    else:
+        return pos.copy(), cov
+    return np.column_stack([lat, lon, alt]).astype(np.float64), cov
+
+
+def read_gnss_log(path: Path, frame_id: str = "gps_link", day: date | None = None) -> GnssLog:
+    """An NMEA log or an RTKLIB ``.pos`` file (told apart by a ``%`` header or the suffix)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such file", path=path)
+    with path.open("rb") as handle:
+        head = handle.read(1)
+    if path.suffix.lower() == ".pos" or head == b"%":
+        return read_rtklib_pos(path, frame_id)
+    return read_nmea(path, frame_id, day)
