@@ -79,3 +79,22 @@ def test_control_acceleration_limits_and_direction():
     assert model.control_acceleration(0.9, 1.0, 0.5, 2.0, 0.3, 1.0) == pytest.approx(0.2)
     # Slowing down uses the deceleration limit.
     assert model.control_acceleration(1.0, 0.0, 0.5, 2.0, 0.3, 1.0) == -0.3
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_float_prediction_matches_transfer_matrix_and_jacobian(seed):
+    """predict_state (floats, used by the EKF) is F x, and its entries are J's non-constant ones."""
+    rng = np.random.default_rng(seed)
+    x, dt = random_state(rng), rng.uniform(0.001, 0.5)
+    F, J = model.new_transfer(), model.new_transfer()
+    model.transfer_and_jacobian(x, dt, F, J)
+    x_new, jac = model.predict_state(x.tolist(), dt)
+    np.testing.assert_allclose(x_new, F @ x, rtol=0, atol=1e-12)
+    assert J.reshape(-1)[model.JACOBIAN_ENTRIES].tolist() == jac
+    # Every other entry of J is the identity pattern; F's non-constant entries are J's first ones.
+    rest = np.ones(225, dtype=bool)
+    rest[model.JACOBIAN_ENTRIES] = False
+    np.testing.assert_array_equal(J.reshape(-1)[rest], np.eye(15).reshape(-1)[rest])
+    np.testing.assert_array_equal(
+        F.reshape(-1)[model.TRANSFER_ENTRIES], jac[: model.TRANSFER_ENTRIES.size]
+    )

@@ -2,9 +2,14 @@
 
 The expected final position and tolerance are read from the reference YAML's ``*_pose`` node
 (robot_localization's data file); the issue's acceptance point is the EKF one for both filters.
+``data/test2_final_positions.json`` pins vinenav's own final positions (recorded before the filter
+core was optimised) to 1e-9 m, so that a speed-up cannot quietly change the results.
 """
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +19,7 @@ from vinenav.pipeline.fuse import FuseRequest, run_fuse
 
 ACCEPTANCE_POINT = np.array([1.0206, 3.4292, 0.7419])
 ACCEPTANCE_TOLERANCE = {"ekf": 0.1383, "ukf": 0.2351}
+PINNED = json.loads((Path(__file__).parent / "data" / "test2_final_positions.json").read_text())
 
 
 def expected(yaml_path):
@@ -36,3 +42,7 @@ def test_test2_bag_final_position(shared_data, filter_type, tmp_path):
     assert outcome.counts["imu0"]["rejected"] == 0
     assert outcome.warnings == []
     assert (tmp_path / "out.tum").stat().st_size > 0
+    pinned = PINNED[filter_type]
+    np.testing.assert_allclose(final, pinned["final_position"], rtol=0, atol=PINNED["tolerance_m"])
+    assert outcome.final_stamp_s == pinned["final_stamp_s"]
+    assert outcome.outputs == pinned["outputs"]

@@ -4,7 +4,10 @@ Layering follows robot_localization: the state layout and motion model (:mod:`.m
 :class:`Measurement` (which states it measures, values, covariance, gate) → :class:`FilterBase`
 (time handling, first-measurement initialisation, clean-up of measurement values and covariances,
 control input, process noise, gating) → :class:`Ekf` / :class:`~vinenav.fusion.ukf.Ukf`, which
-override only :meth:`FilterBase.predict` and :meth:`FilterBase.correct`.
+override only :meth:`FilterBase.predict` and :meth:`FilterBase.correct`. The EKF never forms ``H``:
+its correction works on the measured rows and columns of ``P`` (see :mod:`.kalman`), and its
+prediction evaluates the model and the non-constant Jacobian entries on floats
+(:func:`.model.predict_state`).
 
 Notation (robot_localization's): ``x`` state, ``P`` its covariance, ``F`` transfer matrix, ``J`` its
 Jacobian, ``Q`` process noise (per second: ``P += Q dt``), ``H`` the selector of measured states,
@@ -22,17 +25,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.errors import VinenavError
-from vinenav.fusion import model
+from vinenav.fusion import kalman, model
+from vinenav.fusion.kalman import MAX_VARIANCE as MAX_VARIANCE
+from vinenav.fusion.kalman import MIN_VARIANCE as MIN_VARIANCE
 from vinenav.fusion.model import STATE_SIZE, Array
 
-MIN_VARIANCE = 1e-9
-"""Measurement variances below this are raised to it (robot_localization's floor)."""
-MAX_VARIANCE = 1e12
-"""Measurement variances above this are lowered to it: such a component carries no information,
-and larger values (1e308) would overflow ``S`` and its inverse."""
-
 FUSED, REJECTED, SKIPPED, INITIALIZED = "fused", "rejected", "skipped", "initialized"
-_ANGLE_SET = frozenset(model.ANGLES)
+_ANGLES = model.ANGLES
+_ANGLE_SET = frozenset(_ANGLES)
+_PI = math.pi
 
 
 class FilterError(VinenavError, ValueError):
@@ -64,9 +65,9 @@ class Measurement:
         sensor: str = "",
     ) -> None:
         self.stamp_s = float(stamp_s)
-        self.indices = indices
-        self.values = values
-        self.covariance = covariance
+        self.indices = np.asarray(indices, dtype=np.intp)
+        self.values = np.asarray(values, dtype=np.float64)
+        self.covariance = np.asarray(covariance, dtype=np.float64)
         self.mahalanobis_threshold = float(mahalanobis_threshold)
         self.sensor = sensor
 
@@ -81,14 +82,14 @@ class Measurement:
         sensor: str = "",
     ) -> Measurement:
         """Build from a full (15,) value vector, (15, 15) covariance and (15,) boolean mask."""
-        indices = np.flatnonzero(np.asarray(update_mask, dtype=bool)).astype(np.intp)
+        indices = np.asarray(update_mask, dtype=bool).nonzero()[0].astype(np.intp, copy=False)
         values = np.asarray(values, dtype=np.float64)
         covariance = np.asarray(covariance, dtype=np.float64)
         return cls(
             stamp_s,
             indices,
-            values[indices].copy(),
-            covariance[np.ix_(indices, indices)].copy(),
+            values.take(indices),  # take: a copy of the selected entries
+            covariance.take(indices, 0).take(indices, 1),
             mahalanobis_threshold,
             sensor,
         )
@@ -139,26 +140,14 @@ def check_square(matrix: Array | None, name: str, default: Array) -> Array:
     return 0.5 * (arr + arr.T)
 
 
+_DEFAULT_Q_DIAGONAL = (
+    0.05, 0.05, 0.06, 0.03, 0.03, 0.06, 0.025, 0.025, 0.04, 0.01, 0.01, 0.02, 0.01, 0.01, 0.015,
+)  # fmt: skip
+
+
 def _default_process_noise() -> Array:
-    return np.diag(
-        [
-            0.05,
-            0.05,
-            0.06,
-            0.03,
-            0.03,
-            0.06,
-            0.025,
-            0.025,
-            0.04,
-            0.01,
-            0.01,
-            0.02,
-            0.01,
-            0.01,
-            0.015,
-        ]
-    )
+    """robot_localization's default ``Q`` (per second)."""
+    return np.diag(_DEFAULT_Q_DIAGONAL)
 
 
 class FilterBase:
@@ -272,11 +261,7 @@ class FilterBase:
         dt = meas.stamp_s - self.last_time_s
         if dt > 0.0:
             self.predict(meas.stamp_s, dt)
-        saved_x, saved_P = self._x.copy(), self._P.copy()
         accepted = self.correct(indices, z, R, meas.mahalanobis_threshold)
-        if accepted and not self._finite():
-            self._x, self._P = saved_x, saved_P
-            accepted = False
         if dt >= 0.0:
             self.last_time_s = meas.stamp_s
         return FUSED if accepted else REJECTED
@@ -294,7 +279,8 @@ class FilterBase:
     def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
         """Fuse measured values ``z`` of states ``indices`` with covariance ``R`` (subclass hook).
 
-        Returns ``False`` (leaving ``x``, ``P`` untouched) when the Mahalanobis gate rejects it.
+        Returns ``False`` (leaving ``x``, ``P`` untouched) when the Mahalanobis gate rejects it
+        or the result is not finite; implementations bind their result through :meth:`_commit`.
         """
         raise NotImplementedError
 
@@ -310,6 +296,9 @@ class FilterBase:
         z = meas.values
         R = meas.covariance
         indices = meas.indices
+        if 0 < indices.shape[0] <= kalman.SMALL and kalman.is_clean(z, R):
+            # Nothing to repair: the steps below would return z and R unchanged.
+            return indices, z, R
         diag = np.diagonal(R)
         keep = np.isfinite(z) & np.isfinite(diag)
         if not keep.all():
@@ -333,14 +322,6 @@ class FilterBase:
             R = np.clip(R, -bound, bound)
             np.fill_diagonal(R, fixed)
         return indices, z, R
-
-    def _innovation(self, indices: NDArray[np.intp], z: Array, predicted: Array) -> Array:
-        """``ν = z - ẑ`` with roll, pitch and yaw differences wrapped to [-pi, pi]."""
-        nu = z - predicted
-        for k, i in enumerate(indices.tolist()):
-            if i in _ANGLE_SET:
-                nu[k] = model.wrap_angle(float(nu[k]))
-        return nu
 
     @staticmethod
     def passes_gate(nu: Array, S_inv: Array, threshold: float) -> bool:
@@ -383,20 +364,20 @@ class FilterBase:
         for i in model.ANGLES:
             self._x[i] = model.wrap_angle(float(self._x[i]))
 
-    def _finite(self) -> bool:
-        return math.isfinite(float(self._x.sum()) + float(self._P.sum()))
+    def _commit(self, x: Array, P: Array) -> bool:
+        """Make the corrected ``x`` (its angles wrapped here) and ``P`` the filter's, if finite.
 
-
-def small_inverse(S: Array) -> Array:
-    """Inverse of a small symmetric positive definite matrix (closed form up to 2x2)."""
-    m = S.shape[0]
-    if m == 1:
-        return np.array([[1.0 / float(S[0, 0])]])
-    if m == 2:
-        a, b, c, d = float(S[0, 0]), float(S[0, 1]), float(S[1, 0]), float(S[1, 1])
-        det = a * d - b * c
-        return np.array([[d / det, -b / det], [-c / det, a / det]])
-    return np.asarray(np.linalg.inv(S), dtype=np.float64)
+        A non-finite result (overflow, a singular ``S``) leaves the previous ``x`` and ``P`` in
+        place and counts as rejected.
+        """
+        values = x.tolist()
+        for i in _ANGLES:
+            if not -_PI <= values[i] <= _PI:
+                x[i] = values[i] = model.wrap_angle(values[i])
+        if not math.isfinite(sum(values) + float(np.add.reduce(P, None))):
+            return False
+        self._x, self._P = x, P
+        return True
 
 
 class Ekf(FilterBase):
@@ -413,42 +394,62 @@ class Ekf(FilterBase):
         super().__init__(
             process_noise, initial_covariance, initial_state, dynamic_process_noise, control
         )
-        self._F = model.new_transfer()
+        # J's constant entries (identity pattern) are set once; predict writes only the others
+        # (through the flat view _J_flat).
         self._J = model.new_transfer()
-        self._eye = np.eye(STATE_SIZE)
+        self._J_flat = self._J.reshape(-1)
+        # Per set of measured indices (their bytes): where roll, pitch, yaw are in the measurement.
+        self._angle_slots: dict[bytes, tuple[int, ...]] = {}
 
     def predict(self, stamp_s: float, dt: float) -> None:
         """EKF prediction over ``dt`` seconds."""
         # (1) Control: commanded velocities become accelerations in x.
-        self._apply_control(stamp_s, dt)
-        # (2) F and its Jacobian J at the current x.
-        model.transfer_and_jacobian(self._x, dt, self._F, self._J)
-        # (3) Project the state: x = F x, angles wrapped.
-        self._x = self._F @ self._x
-        self._wrap_angles()
-        # (4) Project the covariance: P = J P Jᵀ + Q dt.
+        if self._control_mask:
+            self._apply_control(stamp_s, dt)
+        # (2) x = F(x) x and the entries of its Jacobian J that depend on x, dt, on floats.
+        x_new, jac = model.predict_state(self._x.tolist(), dt)
+        self._J_flat[model.JACOBIAN_ENTRIES] = jac
         J = self._J
-        self._P = J @ self._P @ J.T + self._process_noise(dt)
+        # (3) Angles wrapped (on floats) and the new x bound.
+        for i in _ANGLES:
+            if not -_PI <= x_new[i] <= _PI:
+                x_new[i] = model.wrap_angle(x_new[i])
+        self._x = np.array(x_new)
+        # (4) P = J P Jᵀ + Q dt. Two dense 15x15 products: at this size numpy's per-call cost
+        # dominates, so splitting J into its blocks is slower (and ndarray.dot costs less than
+        # the matmul operator on small arrays). J P Jᵀ is symmetric up to rounding; mirroring
+        # its upper triangle (one take) makes it exactly so, as the correction relies on.
+        M = J.dot(self._P).dot(J.T)
+        self._P = M.take(kalman.MIRROR_UPPER) + self._process_noise(dt)
 
     def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
         """EKF correction with the selector ``H`` of ``indices`` (Joseph-form covariance)."""
         P = self._P
-        # (1) P Hᵀ is the measured columns of P; S = H P Hᵀ + R; K = P Hᵀ S⁻¹.
-        PHt = P[:, indices]
-        S = PHt[indices, :] + R
-        S_inv = small_inverse(S)
-        # (2) Innovation ν = z - H x, angles wrapped.
-        nu = self._innovation(indices, z, self._x[indices])
-        # (3) Mahalanobis gate on νᵀ S⁻¹ ν.
-        if not self.passes_gate(nu, S_inv, threshold):
-            return False
-        K = PHt @ S_inv
-        # (4) x = x + K ν.
-        self._x = self._x + K @ nu
-        # (5) Joseph form: P = (I - K H) P (I - K H)ᵀ + K R Kᵀ.
-        A = self._eye.copy()
-        A[:, indices] -= K
-        P_new = A @ P @ A.T + K @ R @ K.T
-        self._P = 0.5 * (P_new + P_new.T)
-        self._wrap_angles()
-        return True
+        # (1) H P is the measured rows of P (Hp), H P Hᵀ their measured columns: S = H P Hᵀ + R.
+        Hp = P.take(indices, 0)
+        S = Hp.take(indices, 1) + R
+        # (2) Innovation ν = z - H x, with the roll/pitch/yaw differences wrapped.
+        nu = (z - self._x.take(indices)).tolist()
+        key = indices.tobytes()
+        slots = self._angle_slots.get(key)
+        if slots is None:
+            slots = tuple(k for k, i in enumerate(indices.tolist()) if i in _ANGLE_SET)
+            self._angle_slots[key] = slots
+        for k in slots:
+            nu[k] = model.wrap_angle(nu[k])
+        # (3) S⁻¹ (on floats when small) and the Mahalanobis gate νᵀ S⁻¹ ν < threshold².
+        small = kalman.inverse_spd(S.tolist()) if len(nu) <= kalman.SMALL else None
+        if small is not None:
+            if threshold != math.inf and not kalman.mahalanobis2(nu, small) < threshold * threshold:
+                return False
+            S_inv = np.array(small)
+        else:
+            S_inv = kalman.inverse_lapack(S)
+            if not self.passes_gate(np.array(nu), S_inv, threshold):
+                return False
+        # (4) Kᵀ = (P Hᵀ S⁻¹)ᵀ = S⁻ᵀ H P (P symmetric): K is never formed, only its transpose.
+        Kt = S_inv.T.dot(Hp)
+        # (5) x = x + K ν (angles wrapped by _commit); the Joseph form
+        # P = (I - K H) P (I - K H)ᵀ + K R Kᵀ from Hp, S and Kᵀ only.
+        x_new = self._x + Kt.T.dot(nu)
+        return self._commit(x_new, kalman.joseph_selector_update(P, Hp, S, Kt))

@@ -45,6 +45,15 @@ class Rigid:
         )
 
 
+def _read_only(a: Array) -> Array:
+    a.setflags(write=False)
+    return a
+
+
+IDENTITY = Rigid(_read_only(np.eye(3)), _read_only(np.zeros(3)))
+"""A shared identity transform (read-only arrays: look-ups return it without allocating)."""
+
+
 def rigid_from_static(tf: StaticTransform) -> Rigid:
     """``T_parent_child`` of a :class:`~vinenav.types.StaticTransform`."""
     return Rigid(
@@ -78,7 +87,7 @@ class TransformTree:
         """``T_target_source``; identity when the frames are equal or ``source`` is empty;
         ``None`` when no chain of transforms connects them."""
         if not source or source == target:
-            return Rigid.identity()
+            return IDENTITY
         key = (target, source)
         if key not in self._cache:
             self._cache[key] = self._search(target, source)

@@ -71,7 +71,7 @@ def rpy_from_rotation(rot: Array) -> tuple[float, float, float]:
 
 def rotation_from_quat(quat_xyzw: Array) -> Array:
     """Rotation matrix (3, 3) of a quaternion xyzw (normalised here; zero-norm gives identity)."""
-    qx, qy, qz, qw = (float(v) for v in quat_xyzw)
+    qx, qy, qz, qw = np.asarray(quat_xyzw, dtype=np.float64).reshape(4).tolist()
     n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if not n > 1e-12 or not math.isfinite(n):
         return np.eye(3)
@@ -102,55 +102,98 @@ def quat_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
     return -quat if quat[3] < 0.0 else quat
 
 
+def _entries(rows: range, cols: range) -> list[int]:
+    return [r * STATE_SIZE + c for r in rows for c in cols]
+
+
+# Flat positions (row * 15 + col) of the entries of F and J that depend on x or dt, in the order
+# of the values :func:`predict_state` returns. Every other entry is constant: the identity
+# pattern, 0 elsewhere (J[2, 5] and J[4, 9] are 0 too but listed as parts of their blocks).
+# The first TRANSFER_ENTRIES.size ones are F's (shared with J): R dt, R dt²/2, E dt, dt.
+TRANSFER_ENTRIES = np.array(
+    _entries(range(0, 3), range(6, 9))  # dp/dv = R dt
+    + _entries(range(0, 3), range(12, 15))  # dp/da = R dt²/2
+    + _entries(range(3, 6), range(9, 12))  # d(angles)/dw = E dt
+    + [6 * 15 + 12, 7 * 15 + 13, 8 * 15 + 14],  # dv/da = dt
+    dtype=np.intp,
+)
+JACOBIAN_ENTRIES = np.concatenate(
+    (
+        TRANSFER_ENTRIES,
+        _entries(range(0, 3), range(3, 5)),  # dp/d(roll, pitch), row by row
+        np.array([0 * 15 + 5, 1 * 15 + 5]),  # dp/dyaw (J[2, 5] = 0)
+        np.array([3 * 15 + 3, 4 * 15 + 3, 5 * 15 + 3, 3 * 15 + 4, 5 * 15 + 4]),  # d(angles)/d(r, p)
+    )
+).astype(np.intp)
+
+
+def predict_state(x: list[float], dt: float) -> tuple[list[float], list[float]]:
+    """The model on Python floats: ``x' = F(x) x`` (angles not wrapped) and ``J``'s entries.
+
+    Args:
+        x: the 15 state values (``x.tolist()``).
+        dt: the step, seconds.
+
+    Returns:
+        ``x'`` (15 floats) and the values of ``F``/``J`` at :data:`JACOBIAN_ENTRIES` (the first
+        ``len(TRANSFER_ENTRIES)`` of them are ``F``'s). Scalar trigonometry on floats is much
+        cheaper than numpy calls on 3-vectors; the formulas are those of the module docstring.
+    """
+    px, py, pz, roll, pitch, yaw, vx, vy, vz, wr, wp, wy, ax, ay, az = x
+    sr, cr = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    sy, cy = math.sin(yaw), math.cos(yaw)
+    cpi = 1.0 / cp if abs(cp) > 1e-12 else math.copysign(1e12, cp)
+    tp = sp * cpi
+    # R = Rz Ry Rx, row by row.
+    r00, r01, r02 = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    r10, r11, r12 = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    r20, r21, r22 = -sp, cp * sr, cp * cr
+    half_dt2 = 0.5 * dt * dt
+    # Body displacement u = v dt + a dt²/2 and its world image R u.
+    ux, uy, uz = vx * dt + ax * half_dt2, vy * dt + ay * half_dt2, vz * dt + az * half_dt2
+    wx_ = r00 * ux + r01 * uy + r02 * uz
+    wy_ = r10 * ux + r11 * uy + r12 * uz
+    wz_ = r20 * ux + r21 * uy + r22 * uz
+    # Euler-angle increments E w dt; q = (sr wp + cr wy) dt appears in the roll and yaw rows.
+    wrd, wpd, wyd = wr * dt, wp * dt, wy * dt
+    q = sr * wpd + cr * wyd
+    x_new = [
+        px + wx_, py + wy_, pz + wz_,
+        roll + wrd + q * tp, pitch + cr * wpd - sr * wyd, yaw + q * cpi,
+        vx + ax * dt, vy + ay * dt, vz + az * dt,
+        wr, wp, wy, ax, ay, az,
+    ]  # fmt: skip
+    # dp'/droll = R [e_x]x u = R (0, -uz, uy); dp'/dpitch = Rz Ry [e_y]x Rx u (e0, 0, e2);
+    # dp'/dyaw = [e_z]x R u = (-(R u)_y, (R u)_x, 0).
+    e0, e2 = sr * uy + cr * uz, -ux
+    jac = [
+        r00 * dt, r01 * dt, r02 * dt, r10 * dt, r11 * dt, r12 * dt, r20 * dt, r21 * dt, r22 * dt,
+        r00 * half_dt2, r01 * half_dt2, r02 * half_dt2,
+        r10 * half_dt2, r11 * half_dt2, r12 * half_dt2,
+        r20 * half_dt2, r21 * half_dt2, r22 * half_dt2,
+        dt, sr * tp * dt, cr * tp * dt, 0.0, cr * dt, -sr * dt, 0.0, sr * cpi * dt, cr * cpi * dt,
+        dt, dt, dt,
+        r02 * uy - r01 * uz, cy * cp * e0 + cy * sp * e2,
+        r12 * uy - r11 * uz, sy * cp * e0 + sy * sp * e2,
+        r22 * uy - r21 * uz, -sp * e0 + cp * e2,
+        -wy_, wx_,
+        # d(angles')/d(roll, pitch): derivatives of E w dt.
+        1.0 + (cr * tp * wpd - sr * tp * wyd), -sr * wpd - cr * wyd,
+        cr * cpi * wpd - sr * cpi * wyd, q * cpi * cpi, q * tp * cpi,
+    ]  # fmt: skip
+    return x_new, jac
+
+
 def transfer_and_jacobian(x: Array, dt: float, F: Array, J: Array) -> None:
     """Fill the transfer matrix ``F`` (x' = F x) and its Jacobian ``J`` at ``x`` over ``dt`` s.
 
     ``F`` and ``J`` are (15, 15) work arrays overwritten in place (their entries outside the
     model's blocks must already hold the identity pattern, as :func:`new_transfer` gives).
     """
-    roll, pitch, yaw = float(x[ROLL]), float(x[PITCH]), float(x[YAW])
-    sr, cr = math.sin(roll), math.cos(roll)
-    sp, cp = math.sin(pitch), math.cos(pitch)
-    sy, cy = math.sin(yaw), math.cos(yaw)
-    cpi = 1.0 / cp if abs(cp) > 1e-12 else math.copysign(1e12, cp)
-    tp = sp * cpi
-    rot = np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-    euler = np.array([[1.0, sr * tp, cr * tp], [0.0, cr, -sr], [0.0, sr * cpi, cr * cpi]])
-    half_dt2 = 0.5 * dt * dt
-    # Blocks of F: position from body velocity/acceleration, angles from body rates, v from a.
-    F[0:3, 6:9] = rot * dt
-    F[0:3, 12:15] = rot * half_dt2
-    F[3:6, 9:12] = euler * dt
-    F[6, 12] = F[7, 13] = F[8, 14] = dt
-    J[...] = F
-    # dp'/d(angles): R [e_x]x u, Rz Ry [e_y]x Rx u, [e_z]x R u with u the body displacement.
-    ux = float(x[VX]) * dt + float(x[AX]) * half_dt2
-    uy = float(x[VY]) * dt + float(x[AY]) * half_dt2
-    uz = float(x[VZ]) * dt + float(x[AZ]) * half_dt2
-    J[0:3, 3] = rot @ np.array([0.0, -uz, uy])
-    # Rx u, then [e_y]x, then Rz Ry.
-    rx_u = (ux, cr * uy - sr * uz, sr * uy + cr * uz)
-    ey_cross = (rx_u[2], 0.0, -rx_u[0])
-    rz_ry = np.array([[cy * cp, -sy, cy * sp], [sy * cp, cy, sy * sp], [-sp, 0.0, cp]])
-    J[0:3, 4] = rz_ry @ np.array(ey_cross)
-    world_u = rot @ np.array([ux, uy, uz])
-    J[0, 5] = -world_u[1]
-    J[1, 5] = world_u[0]
-    J[2, 5] = 0.0
-    # d(angles')/d(roll, pitch): derivatives of E w dt.
-    wp, wy = float(x[VPITCH]) * dt, float(x[VYAW]) * dt
-    J[3, 3] = 1.0 + (cr * tp * wp - sr * tp * wy)
-    J[4, 3] = -sr * wp - cr * wy
-    J[5, 3] = cr * cpi * wp - sr * cpi * wy
-    J[3, 4] = (sr * wp + cr * wy) * cpi * cpi
-    J[4, 4] = 1.0
-    J[5, 4] = (sr * wp + cr * wy) * tp * cpi
+    _, jac = predict_state(x.tolist(), dt)
+    F.put(TRANSFER_ENTRIES, jac[: TRANSFER_ENTRIES.size])
+    J.put(JACOBIAN_ENTRIES, jac)
 
 
 def new_transfer() -> Array:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,7 +30,7 @@ from numpy.typing import NDArray
 from vinenav.fusion import model
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.filter import Measurement
-from vinenav.fusion.frames import Rigid, TransformTree
+from vinenav.fusion.frames import IDENTITY, Rigid, TransformTree
 from vinenav.fusion.model import STATE_SIZE, Array
 from vinenav.types import ImuSample, OdometrySample, PoseSample, TwistSample
 
@@ -60,15 +61,40 @@ def _block_rotation(R: Array) -> Array:
     return out
 
 
+_EYE = {n: np.eye(n).tolist() for n in (3, 6)}
+
+
+def _is_identity(rot: Array) -> bool:
+    """True when the (3, 3) or (6, 6) ``rot`` is exactly the identity (compared on floats)."""
+    return rot is IDENTITY.R or bool(rot.tolist() == _EYE[rot.shape[0]])
+
+
+def _rotate(rot: Array, v: Array) -> Array:
+    """``rot v``; for the identity and a finite ``v`` that is ``v`` itself (no product needed:
+    with a NaN/inf entry the product spreads it over all three, which is kept)."""
+    if math.isfinite(sum(v.tolist())) and _is_identity(rot):
+        return v
+    return np.asarray(rot @ v, dtype=np.float64)
+
+
+def _cross(a: Array, b: Array) -> Array:
+    """``a x b`` of two 3-vectors (np.cross's formula, on floats)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _rotate_cov(rot: Array, cov: Array) -> Array:
     """``rot cov rotᵀ``, skipped for the identity (so that one NaN entry stays where it is)."""
-    if np.array_equal(rot, np.eye(rot.shape[0])):
+    if _is_identity(rot):
         return cov
     return np.asarray(rot @ cov @ rot.T, dtype=np.float64)
 
 
 def _rotated_mask(R: Array, mask: Array) -> NDArray[np.bool_]:
     """Which rows of ``R diag(mask)`` are non-zero: the variables the transformed data fuse."""
+    if _is_identity(R):  # the row norms are |mask|
+        return np.asarray(np.abs(mask) >= 1e-6, dtype=bool)
     return np.asarray(np.linalg.norm(R * mask[None, :], axis=1) >= 1e-6, dtype=bool)
 
 
@@ -93,6 +119,7 @@ class MeasurementBuilder:
         self.tree = tree
         self.warn = warn
         self._warned: set[tuple[str, str]] = set()
+        self._masks: dict[tuple[bool, ...], NDArray[Any]] = {}  # sensor config -> as an array
 
     def lookup(self, target: str, source: str) -> Rigid:
         """``T_target_source``, the identity (with one warning per pair) when unknown."""
@@ -104,18 +131,21 @@ class MeasurementBuilder:
                     f"no transform from '{source}' to '{target}': assuming identity "
                     "(give it with --static-tf or record /tf_static)"
                 )
-            return Rigid.identity()
+            return IDENTITY
         return T
 
     def build(
         self, sensor: SensorConfig, sample: Sample, memory: SensorMemory, state: Array
     ) -> list[Measurement]:
         """The measurements of one message (0 to 3); ``state`` is the filter's current ``x``."""
-        cfg = np.asarray(sensor.config, dtype=bool)
+        flags = sensor.config  # (any() on the tuple is cheaper than on the array)
+        cfg = self._masks.get(flags)
+        if cfg is None:
+            cfg = self._masks[flags] = np.asarray(flags, dtype=bool)
         out: list[Measurement] = []
         base = self.config.base_link_frame
         if isinstance(sample, OdometrySample):
-            if cfg[:6].any():
+            if any(flags[:6]):
                 out += self._pose(
                     sensor,
                     sample.stamp_s,
@@ -128,7 +158,7 @@ class MeasurementBuilder:
                     memory,
                     state,
                 )
-            if cfg[6:12].any():
+            if any(flags[6:12]):
                 out += self._twist(
                     sensor,
                     sample.stamp_s,
@@ -140,7 +170,7 @@ class MeasurementBuilder:
                     state,
                 )
         elif isinstance(sample, PoseSample):
-            if cfg[:6].any():
+            if any(flags[:6]):
                 out += self._pose(
                     sensor,
                     sample.stamp_s,
@@ -154,7 +184,7 @@ class MeasurementBuilder:
                     state,
                 )
         elif isinstance(sample, TwistSample):
-            if cfg[6:12].any():
+            if any(flags[6:12]):
                 out += self._twist(
                     sensor,
                     sample.stamp_s,
@@ -177,7 +207,7 @@ class MeasurementBuilder:
         frame = imu.frame_id or self.config.base_link_frame
         orientation_cov = _cov(imu.orientation_cov, 3)
         has_orientation = abs(float(orientation_cov[0, 0]) + 1.0) >= 1e-9
-        if cfg[3:6].any() and has_orientation:
+        if any(sensor.config[3:6]) and has_orientation:
             cov6 = np.zeros((6, 6))
             cov6[3:, 3:] = orientation_cov
             mask6 = cfg[:6].copy()
@@ -195,7 +225,7 @@ class MeasurementBuilder:
                 state,
             )
         angular_cov = _cov(imu.angular_velocity_cov, 3)
-        if cfg[9:12].any() and abs(float(angular_cov[0, 0]) + 1.0) >= 1e-9:
+        if any(sensor.config[9:12]) and abs(float(angular_cov[0, 0]) + 1.0) >= 1e-9:
             cov6 = np.zeros((6, 6))
             cov6[3:, 3:] = angular_cov
             mask6 = cfg[6:12].copy()
@@ -204,7 +234,7 @@ class MeasurementBuilder:
                 sensor, imu.stamp_s, frame, np.zeros(3), imu.angular_velocity, cov6, mask6, state
             )
         accel_cov = _cov(imu.linear_acceleration_cov, 3)
-        if cfg[12:15].any() and abs(float(accel_cov[0, 0]) + 1.0) >= 1e-9:
+        if any(sensor.config[12:15]) and abs(float(accel_cov[0, 0]) + 1.0) >= 1e-9:
             out.append(
                 self._accel(sensor, imu, frame, has_orientation, accel_cov, cfg[12:15], state)
             )
@@ -233,7 +263,7 @@ class MeasurementBuilder:
         values = np.zeros(STATE_SIZE)
         cov = np.zeros((STATE_SIZE, STATE_SIZE))
         mask = np.zeros(STATE_SIZE, dtype=bool)
-        values[12:15] = T.R @ acc
+        values[12:15] = _rotate(T.R, acc)
         cov[12:15, 12:15] = _rotate_cov(T.R, cov3)
         mask[12:15] = _rotated_mask(T.R, mask3.astype(float))
         return self._finish(
@@ -256,10 +286,10 @@ class MeasurementBuilder:
         cov = np.zeros((STATE_SIZE, STATE_SIZE))
         mask = np.zeros(STATE_SIZE, dtype=bool)
         # Body velocity of base_link: v_b = R v_s + t x w (w from the state), w_b = R w_s.
-        values[6:9] = T.R @ np.asarray(linear, dtype=np.float64) + np.cross(T.t, state[9:12])
-        values[9:12] = T.R @ np.asarray(angular, dtype=np.float64)
-        rot6 = _block_rotation(T.R)
-        cov[6:12, 6:12] = _rotate_cov(rot6, cov6)
+        linear_b = _rotate(T.R, np.asarray(linear, dtype=np.float64))
+        values[6:9] = linear_b + _cross(T.t, state[9:12])
+        values[9:12] = _rotate(T.R, np.asarray(angular, dtype=np.float64))
+        cov[6:12, 6:12] = cov6 if _is_identity(T.R) else _rotate_cov(_block_rotation(T.R), cov6)
         mask_f = mask6.astype(float)
         mask[6:9] = _rotated_mask(T.R, mask_f[:3])
         mask[9:12] = _rotated_mask(T.R, mask_f[3:])
@@ -283,7 +313,7 @@ class MeasurementBuilder:
         state: Array,
     ) -> list[Measurement]:
         quat = np.asarray(quat_xyzw, dtype=np.float64)
-        orientation_ok = bool(np.all(np.isfinite(quat)))
+        orientation_ok = all(map(math.isfinite, quat.tolist()))
         pose = Rigid(
             model.rotation_from_quat(quat) if orientation_ok else np.eye(3),
             np.asarray(position, dtype=np.float64).copy(),
@@ -291,17 +321,18 @@ class MeasurementBuilder:
         if imu:
             # IMU: the data describe the IMU frame; move them to base_link (R_w_b = R_w_i R_b_iᵀ).
             T_bi = self.lookup(self.config.base_link_frame, frame)
-            pose = Rigid(pose.R @ T_bi.R.T, pose.t)
+            if not _is_identity(T_bi.R):  # (R_w_i I = R_w_i: the product is skipped)
+                pose = Rigid(pose.R @ T_bi.R.T, pose.t)
             rot = T_bi.R
-            target = Rigid.identity()
+            target = IDENTITY
         elif sensor.differential:
-            target = Rigid.identity()
+            target = IDENTITY
             rot = np.eye(3)
         else:
             target = self.lookup(self.config.world_frame, frame or self.config.world_frame)
             rot = target.R
-        rot6 = _block_rotation(rot)
-        cov6 = _rotate_cov(rot6, cov6)
+        if not _is_identity(rot):
+            cov6 = _rotate_cov(_block_rotation(rot), cov6)
         mask_f = mask6.astype(float)
         mask_pos = _rotated_mask(rot, mask_f[:3])
         mask_rot = _rotated_mask(rot, mask_f[3:])
@@ -313,7 +344,11 @@ class MeasurementBuilder:
             if memory.initial_pose is None:
                 memory.initial_pose = pose
             pose = memory.initial_pose.inverse().compose(pose)
-        pose = target.compose(pose)
+        finite_t = math.isfinite(sum(pose.t.tolist()))
+        if finite_t and _is_identity(target.R):  # only the translation moves (R_w_f = I)
+            pose = Rigid(pose.R, pose.t + target.t)
+        else:
+            pose = target.compose(pose)
         values = np.zeros(STATE_SIZE)
         cov = np.zeros((STATE_SIZE, STATE_SIZE))
         mask = np.zeros(STATE_SIZE, dtype=bool)

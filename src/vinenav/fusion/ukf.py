@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.fusion import model
-from vinenav.fusion.filter import ControlConfig, FilterBase, FilterError, small_inverse
+from vinenav.fusion.filter import ControlConfig, FilterBase, FilterError
+from vinenav.fusion.kalman import small_inverse
 from vinenav.fusion.model import STATE_SIZE, Array
 
 _ANGLE_COLUMNS = list(model.ANGLES)
@@ -86,6 +87,15 @@ class Ukf(FilterBase):
         self._x = x_mean
         self._wrap_angles()
 
+    @staticmethod
+    def _innovation(indices: NDArray[np.intp], z: Array, predicted: Array) -> Array:
+        """``ν = z - ẑ`` with roll, pitch and yaw differences wrapped to [-pi, pi]."""
+        nu = z - predicted
+        for k, i in enumerate(indices.tolist()):
+            if i in model.ANGLES:
+                nu[k] = model.wrap_angle(float(nu[k]))
+        return nu
+
     def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
         """UKF correction for measured states ``indices``."""
         # (1) Sigma points of the current x, P and their measurements Z = H χ.
@@ -106,9 +116,6 @@ class Ukf(FilterBase):
         if not self.passes_gate(nu, S_inv, threshold):
             return False
         K = Pxz @ S_inv
-        # (5) x = x + K ν; P = P - K S Kᵀ.
-        self._x = self._x + K @ nu
+        # (5) x = x + K ν; P = P - K S Kᵀ (bound if finite, angles wrapped, by _commit).
         P = self._P - K @ S @ K.T
-        self._P = 0.5 * (P + P.T)
-        self._wrap_angles()
-        return True
+        return self._commit(self._x + K @ nu, 0.5 * (P + P.T))

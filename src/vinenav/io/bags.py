@@ -73,7 +73,7 @@ def _default_typestore() -> Typestore:
 
 
 @contextmanager
-def _reading(path: Path, topic: str | None = None, index: int | None = None) -> Iterator[None]:
+def reading_bag(path: Path, topic: str | None = None, index: int | None = None) -> Iterator[None]:
     """Turn any failure of rosbags while parsing ``path`` into an :class:`InputError`.
 
     rosbags reports damaged files with its own errors but also with builtin ones (a truncated
@@ -96,12 +96,12 @@ def _reading(path: Path, topic: str | None = None, index: int | None = None) -> 
 
 
 @contextmanager
-def _open(path: PathLike) -> Iterator[tuple[Path, AnyReader]]:
+def open_bag(path: PathLike) -> Iterator[tuple[Path, AnyReader]]:
     """The bag at ``path`` opened for reading, with its path."""
     bag = Path(path)
     if not bag.exists():
         raise InputError("no such bag file or directory", path=bag)
-    with _reading(bag):
+    with reading_bag(bag):
         reader = AnyReader([bag], default_typestore=_default_typestore())
         reader.open()
     try:
@@ -131,7 +131,7 @@ def list_topics(path: PathLike) -> dict[str, str]:
     Raises:
         InputError: missing path, or not a readable bag.
     """
-    with _open(path) as (_, reader):
+    with open_bag(path) as (_, reader):
         return _msgtypes(reader.topics)
 
 
@@ -164,7 +164,7 @@ def _messages(
     """The deserialised messages of ``topic`` (its ``connections``) in bag order."""
     raw_messages = reader.messages(connections=connections)
     for index in itertools.count():
-        with _reading(bag, topic, index):
+        with reading_bag(bag, topic, index):
             item = next(raw_messages, None)
             if item is None:
                 return
@@ -259,7 +259,7 @@ def read_pose_topic(path: PathLike, topic: str, name: str | None = None) -> Traj
             message type, no messages, or a pose with NaN/inf or a zero quaternion (the message's
             index is named). ``path`` is the bag, ``field`` the topic.
     """
-    with _open(path) as (bag, reader):
+    with open_bag(path) as (bag, reader):
         connections, msgtype = _connections(reader, bag, topic)
         samples = _samples(_messages(reader, bag, topic, connections), _POSE_OF[msgtype])
     if samples.stamps_ns.size == 0:

@@ -18,7 +18,6 @@ import os
 import shutil
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 from typing import Literal
@@ -37,7 +36,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from vinenav.errors import InputError
-from vinenav.io.bags import list_topics
+from vinenav.io.bags import list_topics, open_bag, reading_bag
 from vinenav.io.ros_convert import (
     SAMPLE_MSGTYPES,
     TF_MESSAGE,
@@ -284,36 +283,6 @@ def _replace(source: Path, target: Path) -> None:
 # --- reading --------------------------------------------------------------------------------------
 
 
-@contextmanager
-def _reading(bag: Path, topic: str | None = None) -> Iterator[None]:
-    """Report any failure of rosbags inside the block as an InputError naming ``bag``.
-
-    rosbags signals damaged files with its own errors and with builtin ones (a truncated record
-    can surface as ``struct.error`` or ``OverflowError``), so the block must hold rosbags calls
-    only.
-    """
-    try:
-        yield
-    except Exception as exc:
-        raise InputError(
-            f"not a readable ROS bag ({type(exc).__name__}: {exc})", path=bag, field=topic
-        ) from exc
-
-
-@contextmanager
-def _open(path: PathLike) -> Iterator[tuple[Path, AnyReader]]:
-    bag = Path(path)
-    if not bag.exists():
-        raise InputError("no such bag file or directory", path=bag)
-    with _reading(bag):
-        reader = AnyReader([bag], default_typestore=humble_typestore())
-        reader.open()
-    try:
-        yield bag, reader
-    finally:
-        reader.close()
-
-
 def _select(reader: AnyReader, bag: Path, topics: Sequence[str] | None) -> list[Connection]:
     """The connections to read: of ``topics`` (all checked), or of every supported topic."""
     available = reader.topics
@@ -360,19 +329,19 @@ def read_samples(
             (the bag's topics are listed) or of an unsupported type (named), or a message that
             cannot be decoded; ``path`` is the bag, ``field`` the topic when known.
     """
-    with _open(path) as (bag, reader):
+    with open_bag(path) as (bag, reader):
         connections = _select(reader, bag, topics)
         if not connections:
             return  # (rosbags reads every connection when given none)
-        with _reading(bag):
+        with reading_bag(bag):
             messages = reader.messages(connections=connections)
         while True:
-            with _reading(bag):
+            with reading_bag(bag):
                 item = next(messages, None)
             if item is None:
                 return
             connection, _, raw = item
-            with _reading(bag, connection.topic):
+            with reading_bag(bag, connection.topic):
                 message = reader.deserialize(raw, connection.msgtype)
             try:
                 sample = sample_from_message(message, connection.msgtype)
@@ -387,7 +356,7 @@ def read_static_transforms(path: PathLike, topic: str = STATIC_TF_TOPIC) -> list
     Raises:
         InputError: missing or unreadable bag, or ``topic`` not of type ``tf2_msgs/msg/TFMessage``.
     """
-    with _open(path) as (bag, reader):
+    with open_bag(path) as (bag, reader):
         if topic not in reader.topics:
             return []
         connections = reader.topics[topic].connections
@@ -397,7 +366,7 @@ def read_static_transforms(path: PathLike, topic: str = STATIC_TF_TOPIC) -> list
                 f"expected {TF_MESSAGE}, found {', '.join(wrong)}", path=bag, field=topic
             )
         out: list[StaticTransform] = []
-        with _reading(bag, topic):
+        with reading_bag(bag, topic):
             for connection, _, raw in reader.messages(connections=connections):
                 out.extend(
                     static_transforms_from_message(reader.deserialize(raw, connection.msgtype))
