@@ -14,12 +14,11 @@ $(STAMP): requirements.lock pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/vinenav evaluate examples/tum_freiburg1_xyz/freiburg1_xyz-groundtruth.txt \
-		examples/tum_freiburg1_xyz/freiburg1_xyz-rgbdslam.txt \
-		--align se3 --delta 0.5 1.0 1.5 --delta-unit m \
-		--out demo_out --json demo_out/summary.json
+	$(BIN)/vinenav experiment --out demo_out --force
 
+# The report's browser test needs Debian's chromium; the script installs it once (apt-get).
 test: $(STAMP)
+	@bash scripts/install_chromium.sh
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

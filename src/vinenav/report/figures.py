@@ -71,7 +71,7 @@ def estimate_colours(n: int) -> list[str]:
     return [PALETTE[k % len(PALETTE)] for k in range(n)]
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
     """Render ``fig`` as PNG and write it atomically to ``path``."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=DPI)
@@ -130,7 +130,7 @@ def plot_raw(ref_raw: Trajectory, ests_raw: Sequence[Trajectory], path: Path) ->
     for traj, colour in zip(ests_raw, estimate_colours(len(ests_raw)), strict=True):
         _plot_xy(ax, traj, colour, traj.name, mark_start=False)
     ax.legend(loc="best", fontsize="small")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _longest_reference(evaluations: Sequence[EstimateEvaluation]) -> Trajectory:
@@ -162,7 +162,7 @@ def plot_aligned(
         [], [], color="0.3", marker="o", markerfacecolor="none", linestyle="none", label="start"
     )
     ax.legend(handles=[*handles, start], loc="best", fontsize="small")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _time_axis(evaluations: Sequence[EstimateEvaluation]) -> tuple[str, list[Array]]:
@@ -210,7 +210,7 @@ def plot_ate_over_time(evaluations: Sequence[EstimateEvaluation], path: Path) ->
     """
     xlabel, xs = _time_axis(evaluations)
     fig = _plot_ate_series(evaluations, xs, xlabel, "Absolute trajectory error over time")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_ate_over_distance(evaluations: Sequence[EstimateEvaluation], path: Path) -> Path:
@@ -227,7 +227,7 @@ def plot_ate_over_distance(evaluations: Sequence[EstimateEvaluation], path: Path
     fig = _plot_ate_series(
         evaluations, xs, "distance along reference (m)", "Absolute trajectory error over distance"
     )
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 @dataclass(frozen=True)
@@ -239,7 +239,7 @@ class _Panel:
     series: list[tuple[int, Array]]
 
 
-def _panels(evaluations: Sequence[EstimateEvaluation]) -> list[_Panel]:
+def distribution_panels(evaluations: Sequence[EstimateEvaluation]) -> list[_Panel]:
     ate = [(k, ev.ate.trans_m) for k, ev in enumerate(evaluations)]
     panels = [_Panel("ATE", "ATE translation (m)", ate)]
     for key in sorted_labels(key for ev in evaluations for key in ev.rpe):
@@ -287,7 +287,9 @@ def _draw_violin(ax: Axes, values: Array, position: float, colour: str) -> None:
         parts[name].set_color(colour if name != "cmedians" else "black")
 
 
-def _draw_panel(box_ax: Axes, violin_ax: Axes, panel: _Panel, names: Sequence[str]) -> None:
+def draw_distribution_panel(
+    box_ax: Axes, violin_ax: Axes, panel: _Panel, names: Sequence[str]
+) -> None:
     colours = estimate_colours(len(names))
     positions = list(range(len(panel.series)))
     for pos, (k, values) in zip(positions, panel.series, strict=True):
@@ -317,16 +319,16 @@ def plot_distributions(evaluations: Sequence[EstimateEvaluation], path: Path) ->
     Returns:
         ``path``.
     """
-    panels = _panels(evaluations)
+    panels = distribution_panels(evaluations)
     names = [ev.name for ev in evaluations]
     fig = Figure(figsize=(10.0, 0.8 + 2.8 * len(panels)), layout="constrained")
     axes = fig.subplots(len(panels), 2, squeeze=False, sharey="row")
     for row, panel in zip(axes, panels, strict=True):
-        _draw_panel(row[0], row[1], panel, names)
+        draw_distribution_panel(row[0], row[1], panel, names)
     colours = estimate_colours(len(names))
     handles = [Patch(facecolor=c, alpha=0.6, label=n) for c, n in zip(colours, names, strict=True)]
     fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 4))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def write_figures(

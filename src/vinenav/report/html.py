@@ -59,7 +59,8 @@ class _Estimate:
 
 
 @functools.cache
-def _environment() -> jinja2.Environment:
+def template_environment() -> jinja2.Environment:
+    """The jinja2 environment of the report templates (autoescaped, strict, ``fixed`` filter)."""
     env = jinja2.Environment(
         loader=jinja2.PackageLoader("vinenav.report", "templates"),
         autoescape=True,
@@ -74,7 +75,7 @@ def _environment() -> jinja2.Environment:
 
 def _render(context: dict[str, Any]) -> str:
     """The page's HTML for ``context`` (see :func:`write_report`)."""
-    return _environment().get_template(TEMPLATE).render(context)
+    return template_environment().get_template(TEMPLATE).render(context)
 
 
 def _settings(options: EvaluationOptions, ref_name: str) -> list[tuple[str, str]]:

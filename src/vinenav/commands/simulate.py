@@ -1,0 +1,97 @@
+"""``vinenav simulate``: a Husky in vineyard rows, every sensor recorded to a rosbag2 (MCAP)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from vinenav.commands.common import console, reports_errors
+
+EXIT_INTERRUPTED = 130
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``simulate`` to ``app``."""
+
+    @app.command("simulate")
+    @reports_errors
+    def simulate_command(
+        out: Annotated[
+            Path, typer.Option("--out", help="rosbag2 directory to create (as ros2 bag -o).")
+        ],
+        scenario: Annotated[
+            Path | None,
+            typer.Argument(
+                help="Scenario YAML (default: --preset thesis_straight).", metavar="SCENARIO.yaml"
+            ),
+        ] = None,
+        preset: Annotated[
+            str | None,
+            typer.Option(
+                help="Shipped scenario: thesis_straight, row_uturn, serpentine, gnss_outage."
+            ),
+        ] = None,
+        seed: Annotated[
+            int | None, typer.Option(help="Override the scenario's seed.", min=0)
+        ] = None,
+        duration: Annotated[
+            float | None, typer.Option(help="Override the simulated duration, seconds.", min=0.001)
+        ] = None,
+        camera: Annotated[
+            bool | None,
+            typer.Option("--camera/--no-camera", help="Switch the RGB-D camera on or off."),
+        ] = None,
+        jobs: Annotated[
+            int | None,
+            typer.Option(
+                help="Camera render processes (default: one per core, at most 3; 0: none).", min=0
+            ),
+        ] = None,
+    ) -> None:
+        """Simulate a Husky A200 driving a vineyard and record every sensor to a bag.
+
+        Topics: /wheel/joint_states, /imu/data, /gps/fix, /scan, /camera/color/image_raw,
+        /camera/aligned_depth_to_color/image_raw, /camera/color/camera_info,
+        /ground_truth/odom, /tf_static; RUN/landmarks.csv and RUN/scenario.yaml beside them.
+        """
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        from vinenav.pipeline.simulate import SimulateRequest, run_simulate
+
+        request = SimulateRequest(
+            out=out, scenario_path=scenario, preset=preset, seed=seed, duration_s=duration,
+            camera=camera, jobs=jobs,
+        )  # fmt: skip
+        started = time.perf_counter()
+        columns = (TextColumn("simulating"), BarColumn(),
+                   TextColumn("{task.completed:.1f} s simulated"),
+                   TextColumn("RTF {task.fields[rtf]:.2f}"), TimeElapsedColumn())  # fmt: skip
+        with Progress(*columns, console=console, transient=True) as progress:
+            task = progress.add_task("sim", total=None, rtf=0.0)
+
+            def on_progress(done_s: float, total_s: float) -> None:
+                wall = time.perf_counter() - started
+                rtf = done_s / wall if wall > 0.0 else 0.0
+                progress.update(task, completed=done_s, total=total_s, rtf=rtf)
+
+            summary = run_simulate(request, on_progress=on_progress)
+        table = Table(title=f"recorded {summary.bag_path}", title_justify="left")
+        table.add_column("topic")
+        table.add_column("messages", justify="right")
+        table.add_column("rate (Hz)", justify="right")
+        for topic, count in sorted(summary.counts.items()):
+            rate = (count - 1) / summary.duration_s if summary.duration_s > 0 else 0.0
+            table.add_row(topic, str(count), f"{rate:.2f}")
+        console.print(table)
+        console.print(
+            f"simulated {summary.duration_s:.2f} s in {summary.wall_s:.2f} s "
+            f"(real-time factor {summary.real_time_factor:.2f})",
+            highlight=False,
+        )
+        if summary.interrupted:
+            console.print("[yellow]interrupted:[/yellow] the bag holds the run until then")
+            raise typer.Exit(EXIT_INTERRUPTED)

@@ -1,0 +1,65 @@
+"""What the experiment report shows: everything the pipeline measured, gathered in one record."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vinenav.evaluation.evaluate import EstimateEvaluation
+from vinenav.types import Trajectory
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Series:
+    """A time series: ``values[k]`` at ``stamps_s[k]`` (seconds)."""
+
+    stamps_s: Array
+    values: Array
+
+
+@dataclass(frozen=True, eq=False)
+class ExperimentReportData:
+    """The inputs of the experiment page.
+
+    Attributes:
+        title: page title.
+        description: one paragraph saying what was run (scenario or recording, seed, duration).
+        landmarks_xy: (K, 2) reflective landmark positions in the world (map) frame, metres.
+        references: trajectories that estimates are compared with, by name: ``truth`` (the
+            simulator's pose, when there is one), ``lidar_lsq``, ``lidar_thesis``.
+        estimates: every estimate as produced (its own frame), by name: ``ekf_gps``, ``ekf_vo``,
+            ``ekf_fused``, ``wheel``, ``vo``, ``gnss``.
+        evaluations: ``evaluations[reference][alignment][estimate]`` — alignment is ``posyaw``
+            (the primary one) and ``se3`` etc.
+        primary_alignment: the alignment the tables use.
+        summary: the content of ``summary.json``.
+        gnss_fix_quality: NMEA fix quality over time (0 invalid, 1 single, 2 DGPS, 4 RTK fixed,
+            5 RTK float), or ``None`` without GNSS.
+        vo_inliers: PnP inliers per frame over time (0 for lost frames), or ``None`` without VO.
+        vo_lost_stamps_s: stamps of frames where tracking was lost.
+        filter_counts: per filter, per sensor: counters (fused, rejected, skipped…).
+        stage_seconds: wall time of each pipeline stage (``cached`` ones near 0).
+        notes: what was skipped and why (missing topics, RE lengths longer than the path…).
+        thesis_tables: print the thesis' Tables 2–3 beside vinenav's numbers (the thesis replica).
+    """
+
+    title: str
+    description: str
+    landmarks_xy: Array
+    references: dict[str, Trajectory]
+    estimates: dict[str, Trajectory]
+    evaluations: dict[str, dict[str, dict[str, EstimateEvaluation]]]
+    primary_alignment: str
+    summary: dict[str, Any]
+    gnss_fix_quality: Series | None = None
+    vo_inliers: Series | None = None
+    vo_lost_stamps_s: Array = field(default_factory=lambda: np.zeros(0))
+    filter_counts: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
+    stage_seconds: dict[str, float] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    thesis_tables: bool = True

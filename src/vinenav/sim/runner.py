@@ -1,0 +1,200 @@
+"""The simulation loop: vehicle steps, sensors sampled on their own clocks, streamed to a bag.
+
+The vehicle advances in fixed steps of :data:`STEP_S`; every sensor has its own schedule
+``k / rate_hz`` from t = 0 (:mod:`vinenav.sim.streams`), and each of its samples is made from the
+true state interpolated at its exact stamp, so every topic keeps its rate and messages are written
+in stamp order. Messages go to a :class:`~vinenav.io.raw_bags.BagWriter` as they are made; only
+the few camera frames in flight in render workers (:mod:`vinenav.sim.render_pool`) hold back what
+follows them. After the bag is
+closed, ``landmarks.csv`` and ``scenario.yaml`` are written into it (atomically). A
+``KeyboardInterrupt`` ends the run early with a valid, shorter bag.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vinenav.io.raw_bags import BagWriter
+from vinenav.sim.plans import PathFollower, plan_path
+from vinenav.sim.render_pool import RenderPool
+from vinenav.sim.scenario import Scenario, scenario_yaml
+from vinenav.sim.scene import build_scene, component_rng
+from vinenav.sim.sensors import mounts
+from vinenav.sim.streams import Deferred, Output, sensor_streams
+from vinenav.sim.vehicle import SkidSteerVehicle, interpolate_state
+
+STEP_S = 0.01
+PROGRESS_EVERY_S = 0.25
+FRAMES_IN_FLIGHT_PER_JOB = 2
+LANDMARKS_FILE = "landmarks.csv"
+SCENARIO_FILE = "scenario.yaml"
+ProgressCallback = Callable[[float, float], None]
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a run wrote.
+
+    Attributes:
+        bag_path: the rosbag2 directory.
+        duration_s: simulated seconds recorded (shorter than planned if interrupted).
+        planned_s: simulated seconds planned.
+        wall_s: wall-clock seconds of the whole run (world building included).
+        counts: messages per topic.
+        interrupted: the run was stopped by ``KeyboardInterrupt``.
+    """
+
+    bag_path: Path
+    duration_s: float
+    planned_s: float
+    wall_s: float
+    counts: dict[str, int]
+    interrupted: bool
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.duration_s / self.wall_s if self.wall_s > 0.0 else float("inf")
+
+
+class _Recorder:
+    """Writes outputs in emission order; a frame still rendering holds back what follows it."""
+
+    def __init__(self, bag: BagWriter, max_in_flight: int) -> None:
+        self.bag = bag
+        self.max_in_flight = max_in_flight
+        self.queue: deque[Output | Deferred] = deque()
+        self.in_flight = 0
+        self.counts: dict[str, int] = {}
+
+    def add(self, item: Output | Deferred) -> None:
+        self.queue.append(item)
+        if isinstance(item, Deferred):
+            self.in_flight += 1
+        self.flush()
+
+    def flush(self, drain: bool = False) -> None:
+        """Write every ready output from the head; wait for frames if ``drain`` or too many."""
+        while self.queue:
+            head = self.queue[0]
+            if isinstance(head, Deferred):
+                ready = drain or head.future.done() or self.in_flight > self.max_in_flight
+                if not ready:
+                    return
+                messages = head.finish(head.future.result())
+                self.in_flight -= 1
+            else:
+                messages = head
+            self.queue.popleft()
+            for topic, sample in messages:
+                self.bag.write(topic, sample)  # type: ignore[arg-type]
+                self.counts[topic] = self.counts.get(topic, 0) + 1
+
+
+def run_scenario(
+    scenario: Scenario,
+    out: Path,
+    *,
+    source: str = "scenario",
+    on_progress: ProgressCallback | None = None,
+    jobs: int = 0,
+) -> RunSummary:
+    """Simulate ``scenario`` and record it to the new rosbag2 directory ``out``.
+
+    Args:
+        scenario: what to simulate.
+        out: the bag directory to create.
+        source: the scenario's origin, named in errors.
+        on_progress: called with (simulated seconds done, planned) as the run goes.
+        jobs: camera render worker processes (0: render in this process). The bag is the same
+            whatever ``jobs``.
+
+    Raises:
+        InputError: a plan that leaves the field (naming the field), or ``out`` exists.
+    """
+    start_wall = time.perf_counter()
+    path = plan_path(scenario, source)
+    planned = scenario.duration_s or path.nominal_duration_s()
+    use_pool = jobs > 0 and scenario.sensors.camera.enabled
+    pool = RenderPool(scenario, jobs) if use_pool else None
+    scene = build_scene(scenario)
+    interrupted, done_s = False, 0.0
+    try:
+        x0, y0 = path.points_xy[0]
+        vehicle = SkidSteerVehicle(
+            scenario.vehicle, scene.terrain, (float(x0), float(y0), path.start_yaw_rad),
+            scenario.vineyard.terrain.soil_slip, component_rng(scenario.seed, "vehicle"),
+        )  # fmt: skip
+        follower = PathFollower(path, scenario.plan, component_rng(scenario.seed, "driver"))
+        streams = sensor_streams(scenario, scene, pool)
+        with BagWriter(out, metadata=_metadata(scenario)) as bag:
+            bag.write_static_transforms(mounts.static_transforms(scenario.sensors))
+            recorder = _Recorder(bag, FRAMES_IN_FLIGHT_PER_JOB * max(jobs, 1))
+            try:
+                prev = vehicle.state
+                for stream in streams:
+                    recorder.add(stream.emit(prev))
+                    stream.k = 1
+                next_report = 0.0
+                while prev.stamp_s < planned - 1e-9:
+                    v, w = follower.command(vehicle.x, vehicle.y, vehicle.yaw, STEP_S)
+                    cur = vehicle.step(STEP_S, v, w)
+                    horizon = min(cur.stamp_s, planned) + 1e-9
+                    due = []
+                    for order, stream in enumerate(streams):
+                        while stream.next_s <= horizon:
+                            due.append((stream.next_s, order))
+                            stream.k += 1
+                    for stamp, order in sorted(due):
+                        recorder.add(streams[order].emit(interpolate_state(prev, cur, stamp)))
+                    prev = cur
+                    done_s = min(cur.stamp_s, planned)
+                    if on_progress is not None and done_s >= next_report:
+                        on_progress(done_s, planned)
+                        next_report = done_s + PROGRESS_EVERY_S
+                recorder.flush(drain=True)
+                if on_progress is not None:
+                    on_progress(done_s, planned)
+            except KeyboardInterrupt:
+                interrupted = True  # nothing more is written: the bag ends where it was cut
+        _write_side_files(out, scenario, scene.layout.landmarks_xy, scene.layout.landmark_radius_m)
+    finally:
+        scene.world.close()
+        if pool is not None:
+            pool.close(cancel=True)
+    return RunSummary(
+        out, done_s, planned, time.perf_counter() - start_wall, recorder.counts, interrupted
+    )
+
+
+def _metadata(scenario: Scenario) -> dict[str, str]:
+    d = scenario.datum
+    return {
+        "generator": "vinenav simulate",
+        "scenario_name": scenario.name,
+        "seed": str(scenario.seed),
+        "datum_lat_deg": repr(d.lat_deg),
+        "datum_lon_deg": repr(d.lon_deg),
+        "datum_alt_m": repr(d.alt_m),
+        "scenario": scenario_yaml(scenario),
+    }
+
+
+def _write_side_files(
+    out: Path, scenario: Scenario, landmarks_xy: NDArray[np.float64], radius: float
+) -> None:
+    """``landmarks.csv`` (map frame) and ``scenario.yaml`` inside the bag directory, atomically."""
+    lines = ["id,x_m,y_m,radius_m"]
+    lines += [f"{i},{x!r},{y!r},{radius!r}" for i, (x, y) in enumerate(landmarks_xy.tolist())]
+    for name, text in ((LANDMARKS_FILE, "\n".join(lines) + "\n"),
+                       (SCENARIO_FILE, scenario_yaml(scenario))):  # fmt: skip
+        tmp = out / f".{name}.tmp"
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(out / name)

@@ -1,0 +1,1 @@
+"""Tests of the vineyard simulator (vinenav.sim, vinenav simulate)."""
