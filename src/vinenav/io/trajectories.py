@@ -37,7 +37,6 @@ from numpy.typing import NDArray
 
 from vinenav import geometry
 from vinenav.errors import InputError
-from vinenav.io import bags
 from vinenav.types import Trajectory
 
 Array = NDArray[np.float64]
@@ -621,6 +620,9 @@ def read_trajectory(
         return read_kitti(path, times_path, name)
     if fmt == "euroc":
         return read_euroc(path, name)
+    # rosbags is imported only for bags: it costs text-file users a fifth of a second at start-up.
+    from vinenav.io import bags
+
     if topic is None:
         raise InputError(_missing_topic_message(path), path=path)
     return bags.read_pose_topic(path, topic, name)
@@ -628,6 +630,8 @@ def read_trajectory(
 
 def _missing_topic_message(path: Path) -> str:
     """Why a bag cannot be read without a topic, listing its pose topics."""
+    from vinenav.io import bags
+
     poses = [t for t, kind in bags.list_topics(path).items() if kind in bags.SUPPORTED_MSGTYPES]
     found = ", ".join(poses) if poses else "none"
     return f"reading a bag needs a pose topic; pose topics in this bag: {found}"

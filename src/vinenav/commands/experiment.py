@@ -1,0 +1,191 @@
+"""``vinenav experiment`` and ``vinenav sweep``: the whole pipeline, once or over a grid."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+import yaml
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from vinenav.commands.common import console, reports_errors
+from vinenav.errors import InputError
+
+
+def parse_settings(words: list[str] | None) -> dict[str, Any]:
+    """``key=value`` pairs (values parsed as YAML scalars: ``3``, ``0.5``, ``true``, ``text``)."""
+    out: dict[str, Any] = {}
+    for word in words or []:
+        key, sep, value = word.partition("=")
+        if not sep or not key:
+            raise InputError(f"expected KEY=VALUE, got {word!r}", field="--set")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``0..49`` (inclusive), ``3,5,8`` or ``7``."""
+    try:
+        if ".." in text:
+            first, last = (int(v) for v in text.split("..", 1))
+            if last < first:
+                raise ValueError
+            return list(range(first, last + 1))
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(
+            f"expected seeds like 0..49 or 1,2,3, got {text!r}", field="--seeds"
+        ) from None
+
+
+def _experiment_config(
+    experiment: Path | None, bag: Path | None, seed: int | None, settings: list[str] | None
+) -> Any:
+    from vinenav.pipeline.experiment_config import (
+        DEFAULT_EXPERIMENT,
+        apply_settings,
+        load_experiment,
+    )
+
+    path = experiment or DEFAULT_EXPERIMENT
+    config = load_experiment(path)
+    extra = parse_settings(settings)
+    if bag is not None:
+        extra |= {"bag": str(bag.resolve()), "scenario": None}
+    if seed is not None:
+        extra["seed"] = seed
+    return apply_settings(config, extra) if extra else config
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``experiment`` and ``sweep`` to the CLI."""
+    register_experiment(app)
+    register_sweep(app)
+
+
+def register_experiment(app: typer.Typer) -> None:
+    """Add ``experiment`` to the CLI."""
+
+    @app.command("experiment")
+    @reports_errors
+    def experiment_command(
+        experiment: Annotated[
+            Path | None,
+            typer.Argument(
+                help="Experiment YAML (default: configs/experiments/thesis_replica.yaml)."
+            ),
+        ] = None,
+        bag: Annotated[
+            Path | None,
+            typer.Option(help="Run on this recording (ROS 1 or 2) instead of simulating."),
+        ] = None,
+        out: Annotated[Path, typer.Option(help="Report folder (must not exist).")] = Path(
+            "experiment_out"
+        ),
+        seed: Annotated[int | None, typer.Option(help="Simulation seed.")] = None,
+        settings: Annotated[
+            list[str] | None,
+            typer.Option("--set", help="Override a setting: --set duration_s=5 (repeatable)."),
+        ] = None,
+        force: Annotated[bool, typer.Option(help="Write into an existing --out folder.")] = False,
+    ) -> None:
+        """Run the thesis experiment end to end (or yours): simulate, odometries, filters, LiDAR
+        ground truth, scores against the truth and the LiDAR reference, and an HTML report."""
+        from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
+
+        config = _experiment_config(experiment, bag, seed, settings)
+        with Progress(*_columns(), console=console, transient=True) as progress:
+            task = progress.add_task("experiment", total=None)
+
+            def on_stage(stage: str, status: str, seconds: float) -> None:
+                progress.update(task, description=f"{stage}: {status}")
+                if status != "running":
+                    console.print(f"  {stage:<14} {status:<8} {seconds:7.1f} s", highlight=False)
+
+            outcome = run_experiment(
+                ExperimentRequest(config=config, out_dir=out, force=force), on_stage=on_stage
+            )
+        print_summary(outcome.summary)
+        for note in outcome.notes:
+            console.print(f"[yellow]note:[/yellow] {note}", highlight=False)
+        console.print(f"report: {outcome.report_path}", highlight=False)
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    """ATE RMSE of every estimate against every reference (primary alignment)."""
+    keys = sorted(
+        {k for entry in summary["estimates"].values() for k in entry if k.startswith("vs_")}
+    )
+    table = Table(
+        title=f"ATE RMSE (m), {summary['primary_alignment']} alignment", title_justify="left"
+    )
+    table.add_column("estimate")
+    for key in keys:
+        table.add_column(key, justify="right")
+    for name, entry in summary["estimates"].items():
+        cells = [f"{entry[k]['ate']['rmse']:.4f}" if k in entry else "–" for k in keys]
+        table.add_row(name, *cells)
+    console.print(table)
+
+
+def register_sweep(app: typer.Typer) -> None:
+    """Add ``sweep`` to the CLI."""
+
+    @app.command("sweep")
+    @reports_errors
+    def sweep_command(
+        experiment: Annotated[Path, typer.Argument(help="Experiment YAML.")],
+        seeds: Annotated[str, typer.Option(help="Seeds: 0..49, or 1,2,3.")] = "0..7",
+        settings: Annotated[
+            list[str] | None,
+            typer.Option("--set", help="Override a setting for every run (repeatable)."),
+        ] = None,
+        scheduler: Annotated[
+            str | None,
+            typer.Option(help="Dask scheduler address (default: a local cluster here)."),
+        ] = None,
+        workers: Annotated[int, typer.Option(help="Local cluster processes.", min=1)] = 2,
+        out: Annotated[Path, typer.Option(help="Sweep folder (must not exist).")] = Path(
+            "sweep_out"
+        ),
+        force: Annotated[bool, typer.Option(help="Write into an existing --out folder.")] = False,
+    ) -> None:
+        """Run an experiment over many seeds on Dask and aggregate ATE with 95 % intervals."""
+        from vinenav.pipeline.sweep import SweepRequest, run_sweep
+
+        config = _experiment_config(experiment, None, None, settings)
+        request = SweepRequest(
+            config=config,
+            seeds=parse_seeds(seeds),
+            out_dir=out,
+            scheduler=scheduler,
+            workers=workers,
+            force=force,
+        )
+        with Progress(*_columns(), console=console, transient=True) as progress:
+            task = progress.add_task("sweep", total=len(request.seeds))
+            outcome = run_sweep(
+                request, on_done=lambda done, total: progress.update(task, completed=done)
+            )
+        table = Table(title=f"ATE RMSE over {len(outcome.runs)} seeds (m)", title_justify="left")
+        for column in ("estimate", "reference", "mean", "95 % CI", "n"):
+            table.add_column(
+                column, justify="left" if column in ("estimate", "reference") else "right"
+            )
+        for name, by_key in outcome.aggregate.items():
+            for key, s in by_key.items():
+                table.add_row(
+                    name,
+                    key,
+                    f"{s['mean']:.4f}",
+                    f"{s['ci95_low']:.4f}–{s['ci95_high']:.4f}",
+                    str(s["n_runs"]),
+                )
+        console.print(table)
+        console.print(f"report: {outcome.report_path}", highlight=False)
+
+
+def _columns() -> tuple[Any, ...]:
+    return (TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn())

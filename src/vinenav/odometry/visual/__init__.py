@@ -1,0 +1,1 @@
+"""RGB-D visual odometry, frame-to-map in the manner of RTAB-Map's F2M (see :mod:`.tracker`)."""

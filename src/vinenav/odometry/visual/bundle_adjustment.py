@@ -1,0 +1,284 @@
+"""Local bundle adjustment over a window of keyframes: robust Levenberg-Marquardt with a Schur
+complement on the points.
+
+Unknowns: the camera poses ``T_cam_odom`` of the window (the oldest ones are held fixed, which fixes
+the gauge) and the map points (odometry frame, metres). Each observation gives two reprojection
+residuals ``f · (x/z − x_obs, y/z − y_obs)`` in pixels (undistorted normalised coordinates scaled
+by the mean focal length ``f``) and, where the depth image measured the point, a disparity residual
+``f · b · (1/z − 1/z_obs)`` with a virtual stereo baseline ``b`` (the usual RGB-D form), all under a
+Huber loss applied by iteratively reweighted least squares.
+
+Pose updates are left perturbations ``R = exp(δθ) R₀``, ``t = exp(δθ) t₀ + δt``; the Jacobian is
+analytic. The normal equations ``(H + λ diag H) δ = −g`` are reduced to the poses by eliminating
+the 3x3 point blocks (``S = H_pp − H_px H_xx⁻¹ H_xp``), so one iteration costs a few milliseconds
+for ten keyframes and a thousand points. ``scipy.optimize.least_squares`` (``trf`` with ``lsmr``
+on the sparse Jacobian) was tried first: within ten evaluations it moved the points but left the
+poses where they started, because ``lsmr`` solves these ill-conditioned systems too loosely.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.spatial.transform import Rotation
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+MIN_DEPTH_M = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class BundleProblem:
+    """Observations of a window.
+
+    Attributes:
+        T_cam_odom: (K, 4, 4) initial poses (odometry to camera); pose 0 is held fixed.
+        points_xyz: (P, 3) initial points in the odometry frame, metres.
+        pose_index: (M,) which pose made each observation.
+        point_index: (M,) which point it observed.
+        xy_norm: (M, 2) undistorted normalised coordinates observed.
+        inv_depth: (M,) inverse of the measured depth, 1/m (NaN where unknown).
+    """
+
+    T_cam_odom: Array
+    points_xyz: Array
+    pose_index: IntArray
+    point_index: IntArray
+    xy_norm: Array
+    inv_depth: Array
+
+
+@dataclass(frozen=True, eq=False)
+class BundleResult:
+    """Optimised poses ``T_cam_odom`` (K, 4, 4) and points (P, 3), with the robust cost
+    (pixels²) before and after and the number of iterations taken."""
+
+    T_cam_odom: Array
+    points_xyz: Array
+    initial_cost: float
+    final_cost: float
+    iterations: int
+
+
+def _skew(v: Array) -> Array:
+    """Skew-symmetric matrices (N, 3, 3) of vectors (N, 3)."""
+    out = np.zeros((v.shape[0], 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+    return out
+
+
+class _Model:
+    """Residuals and per-observation Jacobians of one :class:`BundleProblem`."""
+
+    def __init__(self, problem: BundleProblem, focal_px: float, baseline_m: float) -> None:
+        self.p = problem
+        self.f = focal_px
+        self.fb = focal_px * baseline_m
+        self.has_depth = np.isfinite(problem.inv_depth)
+        m = problem.point_index.size
+        # Sums over the observations of each point, as one sparse product.
+        self.point_sum = csr_matrix(
+            (np.ones(m), (problem.point_index, np.arange(m))),
+            shape=(problem.points_xyz.shape[0], m),
+        )
+        self.inv_depth = np.where(self.has_depth, problem.inv_depth, 0.0)
+
+    def camera_points(self, R: Array, t: Array, points: Array) -> Array:
+        """Every observed point in its observing camera's frame (M, 3)."""
+        pi, qi = self.p.pose_index, self.p.point_index
+        return np.asarray((R[pi] @ points[qi][:, :, None])[:, :, 0] + t[pi], dtype=np.float64)
+
+    def residuals(self, pc: Array) -> Array:
+        """(M, 3) residuals in pixels (the third is 0 without a depth measurement)."""
+        z = np.maximum(pc[:, 2], MIN_DEPTH_M)
+        res = np.empty((pc.shape[0], 3))
+        res[:, 0] = self.f * (pc[:, 0] / z - self.p.xy_norm[:, 0])
+        res[:, 1] = self.f * (pc[:, 1] / z - self.p.xy_norm[:, 1])
+        res[:, 2] = np.where(self.has_depth, self.fb * (1.0 / z - self.inv_depth), 0.0)
+        return res
+
+    def jacobians(self, pc: Array, R: Array) -> tuple[Array, Array]:
+        """Per observation: d residual / d pose perturbation (M, 3, 6) and / d point (M, 3, 3)."""
+        m = pc.shape[0]
+        z = np.maximum(pc[:, 2], MIN_DEPTH_M)
+        d_pc = np.zeros((m, 3, 3))
+        d_pc[:, 0, 0] = self.f / z
+        d_pc[:, 0, 2] = -self.f * pc[:, 0] / z**2
+        d_pc[:, 1, 1] = self.f / z
+        d_pc[:, 1, 2] = -self.f * pc[:, 1] / z**2
+        d_pc[:, 2, 2] = np.where(self.has_depth, -self.fb / z**2, 0.0)
+        # At δ = 0: d pc / d δθ = −[pc]×, d pc / d δt = I, d pc / d p = R.
+        d_pose = np.concatenate((d_pc @ -_skew(pc), d_pc), axis=2)
+        d_point = d_pc @ R[self.p.pose_index]
+        return d_pose, d_point
+
+
+def _huber(res: Array, delta: float) -> tuple[float, Array]:
+    """Robust cost ``Σ ρ(r)`` and IRLS weights of residuals (any shape)."""
+    a = np.abs(res)
+    inside = a <= delta
+    cost = float(np.sum(np.where(inside, a * a, 2.0 * delta * a - delta * delta)))
+    weights = np.where(inside, 1.0, delta / np.maximum(a, 1e-12))
+    return cost, weights
+
+
+def _apply(
+    R: Array, t: Array, points: Array, d_poses: Array, d_points: Array, n_fixed: int
+) -> tuple[Array, Array, Array]:
+    """Poses and points moved by a step (the first ``n_fixed`` poses stay)."""
+    dR = Rotation.from_rotvec(d_poses[:, :3]).as_matrix()
+    R_new, t_new = R.copy(), t.copy()
+    R_new[n_fixed:] = dR @ R[n_fixed:]
+    t_new[n_fixed:] = np.einsum("nij,nj->ni", dR, t[n_fixed:]) + d_poses[:, 3:]
+    return R_new, t_new, points + d_points
+
+
+def _step(
+    model: _Model,
+    J_pose: Array,
+    J_point: Array,
+    res: Array,
+    w: Array,
+    n_poses: int,
+    n_fixed: int,
+    lam: float,
+) -> tuple[Array, Array]:
+    """Solve the damped normal equations by the Schur complement; returns (pose, point) steps
+    for the free poses (those after the first ``n_fixed``) and every point."""
+    pi, qi = model.p.pose_index, model.p.point_index
+    n_points = model.p.points_xyz.shape[0]
+    k = n_poses - n_fixed
+    Jw_pose_t = np.swapaxes(J_pose * w[:, :, None], 1, 2)  # (M, 6, 3)
+    Jw_point_t = np.swapaxes(J_point * w[:, :, None], 1, 2)  # (M, 3, 3)
+    H_xx = (model.point_sum @ (Jw_point_t @ J_point).reshape(-1, 9)).reshape(n_points, 3, 3)
+    g_x = model.point_sum @ (Jw_point_t @ res[:, :, None])[:, :, 0]
+    free = pi >= n_fixed
+    fk = pi[free] - n_fixed
+    H_pp = np.zeros((k, 6, 6))
+    np.add.at(H_pp, fk, Jw_pose_t[free] @ J_pose[free])
+    g_p = np.zeros((k, 6))
+    np.add.at(g_p, fk, (Jw_pose_t[free] @ res[free][:, :, None])[:, :, 0])
+    H_px = np.zeros((k, n_points, 6, 3))
+    H_px[fk, qi[free]] = Jw_pose_t[free] @ J_point[free]  # one observation per (pose, point)
+    # Levenberg-Marquardt damping on the diagonals, then invert the 3x3 point blocks.
+    eye3, eye6 = np.eye(3)[None], np.eye(6)[None]
+    H_xx = H_xx + (lam * np.einsum("pii->pi", H_xx) + 1e-9)[:, :, None] * eye3
+    inv_xx = np.linalg.inv(H_xx)
+    H_pp = H_pp + (lam * np.einsum("kii->ki", H_pp) + 1e-9)[:, :, None] * eye6
+    # Flatten to (6k, 3P): rows pose parameters, columns point parameters.
+    B = H_px.transpose(0, 2, 1, 3).reshape(6 * k, 3 * n_points)
+    Y = (H_px @ inv_xx[None]).transpose(0, 2, 1, 3).reshape(6 * k, 3 * n_points)
+    S = -(Y @ B.T)
+    for i in range(k):
+        S[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] += H_pp[i]
+    rhs = -g_p.ravel() + Y @ g_x.ravel()
+    d_pose = np.linalg.solve(S, rhs)
+    coupling = (B.T @ d_pose).reshape(n_points, 3)
+    d_point = -(inv_xx @ (g_x + coupling)[:, :, None])[:, :, 0]
+    return np.asarray(d_pose.reshape(k, 6), dtype=np.float64), np.asarray(d_point, dtype=np.float64)
+
+
+def bundle_adjust(
+    problem: BundleProblem,
+    focal_px: float,
+    *,
+    baseline_m: float,
+    huber_px: float,
+    max_iterations: int,
+    n_fixed: int = 1,
+) -> BundleResult:
+    """Minimise the Huber-robust reprojection and disparity residuals of ``problem``.
+
+    The first ``n_fixed`` poses (at least one) are held; ``n_fixed = K - 1`` adjusts only the
+    newest pose with the points, as RTAB-Map's odometry does. Returns new poses and points; the
+    inputs are left untouched. With nothing free the problem comes back unchanged.
+    """
+    model = _Model(problem, focal_px, baseline_m)
+    R = problem.T_cam_odom[:, :3, :3].copy()
+    t = problem.T_cam_odom[:, :3, 3].copy()
+    points = problem.points_xyz.copy()
+    n_poses = R.shape[0]
+    cost, w = _huber(model.residuals(model.camera_points(R, t, points)), huber_px)
+    initial = cost
+    lam = 1e-4
+    iterations = 0
+    n_fixed = max(n_fixed, 1)
+    while n_poses > n_fixed and iterations < max_iterations:
+        iterations += 1
+        pc = model.camera_points(R, t, points)
+        res = model.residuals(pc)
+        J_pose, J_point = model.jacobians(pc, R)
+        d_pose, d_point = _step(model, J_pose, J_point, res, w, n_poses, n_fixed, lam)
+        R_new, t_new, p_new = _apply(R, t, points, d_pose, d_point, n_fixed)
+        new_cost, new_w = _huber(
+            model.residuals(model.camera_points(R_new, t_new, p_new)), huber_px
+        )
+        if new_cost < cost:
+            converged = cost - new_cost < 1e-6 * cost
+            R, t, points, cost, w = R_new, t_new, p_new, new_cost, new_w
+            lam = max(lam / 3.0, 1e-9)
+            if converged:
+                break
+        else:
+            lam *= 8.0
+    poses = np.tile(np.eye(4), (n_poses, 1, 1))
+    poses[:, :3, :3] = R
+    poses[:, :3, 3] = t
+    return BundleResult(poses, points, initial, cost, iterations)
+
+
+def refine_pose(
+    T_cam_odom: Array,
+    points_xyz: Array,
+    xy_norm: Array,
+    inv_depth: Array,
+    focal_px: float,
+    *,
+    baseline_m: float,
+    huber_px: float,
+    max_iterations: int,
+) -> Array:
+    """Motion-only adjustment: the pose ``T_cam_odom`` (4, 4) that minimises the robust
+    reprojection and disparity residuals of fixed points (N, 3) observed at ``xy_norm`` (N, 2)
+    with measured inverse depths ``inv_depth`` (N,) (NaN where unknown). Returns a new pose."""
+    n = points_xyz.shape[0]
+    problem = BundleProblem(
+        T_cam_odom[None], points_xyz, np.zeros(n, np.intp), np.arange(n), xy_norm, inv_depth
+    )
+    model = _Model(problem, focal_px, baseline_m)
+    R, t = T_cam_odom[:3, :3].copy(), T_cam_odom[:3, 3].copy()
+
+    def evaluate(R_: Array, t_: Array) -> tuple[Array, float, Array]:
+        pc_ = points_xyz @ R_.T + t_
+        res_ = model.residuals(pc_)
+        cost_, w_ = _huber(res_, huber_px)
+        return pc_, cost_, w_
+
+    pc, cost, w = evaluate(R, t)
+    lam = 1e-4
+    for _ in range(max_iterations):
+        res = model.residuals(pc)
+        J, _unused = model.jacobians(pc, R[None])
+        Jw_t = np.swapaxes(J * w[:, :, None], 1, 2)
+        H = np.einsum("mir,mrj->ij", Jw_t, J)
+        g = np.einsum("mir,mr->i", Jw_t, res)
+        step = np.linalg.solve(H + np.diag(lam * np.diag(H) + 1e-9), -g)
+        dR = Rotation.from_rotvec(step[:3]).as_matrix()
+        R_new, t_new = dR @ R, dR @ t + step[3:]
+        pc_new, new_cost, w_new = evaluate(R_new, t_new)
+        if new_cost < cost:
+            converged = cost - new_cost < 1e-6 * cost
+            R, t, pc, cost, w = R_new, t_new, pc_new, new_cost, w_new
+            lam = max(lam / 3.0, 1e-9)
+            if converged:
+                break
+        else:
+            lam *= 8.0
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = R, t
+    return out

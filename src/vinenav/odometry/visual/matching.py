@@ -1,0 +1,104 @@
+"""Guided matching of map points to the keypoints of a new frame.
+
+Map points are projected with the predicted pose; a keypoint may only match a map point whose
+prediction falls within ``window_px`` of it. Candidate pairs come from two k-d trees, their
+descriptor distances are computed pair by pair (Hamming for binary descriptors, L2 for SIFT), and
+each keypoint keeps its nearest candidate when it passes the nearest-neighbour distance ratio
+(NNDR) test against the second nearest (or is the only candidate) and, for binary descriptors,
+stays under ``max_distance`` bits. A map point claimed by several keypoints keeps only the
+closest descriptor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+@dataclass(frozen=True, eq=False)
+class Matches:
+    """Pairs (keypoint row, map-point row) and their descriptor distances."""
+
+    feature_rows: IntArray
+    map_rows: IntArray
+    distances: Array
+
+    def __len__(self) -> int:
+        return int(self.feature_rows.size)
+
+
+def _empty() -> Matches:
+    return Matches(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0))
+
+
+def window_pairs(query_uv: Array, train_uv: Array, radius: float) -> tuple[IntArray, IntArray]:
+    """All pairs ``(i, j)`` with ``‖query_uv[i] − train_uv[j]‖ ≤ radius`` (pixels)."""
+    if query_uv.shape[0] == 0 or train_uv.shape[0] == 0:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    pairs = cKDTree(query_uv).sparse_distance_matrix(
+        cKDTree(train_uv), radius, output_type="ndarray"
+    )
+    return pairs["i"].astype(np.intp), pairs["j"].astype(np.intp)
+
+
+def descriptor_distances(a: NDArray[Any], b: NDArray[Any], binary: bool) -> Array:
+    """Row-wise distances of two descriptor arrays (M, D): Hamming bits or L2."""
+    if binary:
+        x = np.bitwise_xor(np.ascontiguousarray(a), np.ascontiguousarray(b))
+        if x.shape[1] % 8 == 0:
+            x = x.view(np.uint64)  # 8 bytes per popcount
+        return np.asarray(np.bitwise_count(x).sum(axis=1), dtype=np.float64)
+    diff = a.astype(np.float32) - b.astype(np.float32)
+    return np.asarray(np.sqrt(np.einsum("ij,ij->i", diff, diff)), dtype=np.float64)
+
+
+def guided_matches(
+    feature_uv: Array,
+    feature_descriptors: NDArray[Any],
+    predicted_uv: Array,
+    candidate_rows: IntArray,
+    map_descriptors: NDArray[Any],
+    *,
+    binary: bool,
+    window_px: float,
+    nndr: float,
+    max_distance: float | None,
+) -> Matches:
+    """Match keypoints (N, 2) to the candidate map points predicted at ``predicted_uv`` (C, 2).
+
+    ``candidate_rows`` (C,) are the rows of those points in ``map_descriptors``.
+    """
+    q, c = window_pairs(feature_uv, predicted_uv, window_px)
+    if q.size == 0:
+        return _empty()
+    dist = descriptor_distances(feature_descriptors[q], map_descriptors[candidate_rows[c]], binary)
+    # Group by keypoint: nearest and second-nearest candidate of each.
+    order = np.argsort(q * (2.0 * dist.max() + 2.0) + dist, kind="stable")
+    q, c, dist = q[order], c[order], dist[order]
+    first = np.ones(q.size, dtype=bool)
+    first[1:] = q[1:] != q[:-1]
+    starts = np.flatnonzero(first)
+    counts = np.diff(np.append(starts, q.size))
+    best = dist[starts]
+    second = np.where(counts > 1, dist[np.minimum(starts + 1, q.size - 1)], np.inf)
+    keep = best < nndr * second
+    if max_distance is not None:
+        keep &= best <= max_distance
+    f = q[starts][keep]
+    m = c[starts][keep]
+    d = best[keep]
+    if f.size == 0:
+        return _empty()
+    # One keypoint per map point: the closest descriptor wins.
+    by_point = np.lexsort((d, m))
+    unique = np.ones(by_point.size, dtype=bool)
+    unique[1:] = m[by_point][1:] != m[by_point][:-1]
+    chosen = by_point[unique]
+    return Matches(f[chosen], candidate_rows[m[chosen]], d[chosen])

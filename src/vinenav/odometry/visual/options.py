@@ -1,0 +1,99 @@
+"""Settings of the visual odometry, with RTAB-Map's F2M defaults where it has one."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+from vinenav.errors import InputError
+
+
+class FeatureType(StrEnum):
+    """Detector + descriptor pairs; ``gftt-brief`` is RTAB-Map's default for odometry."""
+
+    GFTT_BRIEF = "gftt-brief"
+    GFTT_ORB = "gftt-orb"
+    ORB = "orb"
+    SIFT = "sift"
+    AKAZE = "akaze"
+    BRISK = "brisk"
+
+
+@dataclass(frozen=True)
+class VoOptions:
+    """How the frame-to-map tracker works (pixels, metres, counts).
+
+    Attributes:
+        features: detector/descriptor pair.
+        max_features: most keypoints kept per frame.
+        gftt_quality: GFTT quality level (fraction of the best corner's min eigenvalue).
+        gftt_min_distance_px: GFTT minimum distance between corners.
+        subpixel_window_px: half window of the sub-pixel refinement of GFTT corners (0: off).
+        min_depth_m, max_depth_m: depth range a keypoint must have to be used.
+        max_map_points: size limit of the local map.
+        window_px: radius around a map point's predicted pixel in which matches are searched.
+        nndr: nearest-neighbour distance ratio (best / second best) a match must stay under.
+        max_hamming: largest Hamming distance (bits) of a binary-descriptor match.
+        pnp_reprojection_px: RANSAC PnP inlier threshold.
+        pnp_iterations: RANSAC iterations.
+        min_inliers: fewest PnP inliers for a frame to count as tracked.
+        keyframe_ratio: a frame becomes a keyframe when inliers / features fall below this.
+        ba_window: keyframes in the local bundle adjustment (0 disables it).
+        ba_iterations: most Levenberg-Marquardt iterations of one bundle adjustment.
+        ba_fix_past: hold every keyframe but the newest (RTAB-Map's odometry BA); otherwise only
+            the oldest is held.
+        ba_huber_px: Huber loss scale of the bundle adjustment, pixels.
+        ba_baseline_m: virtual stereo baseline turning depth into a disparity residual
+            ``f · b · (1/z − 1/z_obs)`` pixels (in the per-frame refinement and the bundle
+            adjustment); 0.5 m makes 1 cm of depth error at 1.5 m weigh about 1.2 px, which
+            trusts depth more than the 7.5 cm of a Kinect would because blurred corners are
+            located to a few pixels only. 0 disables the depth residual of the refinement.
+        max_jump_m, max_jump_rad: largest distance of the registered pose from the predicted
+            one; a farther registration is rejected (the frame is lost, never a silent jump).
+        lost_variance: variance (m², rad²) put on every axis of a lost frame's covariance.
+        min_variance: floor of the estimated variances (m², rad²).
+        rolling_shutter_readout: time from the first to the last image row as a fraction of the
+            frame interval (0: global shutter).
+    """
+
+    features: FeatureType = FeatureType.GFTT_BRIEF
+    max_features: int = 1000
+    gftt_quality: float = 0.001
+    gftt_min_distance_px: float = 7.0
+    subpixel_window_px: int = 0
+    min_depth_m: float = 0.1
+    max_depth_m: float = 4.0
+    max_map_points: int = 2000
+    window_px: float = 40.0
+    nndr: float = 0.8
+    max_hamming: int = 80
+    pnp_reprojection_px: float = 2.0
+    pnp_iterations: int = 100
+    min_inliers: int = 20
+    keyframe_ratio: float = 0.3
+    ba_window: int = 10
+    ba_iterations: int = 5
+    ba_fix_past: bool = True
+    ba_huber_px: float = 2.0
+    ba_baseline_m: float = 0.5
+    max_jump_m: float = 0.5
+    max_jump_rad: float = 0.5
+    lost_variance: float = 9999.0
+    min_variance: float = 1e-6
+    rolling_shutter_readout: float = 0.0
+
+    def __post_init__(self) -> None:
+        checks = {
+            "max_features": self.max_features >= 1,
+            "max_map_points": self.max_map_points >= 1,
+            "window_px": self.window_px > 0.0,
+            "nndr": 0.0 < self.nndr <= 1.0,
+            "pnp_reprojection_px": self.pnp_reprojection_px > 0.0,
+            "min_inliers": self.min_inliers >= 4,
+            "keyframe_ratio": 0.0 <= self.keyframe_ratio <= 1.0,
+            "ba_window": self.ba_window >= 0,
+            "depth range": 0.0 <= self.min_depth_m < self.max_depth_m,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise InputError(f"visual odometry option {name} is out of range", field=name)

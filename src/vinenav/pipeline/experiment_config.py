@@ -1,0 +1,137 @@
+"""The experiment YAML: what to run (a scenario or a recording), which filters, how to score.
+
+Example (``configs/experiments/thesis_replica.yaml``)::
+
+    name: thesis_replica
+    scenario: {preset: thesis_straight}
+    seed: 0
+    filters:
+      ekf_gps: ../thesis_ekf_gps.yaml
+      ekf_vo: ../thesis_ekf_vo.yaml
+      ekf_fused: ../fused.yaml
+    gnss_params: ../navsat_rtk.yaml   # navsat parameters of the GNSS stage
+    re_lengths_m: [0.5, 1.0, 1.5]
+    alignments: [posyaw, se3]
+
+Relative paths are relative to the YAML file. Unknown keys are errors (a typo is never ignored).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from vinenav.errors import InputError
+from vinenav.evaluation.alignment import AlignMethod
+
+CONFIGS_DIR = Path(__file__).resolve().parents[3] / "configs"
+"""The repository's shipped presets (present in a source checkout, as ``make demo`` uses)."""
+DEFAULT_EXPERIMENT = CONFIGS_DIR / "experiments" / "thesis_replica.yaml"
+
+
+class ScenarioRef(BaseModel):
+    """A shipped scenario by name, or a scenario YAML file; ``overrides`` are merged on top."""
+
+    model_config = ConfigDict(extra="forbid")
+    preset: str | None = None
+    path: Path | None = None
+    overrides: dict[str, Any] = Field(default_factory=dict)
+
+
+class ExperimentConfig(BaseModel):
+    """One experiment. Exactly one of ``scenario`` (simulate) and ``bag`` (a user's recording)."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str = "experiment"
+    scenario: ScenarioRef | None = None
+    bag: Path | None = None
+    seed: int = 0
+    duration_s: float | None = Field(default=None, gt=0.0)
+    camera: bool | None = None
+    filters: dict[str, Path] = Field(default_factory=dict)
+    gnss_params: Path | None = None
+    re_lengths_m: list[float] = Field(default_factory=lambda: [0.5, 1.0, 1.5])
+    alignments: list[AlignMethod] = Field(
+        default_factory=lambda: [AlignMethod.POSYAW, AlignMethod.SE3], min_length=1
+    )
+    groundtruth_methods: list[str] = Field(default_factory=lambda: ["lsq", "thesis"])
+    t_max_diff_s: float = Field(default=0.02, gt=0.0)
+
+    @field_validator("re_lengths_m")
+    @classmethod
+    def _positive_lengths(cls, value: list[float]) -> list[float]:
+        if any(length <= 0.0 for length in value):
+            raise ValueError("every RE length must be > 0")
+        return value
+
+    @field_validator("groundtruth_methods")
+    @classmethod
+    def _known_methods(cls, value: list[str]) -> list[str]:
+        unknown = sorted(set(value) - {"lsq", "thesis"})
+        if unknown:
+            raise ValueError(f"unknown ground-truth method(s) {unknown}; known: lsq, thesis")
+        return value
+
+
+def _resolve(base: Path, path: Path | None) -> Path | None:
+    return None if path is None else (path if path.is_absolute() else (base / path).resolve())
+
+
+def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> ExperimentConfig:
+    """Validate ``data``; paths are resolved against ``source``'s folder (else the cwd).
+
+    Raises:
+        InputError: one line naming the first bad field and what was expected.
+    """
+    try:
+        config = ExperimentConfig.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(part) for part in first["loc"]) or "(top level)"
+        raise InputError(first["msg"], path=source, field=where) from None
+    if (config.scenario is None) == (config.bag is None):
+        raise InputError("give exactly one of 'scenario' and 'bag'", path=source, field="scenario")
+    base = source.parent if source is not None else Path.cwd()
+    changes: dict[str, Any] = {
+        "bag": _resolve(base, config.bag),
+        "gnss_params": _resolve(base, config.gnss_params),
+        "filters": {name: _resolve(base, path) for name, path in config.filters.items()},
+    }
+    if config.scenario is not None and config.scenario.path is not None:
+        changes["scenario"] = config.scenario.model_copy(
+            update={"path": _resolve(base, config.scenario.path)}
+        )
+    return config.model_copy(update=changes)
+
+
+def load_experiment(path: Path) -> ExperimentConfig:
+    """Read and validate an experiment YAML file."""
+    if not path.is_file():
+        raise InputError("no such experiment file", path=path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise InputError(f"not valid YAML ({exc})", path=path) from None
+    if not isinstance(data, dict):
+        raise InputError("expected a mapping of experiment settings", path=path)
+    return experiment_from_dict(data, path)
+
+
+def apply_settings(config: ExperimentConfig, settings: dict[str, Any]) -> ExperimentConfig:
+    """``config`` with dotted-key overrides (``seed=3``, ``scenario.overrides.duration_s=5``)."""
+    data = config.model_dump(mode="json")
+    for key, value in settings.items():
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise InputError(f"cannot set a key inside '{part}'", field=key)
+            node = child
+        node[parts[-1]] = value
+    return experiment_from_dict(data)

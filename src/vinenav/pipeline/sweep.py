@@ -1,0 +1,175 @@
+"""``vinenav sweep``: one experiment over many seeds (and settings) on a Dask cluster.
+
+Each run is a full experiment written to ``OUT/seed_<n>/`` (numbers only: ``summary.json`` and
+the trajectories); the stage cache is shared, so a sweep that is run again only recomputes what
+changed. The aggregate holds, per estimate and reference, the mean ATE RMSE over the seeds with
+a 95 % Student-t confidence interval.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats as scipy_stats
+
+from vinenav.errors import InputError
+from vinenav.pipeline.evaluate import write_json_atomic
+from vinenav.pipeline.experiment import ExperimentRequest, prepare_out_dir, run_experiment
+from vinenav.pipeline.experiment_config import ExperimentConfig, experiment_from_dict
+from vinenav.pipeline.stage_cache import default_cache_dir
+
+
+@dataclass(frozen=True)
+class SweepRequest:
+    """The experiment, the seeds, the cluster and the output folder.
+
+    Attributes:
+        config: the experiment (its seed is replaced by each of ``seeds``).
+        seeds: simulation seeds, one run each.
+        out_dir: ``OUT/seed_<n>/`` per run, ``OUT/sweep.json`` and ``OUT/index.html``.
+        scheduler: a Dask scheduler address (``tcp://host:8786``); ``None`` starts a local
+            cluster of ``workers`` processes on this machine.
+        workers: processes of the local cluster.
+        force: write into an existing ``out_dir``.
+        cache_dir: the shared stage cache.
+    """
+
+    config: ExperimentConfig
+    seeds: Sequence[int]
+    out_dir: Path
+    scheduler: str | None = None
+    workers: int = 2
+    force: bool = False
+    cache_dir: Path | None = None
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """Per-seed summaries, the aggregate, and where the page is."""
+
+    runs: dict[int, dict[str, Any]]
+    aggregate: dict[str, Any]
+    report_path: Path
+
+
+def run_one(config_data: dict[str, Any], seed: int, out_dir: str, cache_dir: str) -> dict[str, Any]:
+    """One seed of the sweep (runs on a worker; plain data in and out)."""
+    config = experiment_from_dict({**config_data, "seed": seed})
+    request = ExperimentRequest(
+        config=config,
+        out_dir=Path(out_dir),
+        force=True,
+        cache_dir=Path(cache_dir),
+        write_report=False,
+    )
+    return run_experiment(request).summary
+
+
+def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and the two ends of its Student-t confidence interval (one value: a point)."""
+    mean = float(np.mean(values))
+    if values.size < 2:
+        return mean, mean, mean
+    half = float(
+        scipy_stats.t.ppf(0.5 + level / 2.0, values.size - 1)
+        * np.std(values, ddof=1)
+        / math.sqrt(values.size)
+    )
+    return mean, mean - half, mean + half
+
+
+def aggregate(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
+    """``{estimate: {vs_key: {mean, ci95_low, ci95_high, std, min, max, n_runs}}}`` of ATE RMSE."""
+    values: dict[str, dict[str, list[float]]] = {}
+    for summary in runs.values():
+        for name, entry in summary["estimates"].items():
+            for key, block in entry.items():
+                if key.startswith("vs_"):
+                    values.setdefault(name, {}).setdefault(key, []).append(block["ate"]["rmse"])
+    out: dict[str, Any] = {}
+    for name, by_key in values.items():
+        for key, series in by_key.items():
+            arr = np.asarray(series)
+            mean, low, high = confidence_interval(arr)
+            out.setdefault(name, {})[key] = {
+                "mean": mean,
+                "ci95_low": low,
+                "ci95_high": high,
+                "std": float(np.std(arr, ddof=1)) if arr.size > 1 else 0.0,
+                "min": float(arr.min()),
+                "max": float(arr.max()),
+                "n_runs": int(arr.size),
+            }
+    return out
+
+
+def run_sweep(
+    request: SweepRequest, on_done: Callable[[int, int], None] | None = None
+) -> SweepOutcome:
+    """Run every seed on the cluster, then write ``sweep.json`` and the aggregate page.
+
+    ``on_done(finished, total)`` is called as runs complete.
+
+    Raises:
+        InputError: no seeds, an existing ``out_dir`` without ``force``, a scheduler that cannot
+            be reached; a run's own error names the seed.
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    if not request.seeds:
+        raise InputError("no seeds to run", field="--seeds")
+    prepare_out_dir(request.out_dir, request.force)
+    cache = str(request.cache_dir or default_cache_dir())
+    data = request.config.model_dump(mode="json")
+    cluster = None
+    try:
+        if request.scheduler is None:
+            cluster = LocalCluster(  # type: ignore[no-untyped-call]
+                n_workers=request.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+            )
+            client = Client(cluster)  # type: ignore[no-untyped-call]
+        else:
+            client = Client(request.scheduler, timeout="10s")  # type: ignore[no-untyped-call]
+    except OSError as exc:
+        raise InputError(f"cannot reach the Dask scheduler ({exc})", field="--scheduler") from None
+    runs: dict[int, dict[str, Any]] = {}
+    try:
+        futures = {
+            client.submit(
+                run_one, data, seed, str(request.out_dir / f"seed_{seed}"), cache, pure=False
+            ): seed
+            for seed in request.seeds
+        }
+        completed = as_completed(futures)  # type: ignore[no-untyped-call]
+        for done, future in enumerate(completed, start=1):
+            seed = futures[future]
+            try:
+                runs[seed] = future.result()
+            except InputError as exc:
+                raise InputError(f"seed {seed}: {exc}") from None
+            if on_done is not None:
+                on_done(done, len(futures))
+    finally:
+        client.close()  # type: ignore[no-untyped-call]
+        if cluster is not None:
+            cluster.close()
+    runs = dict(sorted(runs.items()))
+    summary: dict[str, Any] = {
+        "experiment": request.config.name,
+        "seeds": list(runs),
+        "aggregate": aggregate(runs),
+        "runs": {str(seed): summary["estimates"] for seed, summary in runs.items()},
+    }
+    write_json_atomic(summary, request.out_dir / "sweep.json")
+    from vinenav.report.sweep_page import write_sweep_report
+
+    page = write_sweep_report(request.out_dir, request.config.name, runs, summary["aggregate"])
+    return SweepOutcome(runs, summary["aggregate"], page)

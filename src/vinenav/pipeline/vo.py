@@ -1,0 +1,358 @@
+"""``vinenav vo``: RGB-D visual odometry of a bag or a TUM RGB-D folder, written as TUM and/or
+``nav_msgs/Odometry`` (with covariance) in a rosbag2 MCAP folder.
+
+The tracker estimates ``T_odom_cam`` of the camera's optical frame (the odometry frame is the
+first camera pose). The output is the body's motion through the mounting transform
+``T_base_cam``: ``T_odom_base[k] = T_base_cam · T_odom_cam[k] · T_base_cam⁻¹``, so that
+``odom`` coincides with the first ``base_link`` pose (REP-105). Bags take ``T_base_cam`` from
+``/tf_static``; TUM folders use the identity (the optical frame's own trajectory).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from vinenav import geometry
+from vinenav.errors import InputError
+from vinenav.fusion.frames import TransformTree
+from vinenav.io import raw_bags, tum_rgbd
+from vinenav.io.trajectories import write_tum
+from vinenav.odometry.visual.camera import PinholeCamera
+from vinenav.odometry.visual.covariance import covariance_in_body
+from vinenav.odometry.visual.inputs import (
+    FrameChecker,
+    RgbdFrame,
+    StampPairer,
+    depth_m_from_image,
+    gray_from_image,
+)
+from vinenav.odometry.visual.options import VoOptions
+from vinenav.odometry.visual.tracker import FrameToMapTracker, TrackResult, TrackStatus
+from vinenav.types import CameraInfoSample, ImageSample, OdometrySample, Trajectory
+
+Array = NDArray[np.float64]
+Progress = Callable[[int, int | None], None]
+TUM_RGBD_INTRINSICS = (525.0, 525.0, 319.5, 239.5)
+TIMING_PERCENTILES = (50, 90, 95, 99)
+
+
+@dataclass(frozen=True)
+class VoTopics:
+    """Topics of a bag's camera and of the odometry written."""
+
+    colour: str = "/camera/color/image_raw"
+    depth: str = "/camera/aligned_depth_to_color/image_raw"
+    camera_info: str = "/camera/color/camera_info"
+    odometry: str = "/odometry/vo"
+
+
+@dataclass(frozen=True)
+class VoRequest:
+    """What to run visual odometry on, and where to write.
+
+    Attributes:
+        input_path: a ROS bag (ROS 1 file, ROS 2 directory or storage file) or a TUM RGB-D folder.
+        options: tracker settings.
+        camera: ``fx fy cx cy`` (pixels) overriding CameraInfo; required without CameraInfo.
+            TUM folders default to 525, 525, 319.5, 239.5 (the registered-depth defaults).
+        distortion: plumb-bob ``k1 k2 t1 t2 k3`` going with ``camera``.
+        topics: bag topics read and the odometry topic written.
+        tum_path: TUM file of the base_link poses (not written when ``None``).
+        out_bag: rosbag2 MCAP folder for ``nav_msgs/Odometry`` (not written when ``None``).
+        association: TUM association file (default: found in the folder or computed).
+        depth_factor: TUM depth PNG counts per metre.
+        max_pair_diff_s: largest colour/depth stamp difference of a frame, seconds.
+        base_frame, odom_frame, camera_frame: frame names of the output and of the mount lookup.
+        max_frames: stop after this many frames (all when ``None``).
+    """
+
+    input_path: Path
+    options: VoOptions = field(default_factory=VoOptions)
+    camera: tuple[float, float, float, float] | None = None
+    distortion: tuple[float, ...] = ()
+    topics: VoTopics = field(default_factory=VoTopics)
+    tum_path: Path | None = None
+    out_bag: Path | None = None
+    association: Path | None = None
+    depth_factor: float = tum_rgbd.TUM_DEPTH_FACTOR
+    max_pair_diff_s: float = 0.02
+    base_frame: str = "base_link"
+    odom_frame: str = "odom"
+    camera_frame: str = ""
+    max_frames: int | None = None
+
+
+@dataclass(frozen=True)
+class VoStats:
+    """Summary of a run: counts, timing percentiles (ms) and inliers."""
+
+    frames: int
+    tracked: int
+    lost: int
+    reinitialised: int
+    keyframes: int
+    input_counts: dict[str, int]
+    lost_reasons: dict[str, int]
+    timing_ms: dict[str, dict[str, float]]
+    inliers: dict[str, float]
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class VoOutcome:
+    """The base_link trajectory, the per-frame results and the statistics."""
+
+    trajectory: Trajectory
+    results: list[TrackResult]
+    odometry: list[OdometrySample]
+    stats: VoStats
+    camera: PinholeCamera
+    T_base_cam: Array
+    warnings: list[str]
+    tum_path: Path | None = None
+    out_bag: Path | None = None
+
+
+def is_tum_folder(path: Path) -> bool:
+    """Whether ``path`` is a TUM RGB-D folder (``rgb.txt`` or an association file inside)."""
+    if not path.is_dir():
+        return False
+    names = ("rgb.txt", *tum_rgbd.ASSOCIATION_NAMES)
+    return any((path / n).is_file() for n in names)
+
+
+def _tum_frames(request: VoRequest, checker: FrameChecker) -> Iterator[RgbdFrame]:
+    for entry in tum_rgbd.read_folder(request.input_path, request.association):
+        rgb = tum_rgbd.read_rgb(entry)
+        depth = tum_rgbd.read_depth(entry, request.depth_factor)
+        gray = gray_from_image(rgb, str(entry.rgb_path))
+        depth_m = None if depth is None else depth_m_from_image(depth, str(entry.depth_path))
+        frame = checker.frame(rgb.stamp_s, gray, depth_m)
+        if frame is not None:
+            yield frame
+
+
+class _BagCamera:
+    """The CameraInfo and the colour frame id of a bag as it streams by (first message wins)."""
+
+    def __init__(self) -> None:
+        self.info: CameraInfoSample | None = None
+        self.frame_id = ""
+
+
+def _bag_frames(request: VoRequest, checker: FrameChecker, seen: _BagCamera) -> Iterator[RgbdFrame]:
+    bag, topics = request.input_path, request.topics
+    available = raw_bags.topic_types(bag)
+    wanted = [topics.colour, topics.depth]
+    if request.camera is None:
+        if topics.camera_info not in available:
+            raise InputError(
+                f"the bag has no CameraInfo topic '{topics.camera_info}'; give the intrinsics "
+                "with --camera FX FY CX CY (or the topic with --info-topic)",
+                path=bag,
+                field=topics.camera_info,
+            )
+        wanted.append(topics.camera_info)
+    pairer = StampPairer(request.max_pair_diff_s)
+
+    def frames_of(pairs: list[tuple[ImageSample, ImageSample | None]]) -> Iterator[RgbdFrame]:
+        for colour, depth in pairs:
+            gray = gray_from_image(colour, topics.colour)
+            depth_m = None if depth is None else depth_m_from_image(depth, topics.depth)
+            if request.camera is None and seen.info is None:
+                checker.counts["before_camera_info"] += 1
+                continue
+            frame = checker.frame(colour.stamp_s, gray, depth_m)
+            if frame is not None:
+                yield frame
+
+    for topic, sample in raw_bags.read_samples(bag, wanted):
+        if topic == topics.camera_info and isinstance(sample, CameraInfoSample):
+            if seen.info is None:
+                seen.info = sample
+        elif topic == topics.colour and isinstance(sample, ImageSample):
+            seen.frame_id = seen.frame_id or sample.frame_id
+            yield from frames_of(pairer.push_colour(sample))
+        elif topic == topics.depth and isinstance(sample, ImageSample):
+            yield from frames_of(pairer.push_depth(sample))
+    yield from frames_of(pairer.finish())
+
+
+def _camera(request: VoRequest, info: CameraInfoSample | None, is_tum: bool) -> PinholeCamera:
+    if request.camera is not None:
+        return PinholeCamera(*request.camera, distortion=tuple(request.distortion))
+    if info is not None:
+        return PinholeCamera.from_camera_info(info)
+    if is_tum:
+        return PinholeCamera(*TUM_RGBD_INTRINSICS)
+    raise InputError(
+        "no CameraInfo message arrived before the images; give the intrinsics with --camera",
+        path=request.input_path,
+        field=request.topics.camera_info,
+    )
+
+
+def _mount(request: VoRequest, camera_frame: str, warnings: list[str]) -> Array:
+    """``T_base_cam`` from the bag's ``/tf_static`` (identity when there is no chain)."""
+    tree = TransformTree(raw_bags.read_static_transforms(request.input_path))
+    found = tree.lookup(request.base_frame, camera_frame)
+    if found is None:
+        warnings.append(
+            f"no /tf_static chain {request.base_frame} -> {camera_frame}: the camera's own "
+            "motion is written (identity mount)"
+        )
+        return np.eye(4)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = found.R, found.t
+    return T
+
+
+def odometry_samples(
+    results: list[TrackResult],
+    T_base_cam: Array,
+    odom_frame: str,
+    base_frame: str,
+    unknown_variance: float = VoOptions().lost_variance,
+) -> list[OdometrySample]:
+    """``nav_msgs/Odometry`` of base_link per result: pose and its covariance (base frame), and
+    the twist between consecutive frames (m/s, rad/s in base_link) with the covariance of a
+    difference of two poses, ``2 Σ / dt²``. The first frame has no twist: zero with
+    ``unknown_variance`` on every axis."""
+    T_cam_base = geometry.inverse_poses(T_base_cam)
+    R_base_cam = T_base_cam[:3, :3]
+    out: list[OdometrySample] = []
+    previous: tuple[float, Array] | None = None
+    for res in results:
+        T = T_base_cam @ res.T_odom_cam @ T_cam_base
+        cov = covariance_in_body(res.covariance, R_base_cam)
+        lin, ang = np.zeros(3), np.zeros(3)
+        twist_cov = np.eye(6) * unknown_variance
+        if previous is not None and res.stamp_s > previous[0]:
+            dt = res.stamp_s - previous[0]
+            rel = geometry.inverse_poses(previous[1]) @ T
+            lin = rel[:3, 3] / dt
+            ang = Rotation.from_matrix(rel[:3, :3]).as_rotvec() / dt
+            twist_cov = cov * (2.0 / (dt * dt))
+        quat = geometry.quats_xyzw_from_matrices(T[None, :3, :3])[0]
+        position = T[:3, 3].copy()
+        out.append(
+            OdometrySample(
+                res.stamp_s, odom_frame, base_frame, position, quat, cov, lin, ang, twist_cov
+            )
+        )
+        previous = (res.stamp_s, T)
+    return out
+
+
+def _percentiles(values: list[float]) -> dict[str, float]:
+    if not values:
+        return {f"p{p}": math.nan for p in TIMING_PERCENTILES} | {"max": math.nan}
+    arr = np.asarray(values)
+    out = {f"p{p}": float(np.percentile(arr, p)) for p in TIMING_PERCENTILES}
+    out["max"] = float(arr.max())
+    return out
+
+
+def summarise(results: list[TrackResult], counts: Counter[str], wall_s: float) -> VoStats:
+    """Counts, per-stage timing percentiles and inlier statistics of a run."""
+    stages = ("features", "matching", "pnp", "ba", "total")
+    timing = {
+        s: _percentiles([r.timings_ms[s] for r in results if s in r.timings_ms]) for s in stages
+    }
+    tracked = [r.n_inliers for r in results if r.status is TrackStatus.TRACKED]
+    inliers = {
+        "min": float(min(tracked)) if tracked else math.nan,
+        "median": float(np.median(tracked)) if tracked else math.nan,
+        "mean": float(np.mean(tracked)) if tracked else math.nan,
+    }
+    lost = [r for r in results if r.status is TrackStatus.LOST]
+    return VoStats(
+        frames=len(results),
+        tracked=len(tracked),
+        lost=len(lost),
+        reinitialised=sum(r.reinitialised for r in results if r.frame_index > 0),
+        keyframes=sum(r.keyframe for r in results),
+        input_counts=dict(counts),
+        lost_reasons=dict(Counter(r.reason for r in lost)),
+        timing_ms=timing,
+        inliers=inliers,
+        wall_s=wall_s,
+    )
+
+
+def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome:
+    """Track every frame of the input, convert to base_link and write the requested outputs.
+
+    Raises:
+        InputError: unreadable input, no CameraInfo and no ``camera``, an unsupported image
+            encoding, or no usable frame at all.
+    """
+    start = time.perf_counter()
+    path = request.input_path
+    if not path.exists():
+        raise InputError("no such bag or TUM RGB-D folder", path=path)
+    is_tum = is_tum_folder(path)
+    checker = FrameChecker()
+    seen = _BagCamera()
+    frames = _tum_frames(request, checker) if is_tum else _bag_frames(request, checker, seen)
+    total = None
+    if is_tum:
+        total = len(tum_rgbd.read_folder(path, request.association))
+        if request.max_frames is not None:
+            total = min(total, request.max_frames)
+    tracker: FrameToMapTracker | None = None
+    results: list[TrackResult] = []
+    for frame in frames:
+        if tracker is None:
+            camera = _camera(request, seen.info, is_tum)
+            tracker = FrameToMapTracker(camera, request.options)
+        results.append(tracker.track(frame))
+        if on_progress is not None:
+            on_progress(len(results), total)
+        if request.max_frames is not None and len(results) >= request.max_frames:
+            break
+    if tracker is None:
+        raise InputError(
+            f"no usable RGB-D frame (input counts: {dict(checker.counts) or 'no images'})",
+            path=path,
+        )
+    warnings: list[str] = []
+    camera_frame = request.camera_frame or seen.frame_id or tum_rgbd.CAMERA_FRAME
+    T_base_cam = np.eye(4) if is_tum else _mount(request, camera_frame, warnings)
+    odometry = odometry_samples(
+        results, T_base_cam, request.odom_frame, request.base_frame, request.options.lost_variance
+    )
+    trajectory = Trajectory(
+        np.array([o.stamp_s for o in odometry]),
+        np.array([o.position_xyz for o in odometry]),
+        np.array([o.quat_xyzw for o in odometry]),
+        name="vo",
+        frame_id=request.odom_frame,
+    )
+    if request.tum_path is not None:
+        write_tum(trajectory, request.tum_path)
+    if request.out_bag is not None:
+        with raw_bags.BagWriter(request.out_bag, overwrite=True) as writer:
+            for sample in odometry:
+                writer.write(request.topics.odometry, sample)
+    stats = summarise(results, checker.counts, time.perf_counter() - start)
+    return VoOutcome(
+        trajectory,
+        results,
+        odometry,
+        stats,
+        tracker.camera,
+        T_base_cam,
+        warnings,
+        request.tum_path,
+        request.out_bag,
+    )

@@ -1,0 +1,76 @@
+"""Local bundle adjustment and motion-only refinement on seeded synthetic problems."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from vinenav.odometry.visual.bundle_adjustment import BundleProblem, bundle_adjust, refine_pose
+
+F = 525.0
+
+
+def _problem(rng: np.random.Generator, k: int = 6, p: int = 300, pixel_noise: float = 0.3):
+    points = rng.uniform([-1.5, -1.0, 2.0], [1.5, 1.0, 5.0], (p, 3))
+    poses = np.tile(np.eye(4), (k, 1, 1))
+    for i in range(1, k):
+        poses[i, :3, :3] = Rotation.from_rotvec(rng.normal(0, 0.05, 3)).as_matrix()
+        poses[i, :3, 3] = rng.normal(0, 0.15, 3)
+    pose_index = np.repeat(np.arange(k), p)
+    point_index = np.tile(np.arange(p), k)
+    pc = np.einsum("mij,mj->mi", poses[pose_index, :3, :3], points[point_index])
+    pc += poses[pose_index, :3, 3]
+    xy = pc[:, :2] / pc[:, 2:] + rng.normal(0, pixel_noise / F, (pc.shape[0], 2))
+    inv_depth = 1.0 / (pc[:, 2] * (1.0 + rng.normal(0, 0.005, pc.shape[0])))
+    return poses, points, pose_index, point_index, xy, inv_depth
+
+
+def test_bundle_adjustment_recovers_perturbed_poses_and_points():
+    rng = np.random.default_rng(0)
+    poses, points, pi, qi, xy, inv = _problem(rng)
+    start = poses.copy()
+    for i in range(1, poses.shape[0]):
+        start[i, :3, :3] = (
+            Rotation.from_rotvec(rng.normal(0, 0.01, 3)).as_matrix() @ start[i, :3, :3]
+        )
+        start[i, :3, 3] += rng.normal(0, 0.03, 3)
+    noisy_points = points + rng.normal(0, 0.03, points.shape)
+    problem = BundleProblem(start, noisy_points, pi, qi, xy, inv)
+    result = bundle_adjust(problem, F, baseline_m=0.5, huber_px=2.0, max_iterations=15)
+    before = np.abs(start[:, :3, 3] - poses[:, :3, 3]).max()
+    after = np.abs(result.T_cam_odom[:, :3, 3] - poses[:, :3, 3]).max()
+    assert before > 0.02 and after < 0.003
+    assert np.median(np.linalg.norm(result.points_xyz - points, axis=1)) < 0.005
+    assert result.final_cost < 0.05 * result.initial_cost
+    np.testing.assert_array_equal(problem.T_cam_odom, start)  # inputs untouched
+    np.testing.assert_array_equal(result.T_cam_odom[0], start[0])  # gauge pose held
+
+
+def test_fixing_the_past_moves_only_the_newest_pose():
+    rng = np.random.default_rng(1)
+    poses, points, pi, qi, xy, inv = _problem(rng, k=4)
+    start = poses.copy()
+    start[-1, :3, 3] += [0.02, -0.01, 0.03]
+    problem = BundleProblem(start, points, pi, qi, xy, inv)
+    result = bundle_adjust(problem, F, baseline_m=0.5, huber_px=2.0, max_iterations=10, n_fixed=3)
+    np.testing.assert_array_equal(result.T_cam_odom[:3], start[:3])
+    assert np.linalg.norm(result.T_cam_odom[-1, :3, 3] - poses[-1, :3, 3]) < 0.002
+
+
+def test_motion_only_refinement_with_outliers():
+    rng = np.random.default_rng(4)
+    points = rng.uniform([-2, -1, 1.5], [2, 1, 4], (250, 3))
+    true = np.eye(4)
+    true[:3, :3] = Rotation.from_rotvec([0.02, -0.05, 0.01]).as_matrix()
+    true[:3, 3] = [0.05, -0.02, 0.1]
+    pc = points @ true[:3, :3].T + true[:3, 3]
+    xy = pc[:, :2] / pc[:, 2:] + rng.normal(0, 0.5 / F, (250, 2))
+    xy[:20] += 30.0 / F  # gross outliers, handled by the Huber loss
+    guess = true.copy()
+    guess[:3, 3] += [0.03, 0.02, -0.04]
+    refined = refine_pose(
+        guess, points, xy, 1.0 / pc[:, 2], F, baseline_m=0.5, huber_px=2.0, max_iterations=15
+    )
+    assert np.linalg.norm(refined[:3, 3] - true[:3, 3]) < 0.003
+    angle = Rotation.from_matrix(refined[:3, :3] @ true[:3, :3].T).magnitude()
+    assert angle < np.deg2rad(0.1)

@@ -1,0 +1,108 @@
+"""Camera model, guided matching and registration covariance: numbers against brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from vinenav.errors import InputError
+from vinenav.odometry.visual.camera import PinholeCamera
+from vinenav.odometry.visual.covariance import covariance_in_body, registration_covariance
+from vinenav.odometry.visual.matching import descriptor_distances, guided_matches, window_pairs
+from vinenav.types import CameraInfoSample
+
+TUM_CALIBRATED = PinholeCamera(
+    517.3, 516.5, 318.6, 255.3, (0.2624, -0.9531, -0.0054, 0.0026, 1.1633)
+)
+
+
+@pytest.mark.parametrize("camera", [PinholeCamera(525, 525, 319.5, 239.5), TUM_CALIBRATED])
+def test_pixels_and_normalised_coordinates_round_trip(camera):
+    rng = np.random.default_rng(3)
+    uv = rng.uniform([20, 20], [620, 460], (500, 2))
+    back = camera.pixels_from_normalized(camera.normalized_from_pixels(uv))
+    assert np.max(np.abs(back - uv)) < 1e-3
+
+
+def test_projection_of_points_in_front_and_behind():
+    camera = PinholeCamera(500, 400, 320, 240)
+    pts = np.array([[0.0, 0.0, 2.0], [1.0, -0.5, 2.0], [0.0, 0.0, -1.0]])
+    uv, front = camera.project(pts)
+    assert front.tolist() == [True, True, False]
+    np.testing.assert_allclose(uv[:2], [[320, 240], [570, 140]])
+
+
+def test_camera_from_camera_info_and_bad_intrinsics():
+    k = np.array([[600.0, 0, 330], [0, 610.0, 250], [0, 0, 1]])
+    info = CameraInfoSample(0.0, "cam", 640, 480, k, np.array([0.1, 0, 0, 0, 0]))
+    cam = PinholeCamera.from_camera_info(info)
+    assert (cam.fx, cam.fy, cam.cx, cam.cy) == (600.0, 610.0, 330.0, 250.0)
+    assert cam.is_distorted
+    with pytest.raises(InputError, match="intrinsics"):
+        PinholeCamera(0.0, 500, 320, 240)
+
+
+def test_window_pairs_equal_brute_force():
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        a = rng.uniform(0, 640, (rng.integers(1, 300), 2))
+        b = rng.uniform(0, 640, (rng.integers(1, 600), 2))
+        q, t = window_pairs(a, b, 40.0)
+        brute = np.argwhere(np.linalg.norm(a[:, None] - b[None], axis=2) <= 40.0)
+        assert set(zip(q.tolist(), t.tolist(), strict=True)) == set(map(tuple, brute.tolist()))
+
+
+def test_hamming_distances_count_differing_bits():
+    a = np.zeros((2, 32), np.uint8)
+    b = a.copy()
+    b[0, 0] = 0b1011
+    b[1, :] = 255
+    assert descriptor_distances(a, b, binary=True).tolist() == [3.0, 256.0]
+
+
+def test_guided_matching_finds_true_pairs_and_rejects_ambiguous_ones():
+    rng = np.random.default_rng(5)
+    n = 200
+    desc = rng.integers(0, 256, (n, 32), dtype=np.uint8)
+    uv = rng.uniform(0, 640, (n, 2))
+    # Keypoints: the map points seen 3 px away, descriptors with a few flipped bits.
+    noisy = desc.copy()
+    noisy[:, 0] ^= 0b111
+    feature_uv = uv + 3.0
+    # An impostor (same descriptor) beside point 0 makes it ambiguous for the NNDR test.
+    map_desc = np.vstack((desc, desc[:1]))
+    map_uv = np.vstack((uv, uv[:1] + 1.0))
+    rows = np.arange(n + 1)
+    m = guided_matches(
+        feature_uv, noisy, map_uv, rows, map_desc,
+        binary=True, window_px=40.0, nndr=0.8, max_distance=80.0,
+    )  # fmt: skip
+    assert 0 not in m.feature_rows
+    assert len(m) == n - 1
+    np.testing.assert_array_equal(m.feature_rows, m.map_rows)
+    assert np.unique(m.map_rows).size == len(m)
+
+
+def test_mad_covariance_matches_gaussian_noise():
+    rng = np.random.default_rng(2)
+    sigma = 0.01
+    pts = rng.uniform([-1, -1, 1], [1, 1, 3], (4000, 3))
+    noise = rng.normal(0.0, sigma, pts.shape)
+    cov = registration_covariance(pts, pts + noise, 1e-9, 9999.0)
+    # ‖n‖ of 3-D Gaussian noise has median ≈ 1.538 σ, so σ̂² ≈ (1.4826 · 1.538 σ)².
+    expected = (1.4826 * 1.5382 * sigma) ** 2
+    assert cov[0, 0] == pytest.approx(expected, rel=0.05)
+    assert np.all(np.diag(cov)[3:] > 0) and np.count_nonzero(cov - np.diag(np.diag(cov))) == 0
+    few = registration_covariance(pts[:2], pts[:2], 1e-9, 9999.0)
+    np.testing.assert_array_equal(few, np.eye(6) * 9999.0)
+
+
+def test_covariance_rotation_to_the_body_keeps_isotropic_blocks():
+    cov = np.diag([4.0, 4.0, 4.0, 1.0, 1.0, 1.0])
+    R = Rotation.from_rotvec([0.3, -1.2, 0.4]).as_matrix()
+    np.testing.assert_allclose(covariance_in_body(cov, R), cov, atol=1e-12)
+    aniso = np.diag([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+    out = covariance_in_body(aniso, R)
+    assert np.trace(out[:3, :3]) == pytest.approx(6.0)
+    np.testing.assert_allclose(out[:3, :3], R @ aniso[:3, :3] @ R.T)
