@@ -273,3 +273,28 @@ def test_wrong_sensor_or_sample_type_raises():
         loc.feed("imu9", odom(0.0))
     with pytest.raises(LocalizerError):
         loc.feed("odom0", imu(0.0))
+
+
+def test_innovation_statistics_of_a_consistent_filter_match_chi_square():
+    """A 1-D random walk measured with the noise the filter is told: mean NIS ≈ 1, ~95 % in band."""
+    import numpy as np
+
+    from vinenav.fusion.filter import Ekf, Measurement
+    from vinenav.fusion.localizer import InnovationStats
+
+    rng = np.random.default_rng(5)
+    q = np.zeros((15, 15))
+    q[0, 0] = 0.01  # per second
+    ekf = Ekf(process_noise=q, initial_covariance=np.eye(15))
+    stats = InnovationStats()
+    x_true, r = 0.0, 0.04
+    for k in range(4000):
+        x_true += rng.normal(0.0, np.sqrt(0.01 * 0.1))
+        z = np.array([x_true + rng.normal(0.0, np.sqrt(r))])
+        meas = Measurement(0.1 * k, np.array([0]), z, np.array([[r]]))
+        if ekf.process_measurement(meas) == "fused":
+            stats.add(ekf.last_nis, 1)
+    summary = stats.summary()
+    assert summary["n"] > 3900
+    assert abs(summary["mean_nis"] - 1.0) < 0.1
+    assert 93.0 < summary["in_band_pct"] < 97.0

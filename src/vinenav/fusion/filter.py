@@ -198,6 +198,7 @@ class FilterBase:
         self._command_stamp_s = -math.inf
         self.dropped_components = 0
         self.fixed_variances = 0
+        self.last_nis = math.nan
 
     @property
     def state(self) -> Array:
@@ -246,6 +247,7 @@ class FilterBase:
             ``"fused"``, ``"rejected"`` (failed the Mahalanobis gate), ``"skipped"`` (nothing
             usable: every component non-finite) or ``"initialized"``.
         """
+        self.last_nis = math.nan
         prepared = self._prepare(meas)
         if prepared is None:
             return SKIPPED
@@ -438,15 +440,16 @@ class Ekf(FilterBase):
         for k in slots:
             nu[k] = model.wrap_angle(nu[k])
         # (3) S⁻¹ (on floats when small) and the Mahalanobis gate νᵀ S⁻¹ ν < threshold².
+        # The normalised innovation squared νᵀ S⁻¹ ν is kept as a consistency diagnostic (NIS).
         small = kalman.inverse_spd(S.tolist()) if len(nu) <= kalman.SMALL else None
         if small is not None:
-            if threshold != math.inf and not kalman.mahalanobis2(nu, small) < threshold * threshold:
-                return False
+            self.last_nis = kalman.mahalanobis2(nu, small)
             S_inv = np.array(small)
         else:
             S_inv = kalman.inverse_lapack(S)
-            if not self.passes_gate(np.array(nu), S_inv, threshold):
-                return False
+            self.last_nis = float(np.array(nu) @ S_inv @ np.array(nu))
+        if threshold != math.inf and not self.last_nis < threshold * threshold:
+            return False
         # (4) Kᵀ = (P Hᵀ S⁻¹)ᵀ = S⁻ᵀ H P (P symmetric): K is never formed, only its transpose.
         Kt = S_inv.T.dot(Hp)
         # (5) x = x + K ν (angles wrapped by _commit); the Joseph form

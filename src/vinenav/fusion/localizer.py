@@ -15,6 +15,7 @@ and replays the later measurements (``history_length`` seconds are kept).
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from collections import deque
@@ -22,6 +23,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, fields
 
 import numpy as np
+from scipy.stats import chi2
 
 from vinenav.errors import VinenavError
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
@@ -44,6 +46,48 @@ from vinenav.types import StaticTransform
 
 class LocalizerError(VinenavError, ValueError):
     """A sample fed to a sensor that does not exist or expects another message type."""
+
+
+def stats_name(measurement_sensor: str) -> str:
+    """The sensor a measurement label belongs to (``odom0_twist`` → ``odom0``)."""
+    return measurement_sensor.rsplit("_", 1)[0]
+
+
+@functools.cache
+def nis_band(dof: int) -> tuple[float, float]:
+    """The two-sided 95 % chi-square band of the NIS of a ``dof``-dimensional innovation."""
+    return float(chi2.ppf(0.025, dof)), float(chi2.ppf(0.975, dof))
+
+
+@dataclass
+class InnovationStats:
+    """Normalised innovation squared (NIS, ``νᵀ S⁻¹ ν``) of one sensor's corrections.
+
+    For a consistent filter the NIS of an m-dimensional measurement follows χ²(m): its mean is m
+    and 95 % of the values fall inside the two-sided band. Constant memory: sums only.
+    """
+
+    n: int = 0
+    nis_sum: float = 0.0
+    dof_sum: int = 0
+    in_band: int = 0
+
+    def add(self, nis: float, dof: int) -> None:
+        """Count one correction's NIS of ``dof`` measured components."""
+        low, high = nis_band(dof)
+        self.n += 1
+        self.nis_sum += nis
+        self.dof_sum += dof
+        self.in_band += int(low <= nis <= high)
+
+    def summary(self) -> dict[str, float]:
+        """``n``, ``mean_nis``, ``mean_dof`` (the ideal mean NIS) and ``in_band_pct``."""
+        return {
+            "n": float(self.n),
+            "mean_nis": self.nis_sum / self.n,
+            "mean_dof": self.dof_sum / self.n,
+            "in_band_pct": 100.0 * self.in_band / self.n,
+        }
 
 
 @dataclass
@@ -151,6 +195,9 @@ class Localizer:
         for s in config.sensors:
             self.by_topic.setdefault(s.topic, []).append(s)
         self.stats: dict[str, SensorStats] = {s.name: SensorStats() for s in config.sensors}
+        self.innovation_stats: dict[str, InnovationStats] = {
+            s.name: InnovationStats() for s in config.sensors
+        }
         self._memory: dict[str, SensorMemory] = {s.name: SensorMemory() for s in config.sensors}
         self._on_output = on_output
         self.latest: FilteredState | None = None
@@ -270,7 +317,7 @@ class Localizer:
 
     def _process(self, meas: Measurement, replay: bool) -> None:
         flt = self.filter
-        stats = self.stats[meas.sensor.rsplit("_", 1)[0]]
+        stats = self.stats[stats_name(meas.sensor)]
         dropped, fixed = flt.dropped_components, flt.fixed_variances
         late = flt.initialized and meas.stamp_s < flt.last_time_s
         result = flt.process_measurement(meas)
@@ -284,6 +331,8 @@ class Localizer:
             stats.fused += 1
         elif result == REJECTED:
             stats.rejected += 1
+        if result in (FUSED, REJECTED) and math.isfinite(flt.last_nis):
+            self.innovation_stats[stats_name(meas.sensor)].add(flt.last_nis, meas.indices.shape[0])
         elif result == SKIPPED:
             stats.skipped += 1
 
@@ -317,6 +366,10 @@ class Localizer:
             self._history_states.popleft()
 
     # --- summaries -----------------------------------------------------------------------------
+    def innovations(self) -> dict[str, dict[str, float]]:
+        """Per sensor, the NIS consistency summary (see :class:`InnovationStats`)."""
+        return {name: st.summary() for name, st in self.innovation_stats.items() if st.n}
+
     def counts(self) -> dict[str, dict[str, int]]:
         """Per sensor, its :class:`SensorStats` as a dict."""
         return {name: st.as_dict() for name, st in self.stats.items()}

@@ -113,6 +113,7 @@ class Ukf(FilterBase):
         S_inv = small_inverse(S)
         # (4) Innovation ν = z - ẑ (angles wrapped) and the Mahalanobis gate.
         nu = self._innovation(indices, z, z_hat)
+        self.last_nis = float(nu @ S_inv @ nu)
         if not self.passes_gate(nu, S_inv, threshold):
             return False
         K = Pxz @ S_inv

@@ -239,7 +239,12 @@ def _fuse_producer(bags: list[Path], params_path: Path) -> Callable[[Path], None
             FuseRequest(bag_paths=bags, params_path=params_path, tum_path=folder / FILTERED)
         )
         write_json_atomic(
-            {"counts": outcome.counts, "warnings": outcome.warnings}, folder / FILTER_COUNTS
+            {
+                "counts": outcome.counts,
+                "innovations": outcome.innovations,
+                "warnings": outcome.warnings,
+            },
+            folder / FILTER_COUNTS,
         )
 
     return produce

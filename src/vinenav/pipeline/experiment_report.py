@@ -52,12 +52,25 @@ def vo_frames(folder: Path | None) -> tuple[Series | None, np.ndarray]:
 
 
 def filter_counts(folders: dict[str, Path], names: list[str]) -> dict[str, Any]:
-    """Per filter, per sensor, the fused / rejected / skipped counters its stage recorded."""
+    """Per filter, per sensor, the fused / rejected / skipped counters its stage recorded, and
+    the innovation consistency: mean NIS, its ideal value (the measured dimension) and the share
+    of corrections inside the 95 % chi-square band."""
     out: dict[str, Any] = {}
     for name in names:
         path = folders.get(name, Path("/nonexistent")) / FILTER_COUNTS
-        if path.is_file():
-            out[name] = json.loads(path.read_text(encoding="utf-8"))["counts"]
+        if not path.is_file():
+            continue
+        record = json.loads(path.read_text(encoding="utf-8"))
+        per_sensor = {sensor: dict(c) for sensor, c in record["counts"].items()}
+        for sensor, nis in record.get("innovations", {}).items():
+            per_sensor.setdefault(sensor, {}).update(
+                {
+                    "mean NIS": nis["mean_nis"],
+                    "ideal NIS": nis["mean_dof"],
+                    "NIS in 95 % band (%)": nis["in_band_pct"],
+                }
+            )
+        out[name] = per_sensor
     return out
 
 

@@ -68,6 +68,7 @@ class FuseOutcome:
     final_position: tuple[float, float, float] | None
     warnings: list[str] = field(default_factory=list)
     tum_path: Path | None = None
+    innovations: dict[str, dict[str, float]] = field(default_factory=dict)
     out_bag: Path | None = None
 
 
@@ -232,6 +233,7 @@ def run_fuse(
         node=params.node,
         filter_type=config.filter_type,
         counts=localizer.counts(),
+        innovations=localizer.innovations(),
         outputs=len(collector.stamps),
         final_stamp_s=None if final is None else final.stamp_s,
         final_position=position,  # type: ignore[arg-type]

@@ -42,7 +42,8 @@ class ExperimentReportData:
             5 RTK float), or ``None`` without GNSS.
         vo_inliers: PnP inliers per frame over time (0 for lost frames), or ``None`` without VO.
         vo_lost_stamps_s: stamps of frames where tracking was lost.
-        filter_counts: per filter, per sensor: counters (fused, rejected, skipped…).
+        filter_counts: per filter, per sensor: counters (fused, rejected, skipped…) and the
+            innovation diagnostics (mean NIS, ideal NIS, NIS in 95 % band (%)).
         stage_seconds: wall time of each pipeline stage (``cached`` ones near 0).
         notes: what was skipped and why (missing topics, RE lengths longer than the path…).
         thesis_tables: print the thesis' Tables 2–3 beside vinenav's numbers (the thesis replica).
@@ -59,7 +60,7 @@ class ExperimentReportData:
     gnss_fix_quality: Series | None = None
     vo_inliers: Series | None = None
     vo_lost_stamps_s: Array = field(default_factory=lambda: np.zeros(0))
-    filter_counts: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
+    filter_counts: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
     stage_seconds: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     thesis_tables: bool = True

@@ -71,7 +71,7 @@ class _Counts:
     """The filters' counters: one row per filter and sensor, one column per counter."""
 
     columns: list[str]
-    rows: list[tuple[str, str, list[int | None]]]
+    rows: list[tuple[str, str, list[str | None]]]
 
 
 @dataclass(frozen=True)
@@ -139,13 +139,20 @@ def _tables(data: ExperimentReportData) -> tuple[_Table, list[_Table]]:
     return ate, re_tables
 
 
+def _count_cell(value: float | None) -> str | None:
+    """Counters as integers, diagnostics (NIS) with two decimals."""
+    if value is None:
+        return None
+    return str(int(value)) if float(value).is_integer() else f"{value:.2f}"
+
+
 def _counts(data: ExperimentReportData) -> _Counts:
     present = {
         key for sensors in data.filter_counts.values() for c in sensors.values() for key in c
     }
     columns = [c for c in COUNTER_ORDER if c in present] + sorted(present.difference(COUNTER_ORDER))
     rows = [
-        (filt, sensor, [counts.get(c) for c in columns])
+        (filt, sensor, [_count_cell(counts.get(c)) for c in columns])
         for filt in ordered_estimates(data.filter_counts)
         for sensor, counts in sorted(data.filter_counts[filt].items())
     ]
