@@ -115,9 +115,8 @@ def register_experiment(app: typer.Typer) -> None:
 
 def print_summary(summary: dict[str, Any]) -> None:
     """ATE RMSE of every estimate against every reference (primary alignment)."""
-    keys = sorted(
-        {k for entry in summary["estimates"].values() for k in entry if k.startswith("vs_")}
-    )
+    found = {k for entry in summary["estimates"].values() for k in entry if k.startswith("vs_")}
+    keys = sorted(found, key=lambda k: (k != "vs_truth", k))
     table = Table(
         title=f"ATE RMSE (m), {summary['primary_alignment']} alignment", title_justify="left"
     )
