@@ -18,6 +18,7 @@ Times are float seconds on the measurements' clock.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -150,7 +151,7 @@ def _default_process_noise() -> Array:
     return np.diag(_DEFAULT_Q_DIAGONAL)
 
 
-class FilterBase:
+class FilterBase(ABC):
     """Time handling and measurement bookkeeping shared by the EKF and the UKF (template method).
 
     Subclasses implement :meth:`predict` (advance ``x``, ``P`` by ``dt``) and :meth:`correct`
@@ -274,17 +275,17 @@ class FilterBase:
             self.predict(time_s, time_s - self.last_time_s)
             self.last_time_s = time_s
 
+    @abstractmethod
     def predict(self, stamp_s: float, dt: float) -> None:
         """Advance ``x`` and ``P`` by ``dt`` > 0 seconds to ``stamp_s`` (subclass hook)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
         """Fuse measured values ``z`` of states ``indices`` with covariance ``R`` (subclass hook).
 
         Returns ``False`` (leaving ``x``, ``P`` untouched) when the Mahalanobis gate rejects it
         or the result is not finite; implementations bind their result through :meth:`_commit`.
         """
-        raise NotImplementedError
 
     # --- helpers shared by the subclasses ------------------------------------------------------
     def _prepare(self, meas: Measurement) -> tuple[NDArray[np.intp], Array, Array] | None:

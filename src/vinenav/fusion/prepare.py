@@ -144,59 +144,37 @@ class MeasurementBuilder:
             cfg = self._masks[flags] = np.asarray(flags, dtype=bool)
         out: list[Measurement] = []
         base = self.config.base_link_frame
-        if isinstance(sample, OdometrySample):
-            if any(flags[:6]):
-                out += self._pose(
-                    sensor,
-                    sample.stamp_s,
-                    sample.frame_id,
-                    sample.position_xyz,
-                    sample.quat_xyzw,
-                    _cov(sample.pose_cov, 6),
-                    cfg[:6],
-                    False,
-                    memory,
-                    state,
-                )
-            if any(flags[6:12]):
-                out += self._twist(
-                    sensor,
-                    sample.stamp_s,
-                    sample.child_frame_id or base,
-                    sample.linear_velocity,
-                    sample.angular_velocity,
-                    _cov(sample.twist_cov, 6),
-                    cfg[6:12],
-                    state,
-                )
-        elif isinstance(sample, PoseSample):
-            if any(flags[:6]):
-                out += self._pose(
-                    sensor,
-                    sample.stamp_s,
-                    sample.frame_id,
-                    sample.position_xyz,
-                    sample.quat_xyzw,
-                    _cov(sample.pose_cov, 6),
-                    cfg[:6],
-                    False,
-                    memory,
-                    state,
-                )
-        elif isinstance(sample, TwistSample):
-            if any(flags[6:12]):
-                out += self._twist(
-                    sensor,
-                    sample.stamp_s,
-                    sample.frame_id or base,
-                    sample.linear_velocity,
-                    sample.angular_velocity,
-                    _cov(sample.twist_cov, 6),
-                    cfg[6:12],
-                    state,
-                )
-        else:
-            out += self._imu(sensor, sample, cfg, memory, state)
+        if isinstance(sample, ImuSample):
+            return self._imu(sensor, sample, cfg, memory, state)
+        # An Odometry carries a pose (in frame_id) and a twist (in child_frame_id); the
+        # PoseWithCovariance and TwistWithCovariance messages carry one of the two.
+        if isinstance(sample, (OdometrySample, PoseSample)) and any(flags[:6]):
+            out += self._pose(
+                sensor,
+                sample.stamp_s,
+                sample.frame_id,
+                sample.position_xyz,
+                sample.quat_xyzw,
+                _cov(sample.pose_cov, 6),
+                cfg[:6],
+                False,
+                memory,
+                state,
+            )
+        if isinstance(sample, (OdometrySample, TwistSample)) and any(flags[6:12]):
+            twist_frame = (
+                sample.child_frame_id if isinstance(sample, OdometrySample) else sample.frame_id
+            )
+            out += self._twist(
+                sensor,
+                sample.stamp_s,
+                twist_frame or base,
+                sample.linear_velocity,
+                sample.angular_velocity,
+                _cov(sample.twist_cov, 6),
+                cfg[6:12],
+                state,
+            )
         return out
 
     # --- parts ---------------------------------------------------------------------------------
