@@ -186,7 +186,11 @@ class FilterBase(ABC):
         self._control_mask = (
             [i for i, on in enumerate(control.update_mask) if on] if control is not None else []
         )
+        self._init_workspace()
         self.reset()
+
+    def _init_workspace(self) -> None:  # noqa: B027 (an optional hook: most filters need none)
+        """Allocate a subclass's preallocated arrays (called once by ``__init__``)."""
 
     # --- state access --------------------------------------------------------------------------
     def reset(self) -> None:
@@ -386,17 +390,7 @@ class FilterBase(ABC):
 class Ekf(FilterBase):
     """Extended Kalman filter over the omnidirectional model (robot_localization's ``Ekf``)."""
 
-    def __init__(
-        self,
-        process_noise: Array | None = None,
-        initial_covariance: Array | None = None,
-        initial_state: Array | None = None,
-        dynamic_process_noise: bool = False,
-        control: ControlConfig | None = None,
-    ) -> None:
-        super().__init__(
-            process_noise, initial_covariance, initial_state, dynamic_process_noise, control
-        )
+    def _init_workspace(self) -> None:
         # J's constant entries (identity pattern) are set once; predict writes only the others
         # (through the flat view _J_flat).
         self._J = model.new_transfer()
