@@ -2,13 +2,15 @@
 
 Input: the 60 real frames of TUM RGB-D freiburg1_rpy in ../shared/data (decoded once, outside
 the timing). Work timed per frame: the whole ``FrameToMapTracker.track`` (GFTT + BRIEF, guided
-matching, RANSAC PnP, refinement, keyframes with local bundle adjustment), default options with
-the calibrated camera and the rolling-shutter correction the acceptance test uses. Baseline in the
-same run: GFTT detection + BRIEF description alone on the same frames (the floor no tracker can
-go under). OpenCV runs on one thread; each configuration is repeated and the median of the
-per-run medians is reported.
+matching, RANSAC PnP, refinement, keyframes with local bundle adjustment) with the calibrated
+camera, once with the default options (what ``vinenav vo`` runs) and once with the Kinect
+rolling-shutter correction the TUM acceptance test adds (one more unrolling and refinement per
+frame). fr1_rpy is a hard case for speed: it turns so fast that most frames become keyframes and
+run a bundle adjustment. Baseline in the same run: GFTT detection + BRIEF description alone on
+the same frames (the floor no tracker can go under). OpenCV runs on one thread; each
+configuration is repeated and the median of the per-run medians is reported.
 
-Last line: ``vo_ms_per_frame <median> ms``.
+Last line: ``vo_ms_per_frame <median of the default options> ms``.
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ from vinenav.odometry.visual.tracker import FrameToMapTracker
 
 FOLDER = Path(__file__).resolve().parents[2] / "shared" / "data" / "tum_fr1_rpy_head"
 CAMERA = PinholeCamera(517.3, 516.5, 318.6, 255.3, (0.2624, -0.9531, -0.0054, 0.0026, 1.1633))
-OPTIONS = VoOptions(rolling_shutter_readout=0.4)
+OPTIONS = VoOptions()
+ROLLING_SHUTTER = VoOptions(rolling_shutter_readout=0.4)
 REPEATS = 5
 
 
@@ -46,8 +49,10 @@ def load_frames() -> list[RgbdFrame]:
     return frames
 
 
-def track_times(frames: list[RgbdFrame]) -> tuple[list[float], dict[str, float]]:
-    tracker = FrameToMapTracker(CAMERA, OPTIONS)
+def track_times(
+    frames: list[RgbdFrame], options: VoOptions
+) -> tuple[list[float], dict[str, float]]:
+    tracker = FrameToMapTracker(CAMERA, options)
     times, stages = [], {"features": [], "matching": [], "pnp": [], "ba": []}
     for frame in frames:
         start = time.perf_counter()
@@ -73,14 +78,15 @@ def main() -> None:
     cv2.setNumThreads(1)
     frames = load_frames()
     h, w = frames[0].gray.shape
-    medians, p95s, base = [], [], []
+    medians, p95s, base, rs_medians = [], [], [], []
     stage_medians: list[dict[str, float]] = []
     for _ in range(REPEATS):
-        times, stages = track_times(frames)
+        times, stages = track_times(frames, OPTIONS)
         medians.append(statistics.median(times))
         p95s.append(float(np.percentile(times, 95)))
         stage_medians.append(stages)
         base.append(statistics.median(feature_times(frames)))
+        rs_medians.append(statistics.median(track_times(frames, ROLLING_SHUTTER)[0]))
     med = statistics.median(medians)
     p95 = statistics.median(p95s)
     floor = statistics.median(base)
@@ -88,6 +94,7 @@ def main() -> None:
     print(f"{len(frames)} frames {w}x{h}, {REPEATS} runs, one OpenCV thread")
     print("median stage ms: " + ", ".join(f"{k} {v:.1f}" for k, v in stages.items()))
     print(f"baseline GFTT+BRIEF alone: median {floor:.1f} ms/frame")
+    print(f"with the rolling-shutter correction: median {statistics.median(rs_medians):.1f} ms")
     print(f"vo p95 {p95:.1f} ms/frame; median {med / floor:.2f} x the feature baseline")
     print(f"vo_ms_per_frame {med:.1f} ms")
 

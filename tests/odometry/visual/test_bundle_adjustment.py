@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from vinenav.odometry.visual.bundle_adjustment import BundleProblem, bundle_adjust, refine_pose
+from vinenav.odometry.visual.bundle_adjustment import (
+    BundleProblem,
+    _Model,
+    bundle_adjust,
+    refine_pose,
+)
 
 F = 525.0
 
@@ -74,3 +79,29 @@ def test_motion_only_refinement_with_outliers():
     assert np.linalg.norm(refined[:3, 3] - true[:3, 3]) < 0.003
     angle = Rotation.from_matrix(refined[:3, :3] @ true[:3, :3].T).magnitude()
     assert angle < np.deg2rad(0.1)
+
+
+def test_analytic_jacobians_equal_finite_differences():
+    rng = np.random.default_rng(4)
+    poses, points, pi, qi, xy, inv = _problem(rng, k=3, p=40)
+    inv[::3] = np.nan  # some observations without depth
+    problem = BundleProblem(poses, points, pi, qi, xy, inv)
+    model = _Model(problem, F, 0.5)
+    R, t = poses[:, :3, :3], poses[:, :3, 3]
+    pc = model.camera_points(R, t, points)
+    J_pose, J_point = model.jacobians(pc, R)
+    base = model.residuals(pc)
+    h = 1e-7
+    for j in range(6):
+        step = np.zeros(6)
+        step[j] = h
+        dR = Rotation.from_rotvec(step[:3]).as_matrix()
+        R_h = dR @ R
+        t_h = np.einsum("ij,nj->ni", dR, t) + step[3:]
+        numeric = (model.residuals(model.camera_points(R_h, t_h, points)) - base) / h
+        np.testing.assert_allclose(J_pose[:, :, j], numeric, rtol=1e-4, atol=1e-3)
+    for j in range(3):
+        moved = points.copy()
+        moved[:, j] += h
+        numeric = (model.residuals(model.camera_points(R, t, moved)) - base) / h
+        np.testing.assert_allclose(J_point[:, :, j], numeric, rtol=1e-4, atol=1e-3)

@@ -84,6 +84,49 @@ def test_guided_matching_finds_true_pairs_and_rejects_ambiguous_ones():
     assert np.unique(m.map_rows).size == len(m)
 
 
+@pytest.mark.parametrize("binary", [True, False])
+def test_guided_matching_equals_a_plain_loop(binary):
+    rng = np.random.default_rng(11 if binary else 12)
+    n_feat, n_map = 150, 260
+    feature_uv = rng.uniform(0, 200, (n_feat, 2))
+    map_uv = rng.uniform(0, 200, (n_map, 2))
+    if binary:
+        f_desc = rng.integers(0, 256, (n_feat, 32), dtype=np.uint8)
+        m_desc = rng.integers(0, 256, (n_map, 32), dtype=np.uint8)
+        m_desc[:100] = f_desc[:100] ^ rng.integers(0, 2, (100, 32), dtype=np.uint8)
+    else:
+        f_desc = rng.normal(0, 1, (n_feat, 128)).astype(np.float32)
+        m_desc = rng.normal(0, 1, (n_map, 128)).astype(np.float32)
+        m_desc[:100] = f_desc[:100] + rng.normal(0, 0.2, (100, 128)).astype(np.float32)
+    map_uv[:100] = feature_uv[:100] + rng.normal(0, 5, (100, 2))
+    rows = rng.permutation(n_map)  # candidate i is map row rows[i]
+    m_desc_rows = np.empty_like(m_desc)
+    m_desc_rows[rows] = m_desc
+    got = guided_matches(
+        feature_uv, f_desc, map_uv, rows, m_desc_rows,
+        binary=binary, window_px=25.0, nndr=0.8, max_distance=80.0 if binary else None,
+    )  # fmt: skip
+    expected: dict[int, tuple[int, float]] = {}
+    for i in range(n_feat):
+        cands = [
+            (float(descriptor_distances(f_desc[i : i + 1], m_desc[j : j + 1], binary)[0]), j)
+            for j in range(n_map)
+            if np.hypot(*(feature_uv[i] - map_uv[j])) <= 25.0
+        ]
+        cands.sort()
+        if not cands:
+            continue
+        second = cands[1][0] if len(cands) > 1 else np.inf
+        best, j = cands[0]
+        passes = best < 0.8 * second and (not binary or best <= 80.0)
+        if passes and (rows[j] not in expected or best < expected[rows[j]][1]):
+            expected[rows[j]] = (i, best)
+    assert len(got) == len(expected) > 50
+    for f, m, d in zip(got.feature_rows, got.map_rows, got.distances, strict=True):
+        assert expected[int(m)][0] == f
+        assert d == pytest.approx(expected[int(m)][1], rel=1e-6)
+
+
 def test_mad_covariance_matches_gaussian_noise():
     rng = np.random.default_rng(2)
     sigma = 0.01

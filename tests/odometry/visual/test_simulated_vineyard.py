@@ -1,41 +1,86 @@
-"""Simulated vineyard: a short ``thesis_straight`` drive recorded by ``vinenav simulate``, the
-visual odometry scored against the simulator's ground truth (RE over 1 m sub-trajectories)."""
+"""Simulated vineyard: the whole ``thesis_straight`` drive (9 m along a row) and a row U-turn
+(two 6 m passes joined by a headland turn) recorded by ``vinenav simulate``, the visual odometry
+scored against the simulator's ground truth: relative error over 1 m sub-trajectories and the
+end-point drift, both as a percentage of the distance travelled."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from vinenav import geometry
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EvaluationOptions, evaluate
 from vinenav.io.bags import read_pose_topic
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
-from vinenav.pipeline.vo import VoRequest, run_vo
+from vinenav.pipeline.vo import VoOutcome, VoRequest, run_vo
 
-DURATION_S = 5.0  # 2 m at 0.4 m/s: a second of 1 m sub-trajectories after the start
+UTURN_SCENARIO = """\
+name: row_uturn_short
+vineyard:
+  rows:
+    count: 3
+    length_m: 6.0
+plan:
+  kind: serpentine
+  passes: 2
+  speed_m_s: 0.5
+"""
 
 
 @pytest.fixture(scope="module")
-def straight_run(tmp_path_factory):
+def straight_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     bag = tmp_path_factory.mktemp("sim") / "thesis_straight"
-    run_simulate(SimulateRequest(out=bag, preset="thesis_straight", duration_s=DURATION_S))
+    run_simulate(SimulateRequest(out=bag, preset="thesis_straight"))
     return bag
+
+
+@pytest.fixture(scope="module")
+def uturn_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("sim")
+    scenario = folder / "row_uturn_short.yaml"
+    scenario.write_text(UTURN_SCENARIO, encoding="utf-8")
+    bag = folder / "row_uturn_short"
+    run_simulate(SimulateRequest(out=bag, scenario_path=scenario))
+    return bag
+
+
+def drift_pct(bag: Path, outcome: VoOutcome) -> tuple[float, float, float]:
+    """RMS of RE(1 m) (%), end-point error after anchoring the start (% of the path), path (m)."""
+    ref = read_pose_topic(bag, "/ground_truth/odom")
+    result = evaluate(ref, outcome.trajectory, EvaluationOptions(re_lengths_m=(1.0,)))
+    re_pct = result.re["1"].trans_pct
+    assert re_pct.size >= 20
+    anchored = evaluate(
+        ref, outcome.trajectory, EvaluationOptions(align=AlignMethod.ORIGIN, re_lengths_m=())
+    )
+    path_m = result.ref.length_m
+    end_pct = 100.0 * float(anchored.ate.trans_m[-1]) / path_m
+    return float(np.sqrt(np.mean(re_pct**2))), end_pct, path_m
 
 
 @pytest.mark.slow
 def test_drift_on_thesis_straight_is_under_one_percent(straight_run):
     outcome = run_vo(VoRequest(straight_run))
-    assert outcome.stats.lost == 0 and outcome.stats.frames >= 15 * DURATION_S - 2
+    assert outcome.stats.lost == 0 and outcome.stats.frames >= 15 * 22.5 - 2
     assert not np.allclose(outcome.T_base_cam, np.eye(4))  # the mount came from /tf_static
-    ref = read_pose_topic(straight_run, "/ground_truth/odom")
-    result = evaluate(ref, outcome.trajectory, EvaluationOptions(re_lengths_m=(1.0,)))
-    re_pct = result.re["1"].trans_pct
-    assert re_pct.size >= 5
-    assert float(np.sqrt(np.mean(re_pct**2))) <= 1.0
-    path_m = result.ref.length_m
-    assert path_m > 1.8
-    # Drift: both trajectories started at the same pose, the end-point error over the path.
-    anchored = evaluate(
-        ref, outcome.trajectory, EvaluationOptions(align=AlignMethod.ORIGIN, re_lengths_m=())
-    )
-    assert float(anchored.ate.trans_m[-1]) <= 0.01 * path_m
+    re_rms, end_pct, path_m = drift_pct(straight_run, outcome)
+    assert path_m > 8.5
+    assert re_rms <= 1.0
+    assert end_pct <= 1.0
+
+
+@pytest.mark.slow
+def test_drift_through_a_row_u_turn_is_under_one_percent(uturn_run):
+    outcome = run_vo(VoRequest(uturn_run))
+    assert outcome.stats.lost == 0
+    re_rms, end_pct, path_m = drift_pct(uturn_run, outcome)
+    assert path_m > 15.0
+    assert re_rms <= 1.0
+    assert end_pct <= 1.0
+    # The robot came back along the next row: the odometry turned by 180° too.
+    yaws = geometry.yaws_from_matrices(outcome.trajectory.rotations)
+    turned = float(geometry.wrap_angle(np.array([yaws[-1] - yaws[0]]))[0])
+    assert abs(abs(turned) - np.pi) < np.radians(3.0)

@@ -105,15 +105,28 @@ class _Model:
     def jacobians(self, pc: Array, R: Array) -> tuple[Array, Array]:
         """Per observation: d residual / d pose perturbation (M, 3, 6) and / d point (M, 3, 3)."""
         m = pc.shape[0]
-        z = np.maximum(pc[:, 2], MIN_DEPTH_M)
+        x, y = pc[:, 0], pc[:, 1]
+        f, inv_z = self.f, 1.0 / np.maximum(pc[:, 2], MIN_DEPTH_M)
+        xn, yn = x * inv_z, y * inv_z
+        fb_z2 = np.where(self.has_depth, self.fb * inv_z * inv_z, 0.0)
+        # d residual / d pc, rows u, v, disparity.
         d_pc = np.zeros((m, 3, 3))
-        d_pc[:, 0, 0] = self.f / z
-        d_pc[:, 0, 2] = -self.f * pc[:, 0] / z**2
-        d_pc[:, 1, 1] = self.f / z
-        d_pc[:, 1, 2] = -self.f * pc[:, 1] / z**2
-        d_pc[:, 2, 2] = np.where(self.has_depth, -self.fb / z**2, 0.0)
-        # At δ = 0: d pc / d δθ = −[pc]×, d pc / d δt = I, d pc / d p = R.
-        d_pose = np.concatenate((d_pc @ -_skew(pc), d_pc), axis=2)
+        d_pc[:, 0, 0] = d_pc[:, 1, 1] = f * inv_z
+        d_pc[:, 0, 2] = -f * xn * inv_z
+        d_pc[:, 1, 2] = -f * yn * inv_z
+        d_pc[:, 2, 2] = -fb_z2
+        # d pc / d δθ = −[pc]×, written out; d pc / d δt = I; d pc / d p = R.
+        d_pose = np.empty((m, 3, 6))
+        d_pose[:, 0, 0] = -f * xn * yn
+        d_pose[:, 0, 1] = f * (1.0 + xn * xn)
+        d_pose[:, 0, 2] = -f * yn
+        d_pose[:, 1, 0] = -f * (1.0 + yn * yn)
+        d_pose[:, 1, 1] = f * xn * yn
+        d_pose[:, 1, 2] = f * xn
+        d_pose[:, 2, 0] = -fb_z2 * y
+        d_pose[:, 2, 1] = fb_z2 * x
+        d_pose[:, 2, 2] = 0.0
+        d_pose[:, :, 3:] = d_pc
         d_point = d_pc @ R[self.p.pose_index]
         return d_pose, d_point
 
@@ -255,8 +268,7 @@ def refine_pose(
 
     def evaluate(R_: Array, t_: Array) -> tuple[Array, float, Array]:
         pc_ = points_xyz @ R_.T + t_
-        res_ = model.residuals(pc_)
-        cost_, w_ = _huber(res_, huber_px)
+        cost_, w_ = _huber(model.residuals(pc_), huber_px)
         return pc_, cost_, w_
 
     pc, cost, w = evaluate(R, t)
@@ -264,9 +276,10 @@ def refine_pose(
     for _ in range(max_iterations):
         res = model.residuals(pc)
         J, _unused = model.jacobians(pc, R[None])
-        Jw_t = np.swapaxes(J * w[:, :, None], 1, 2)
-        H = np.einsum("mir,mrj->ij", Jw_t, J)
-        g = np.einsum("mir,mr->i", Jw_t, res)
+        J_rows = J.reshape(-1, 6)
+        Jw_rows = J_rows * w.reshape(-1, 1)
+        H = Jw_rows.T @ J_rows
+        g = Jw_rows.T @ res.reshape(-1)
         step = np.linalg.solve(H + np.diag(lam * np.diag(H) + 1e-9), -g)
         dR = Rotation.from_rotvec(step[:3]).as_matrix()
         R_new, t_new = dR @ R, dR @ t + step[3:]

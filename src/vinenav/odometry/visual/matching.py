@@ -38,6 +38,11 @@ def _empty() -> Matches:
     return Matches(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0))
 
 
+def _as_words(descriptors: NDArray[Any]) -> NDArray[np.uint64]:
+    """Binary descriptors (N, 8k) uint8 seen as (N, k) uint64 words (no copy when contiguous)."""
+    return np.ascontiguousarray(descriptors).view(np.uint64)
+
+
 def window_pairs(query_uv: Array, train_uv: Array, radius: float) -> tuple[IntArray, IntArray]:
     """All pairs ``(i, j)`` with ``‖query_uv[i] − train_uv[j]‖ ≤ radius`` (pixels)."""
     if query_uv.shape[0] == 0 or train_uv.shape[0] == 0:
@@ -54,7 +59,11 @@ def descriptor_distances(a: NDArray[Any], b: NDArray[Any], binary: bool) -> Arra
         x = np.bitwise_xor(np.ascontiguousarray(a), np.ascontiguousarray(b))
         if x.shape[1] % 8 == 0:
             x = x.view(np.uint64)  # 8 bytes per popcount
-        return np.asarray(np.bitwise_count(x).sum(axis=1), dtype=np.float64)
+        bits = np.bitwise_count(x)
+        total = bits[:, 0].astype(np.float64)
+        for column in range(1, bits.shape[1]):  # faster than a reduction over a short axis
+            total += bits[:, column]
+        return total
     diff = a.astype(np.float32) - b.astype(np.float32)
     return np.asarray(np.sqrt(np.einsum("ij,ij->i", diff, diff)), dtype=np.float64)
 
@@ -78,10 +87,31 @@ def guided_matches(
     q, c = window_pairs(feature_uv, predicted_uv, window_px)
     if q.size == 0:
         return _empty()
-    dist = descriptor_distances(feature_descriptors[q], map_descriptors[candidate_rows[c]], binary)
-    # Group by keypoint: nearest and second-nearest candidate of each.
-    order = np.argsort(q * (2.0 * dist.max() + 2.0) + dist, kind="stable")
-    q, c, dist = q[order], c[order], dist[order]
+    if binary and feature_descriptors.shape[1] % 8 == 0:
+        # Gather 8-byte words instead of single bytes.
+        feature_descriptors = _as_words(feature_descriptors)
+        map_descriptors = _as_words(map_descriptors)
+    dist = descriptor_distances(
+        np.take(feature_descriptors, q, axis=0),
+        np.take(map_descriptors, candidate_rows[c], axis=0),
+        binary,
+    )
+    # Group by keypoint, nearest candidate first: one sort of (keypoint, distance, candidate)
+    # packed into an integer (distances are whole bits for binary descriptors; L2 distances are
+    # ranked first, which keeps their order).
+    if binary:
+        rank = dist.astype(np.int64)
+    else:
+        order = np.argsort(dist, kind="stable")
+        rank = np.empty(dist.size, dtype=np.int64)
+        rank[order] = np.arange(dist.size)
+    c_bits = max(int(c.max()).bit_length(), 1)
+    r_bits = max(int(rank.max()).bit_length(), 1)
+    packed = np.sort((q.astype(np.int64) << (r_bits + c_bits)) | (rank << c_bits) | c)
+    q = packed >> (r_bits + c_bits)
+    c = (packed & ((1 << c_bits) - 1)).astype(np.intp)
+    rank_sorted = (packed >> c_bits) & ((1 << r_bits) - 1)
+    dist = rank_sorted.astype(np.float64) if binary else dist[order][rank_sorted]
     first = np.ones(q.size, dtype=bool)
     first[1:] = q[1:] != q[:-1]
     starts = np.flatnonzero(first)
@@ -91,7 +121,7 @@ def guided_matches(
     keep = best < nndr * second
     if max_distance is not None:
         keep &= best <= max_distance
-    f = q[starts][keep]
+    f = q[starts][keep].astype(np.intp)
     m = c[starts][keep]
     d = best[keep]
     if f.size == 0:

@@ -29,13 +29,19 @@ class VoOptions:
         gftt_quality: GFTT quality level (fraction of the best corner's min eigenvalue).
         gftt_min_distance_px: GFTT minimum distance between corners.
         subpixel_window_px: half window of the sub-pixel refinement of GFTT corners (0: off).
-        min_depth_m, max_depth_m: depth range a keypoint must have to be used.
+        min_depth_m, max_depth_m: depth range a keypoint must have to be used. The far limit is
+            the D435's range: a nearer cut biases the scale, because a noisy depth survives it
+            more often when it reads short (on the simulated rows, whose depth noise is
+            0.01 z² m, a 4 m cut made the odometry 0.3 % short, 10 m 0.06 %).
         max_map_points: size limit of the local map.
         window_px: radius around a map point's predicted pixel in which matches are searched.
         nndr: nearest-neighbour distance ratio (best / second best) a match must stay under.
         max_hamming: largest Hamming distance (bits) of a binary-descriptor match.
         pnp_reprojection_px: RANSAC PnP inlier threshold.
-        pnp_iterations: RANSAC iterations.
+        pnp_iterations: most RANSAC iterations (EPnP hypotheses). The hypothesis only seeds
+            the inlier set: after a refinement every match within the threshold is an inlier,
+            so more iterations bought no clear accuracy on the simulated rows and cost about
+            3.5 ms per hundred on TUM's ~540 matches a frame.
         min_inliers: fewest PnP inliers for a frame to count as tracked.
         keyframe_ratio: a frame becomes a keyframe when inliers / features fall below this.
         ba_window: keyframes in the local bundle adjustment (0 disables it).
@@ -62,17 +68,17 @@ class VoOptions:
     gftt_min_distance_px: float = 7.0
     subpixel_window_px: int = 0
     min_depth_m: float = 0.1
-    max_depth_m: float = 4.0
+    max_depth_m: float = 10.0
     max_map_points: int = 2000
     window_px: float = 40.0
     nndr: float = 0.8
     max_hamming: int = 80
     pnp_reprojection_px: float = 2.0
-    pnp_iterations: int = 100
+    pnp_iterations: int = 30
     min_inliers: int = 20
     keyframe_ratio: float = 0.3
     ba_window: int = 10
-    ba_iterations: int = 5
+    ba_iterations: int = 3
     ba_fix_past: bool = True
     ba_huber_px: float = 2.0
     ba_baseline_m: float = 0.5

@@ -6,15 +6,17 @@ Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first c
 1. Detect keypoints where the depth is valid and look up their depth (metres).
 2. Predict ``T̂_k = T_{k-1} · (T_{k-2}⁻¹ T_{k-1})`` (constant velocity) and project the map points.
 3. Match them to the keypoints inside a window around each prediction (NNDR test).
-4. ``solvePnPRansac`` (EPnP hypotheses) on the 3-D map points ↔ undistorted keypoints, then
-   ``solvePnPRefineLM`` on the inliers and a motion-only refinement that adds the current depth
-   as disparity residuals (:func:`.bundle_adjustment.refine_pose`). With a rolling shutter
+4. ``solvePnPRansac`` (EPnP hypotheses) on the 3-D map points ↔ undistorted keypoints,
+   ``solvePnPRefineLM`` on its inliers, every match the refined pose reprojects within the
+   threshold taken as an inlier, ``solvePnPRefineLM`` again and a motion-only refinement that
+   adds the current depth as disparity residuals (:func:`.bundle_adjustment.refine_pose`).
+   With a rolling shutter
    (``rolling_shutter_readout``) the keypoints are first moved to the middle row's time with the
    predicted rotation, then again with the estimated one, and the pose refined once more.
 5. When inliers / keypoints fall below the keyframe ratio, the frame becomes a keyframe: its
    unmatched keypoints with depth join the map and the window of keyframes is bundle-adjusted
    (by default, as in RTAB-Map's odometry, only the newest keyframe's pose moves, with the
-   window's points).
+   points it observes).
 6. The covariance comes from the inliers' 3-D residuals (:mod:`.covariance`).
 
 A frame that cannot be registered (too few keypoints, matches or inliers, or a pose implausibly
@@ -44,7 +46,7 @@ from vinenav.odometry.visual.features import FeatureExtractor
 from vinenav.odometry.visual.frame_points import FramePoints, frame_points, unrolled
 from vinenav.odometry.visual.inputs import RgbdFrame
 from vinenav.odometry.visual.local_map import Keyframe, LocalMap
-from vinenav.odometry.visual.matching import guided_matches
+from vinenav.odometry.visual.matching import Matches, guided_matches
 from vinenav.odometry.visual.options import VoOptions
 
 Array = NDArray[np.float64]
@@ -132,30 +134,7 @@ class FrameToMapTracker:
         start = time.perf_counter()
         T_pred = self._pose @ self._velocity
         T_cam_odom = inverse_poses(T_pred)
-        pts_cam = self.map.points_xyz @ T_cam_odom[:3, :3].T + T_cam_odom[:3, 3]
-        uv, front = self.camera.project(pts_cam)
-        h, w = frame.gray.shape[:2]
-        margin = opts.window_px
-        visible = (
-            front
-            & (uv[:, 0] > -margin)
-            & (uv[:, 0] < w + margin)
-            & (uv[:, 1] > -margin)
-            & (uv[:, 1] < h + margin)
-        )
-        rows = np.flatnonzero(visible)
-        descriptors = self.map.descriptors
-        matches = guided_matches(
-            data.features.uv,
-            data.features.descriptors,
-            uv[rows],
-            rows,
-            descriptors if descriptors is not None else data.features.descriptors[:0],
-            binary=self.extractor.is_binary,
-            window_px=opts.window_px,
-            nndr=opts.nndr,
-            max_distance=float(opts.max_hamming) if self.extractor.is_binary else None,
-        )
+        matches = self._match(data, T_cam_odom, opts.window_px, frame.gray.shape[:2])
         timings["matching"] = _lap(start)
         if len(matches) < opts.min_inliers:
             return self._lose(frame, data, timings, clock, "few matches", len(matches), 0)
@@ -179,11 +158,20 @@ class FrameToMapTracker:
             confidence=0.99,
             flags=cv2.SOLVEPNP_EPNP,
         )
-        n_inl = 0 if inliers is None else int(inliers.size)
+        if ok and inliers is not None and inliers.size >= 4:
+            # Refine on RANSAC's inliers, then take as inliers every match the refined pose
+            # reprojects within the threshold (recovers those a short RANSAC missed).
+            inl = inliers.ravel()
+            rvec, tvec = cv2.solvePnPRefineLM(
+                object_pts[inl], image_pts[inl], _IDENTITY_K, None, rvec, tvec
+            )
+            inl = self._reprojected_within(object_pts, image_pts, rvec, tvec)
+        else:
+            inl = np.zeros(0, dtype=np.intp)
+        n_inl = int(inl.size)
         if not ok or n_inl < opts.min_inliers:
             timings["pnp"] = _lap(start)
             return self._lose(frame, data, timings, clock, "few inliers", len(matches), n_inl)
-        inl = inliers.ravel()
         rvec, tvec = cv2.solvePnPRefineLM(
             object_pts[inl], image_pts[inl], _IDENTITY_K, None, rvec, tvec
         )
@@ -239,6 +227,46 @@ class FrameToMapTracker:
         )
 
     # --- steps -----------------------------------------------------------------------------
+
+    def _match(
+        self, data: FramePoints, T_cam_odom: Array, window_px: float, shape: tuple[int, ...]
+    ) -> Matches:
+        """Map points projected with ``T_cam_odom``, matched to keypoints within ``window_px``."""
+        opts = self.options
+        pts_cam = self.map.points_xyz @ T_cam_odom[:3, :3].T + T_cam_odom[:3, 3]
+        uv, front = self.camera.project(pts_cam)
+        h, w = shape
+        visible = (
+            front
+            & (uv[:, 0] > -window_px)
+            & (uv[:, 0] < w + window_px)
+            & (uv[:, 1] > -window_px)
+            & (uv[:, 1] < h + window_px)
+        )
+        rows = np.flatnonzero(visible)
+        descriptors = self.map.descriptors
+        return guided_matches(
+            data.features.uv,
+            data.features.descriptors,
+            uv[rows],
+            rows,
+            descriptors if descriptors is not None else data.features.descriptors[:0],
+            binary=self.extractor.is_binary,
+            window_px=window_px,
+            nndr=opts.nndr,
+            max_distance=float(opts.max_hamming) if self.extractor.is_binary else None,
+        )
+
+    def _reprojected_within(
+        self, object_pts: Array, image_pts: Array, rvec: NDArray[Any], tvec: NDArray[Any]
+    ) -> IntArray:
+        """Rows of the matches that ``(rvec, tvec)`` reprojects within the PnP threshold."""
+        R = cv2.Rodrigues(rvec)[0]
+        pc = object_pts @ R.T + tvec.ravel()
+        z = np.maximum(pc[:, 2], 1e-6)
+        err = np.hypot(pc[:, 0] / z - image_pts[:, 0], pc[:, 1] / z - image_pts[:, 1])
+        limit = self.options.pnp_reprojection_px / self.camera.focal_px
+        return np.flatnonzero((pc[:, 2] > 0.0) & (err <= limit)).astype(np.intp)
 
     def _refine_with_depth(
         self, T_odom_cam: Array, data: FramePoints, feat_rows: IntArray, map_rows: IntArray
@@ -347,16 +375,25 @@ class FrameToMapTracker:
         return T_new
 
     def _bundle_adjust(self, T_new: Array) -> Array:
-        """Adjust the keyframe window and the points two or more of its keyframes observe."""
+        """Adjust the keyframe window and the points two or more of its keyframes observe.
+
+        When only the newest keyframe moves (``ba_fix_past``), points it does not observe are
+        decoupled from it and are left out.
+        """
         keyframes = list(self.map.keyframes)
         ids = np.concatenate([kf.point_ids for kf in keyframes])
+        seen_now = (
+            np.isin(ids, keyframes[-1].point_ids)
+            if self.options.ba_fix_past
+            else np.ones(ids.size, dtype=bool)
+        )
         pose_idx = np.concatenate(
             [np.full(kf.point_ids.size, i, dtype=np.intp) for i, kf in enumerate(keyframes)]
         )
         xy = np.concatenate([kf.xy_norm for kf in keyframes])
         depth = np.concatenate([kf.depth_m for kf in keyframes])
         rows = self.map.rows_of(ids)
-        alive = rows >= 0
+        alive = (rows >= 0) & seen_now
         unique_ids, inverse, counts = np.unique(ids[alive], return_inverse=True, return_counts=True)
         shared = counts[inverse] >= 2
         if not np.any(shared):
