@@ -63,7 +63,7 @@ def descriptor_distances(a: NDArray[Any], b: NDArray[Any], binary: bool) -> Arra
         total = bits[:, 0].astype(np.float64)
         for column in range(1, bits.shape[1]):  # faster than a reduction over a short axis
             total += bits[:, column]
-        return total
+        return np.asarray(total, dtype=np.float64)
     diff = a.astype(np.float32) - b.astype(np.float32)
     return np.asarray(np.sqrt(np.einsum("ij,ij->i", diff, diff)), dtype=np.float64)
 
