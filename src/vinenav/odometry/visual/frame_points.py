@@ -58,12 +58,36 @@ def frame_points(
         cols = np.clip(np.rint(features.uv[:, 0]).astype(np.intp), 0, w - 1)
         rows = np.clip(np.rint(features.uv[:, 1]).astype(np.intp), 0, h - 1)
         z = depth[rows, cols].astype(np.float64)
+        if options.depth_smoothing_ratio > 0.0:
+            z = _smoothed_depth(depth, rows, cols, z, options.depth_smoothing_ratio)
         good = (z > options.min_depth_m) & (z < options.max_depth_m)
         features = Features(features.uv[good], features.descriptors[good], features.responses[good])
         z = z[good]
     xy = camera.normalized_from_pixels(features.uv)
     points = np.column_stack((xy * z[:, None], z)) if z.size else np.zeros((0, 3))
     return FramePoints(features, xy, z, points, features.uv, int(depth.shape[0]))
+
+
+def _smoothed_depth(
+    depth: NDArray[np.float32],
+    rows: NDArray[np.intp],
+    cols: NDArray[np.intp],
+    z: Array,
+    ratio: float,
+) -> Array:
+    """Mean of the 3x3 depths around each keypoint that lie within ``ratio · z`` of its own depth
+    ``z`` (a depth edge keeps only its own side), metres."""
+    h, w = depth.shape
+    total, count = np.zeros(z.size), np.zeros(z.size)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            r = np.clip(rows + dr, 0, h - 1)
+            c = np.clip(cols + dc, 0, w - 1)
+            d = depth[r, c].astype(np.float64)
+            near = np.isfinite(d) & (np.abs(d - z) <= ratio * z)
+            total += np.where(near, d, 0.0)
+            count += near
+    return np.where(count > 0, total / np.maximum(count, 1.0), z)
 
 
 def unrolled(

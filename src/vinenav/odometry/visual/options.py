@@ -33,6 +33,9 @@ class VoOptions:
             the D435's range: a nearer cut biases the scale, because a noisy depth survives it
             more often when it reads short (on the simulated rows, whose depth noise is
             0.01 z² m, a 4 m cut made the odometry 0.3 % short, 10 m 0.06 %).
+        depth_smoothing_ratio: a keypoint's depth is the mean of its 3x3 neighbours within this
+            fraction of its own depth (0: the single pixel's depth). 0.05 is 2.5 σ of a D435 at
+            2 m; on the simulated rows it cut RE(1 m) from 0.56-0.68 % to 0.43-0.47 %.
         max_map_points: size limit of the local map.
         window_px: radius around a map point's predicted pixel in which matches are searched.
         nndr: nearest-neighbour distance ratio (best / second best) a match must stay under.
@@ -69,6 +72,7 @@ class VoOptions:
     subpixel_window_px: int = 0
     min_depth_m: float = 0.1
     max_depth_m: float = 10.0
+    depth_smoothing_ratio: float = 0.05
     max_map_points: int = 2000
     window_px: float = 40.0
     nndr: float = 0.8
