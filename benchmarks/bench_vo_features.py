@@ -2,8 +2,9 @@
 
 Data: the 60 real TUM RGB-D freiburg1_rpy frames in ../shared/data (fast hand-held rotation,
 motion-capture truth; calibrated camera, with the Kinect rolling-shutter correction of the
-acceptance test) and a simulated row U-turn (two 6 m passes joined by a headland turn, recorded
-by ``vinenav simulate`` into a temporary folder; the simulator's true pose as reference).
+acceptance test) and a simulated row U-turn (preset ``row_uturn_short``: two 6 m passes joined
+by a headland turn, recorded by ``vinenav simulate`` into a temporary folder; the simulator's
+true pose as reference).
 Measured per feature type: ATE (RMSE after SE(3) alignment) on TUM; RMS of the relative error
 over 1 m sub-trajectories and the end-point drift (% of the distance) on the simulated run;
 median milliseconds per frame of ``FrameToMapTracker.track`` on one OpenCV thread on both; lost
@@ -39,17 +40,6 @@ from vinenav.types import Trajectory
 
 TUM_TRUTH = Path(__file__).resolve().parents[2] / "shared/data/tum_fr1_rpy_head/groundtruth.txt"
 KINECT_READOUT = 0.4
-UTURN = """\
-name: row_uturn_short
-vineyard:
-  rows:
-    count: 3
-    length_m: 6.0
-plan:
-  kind: serpentine
-  passes: 2
-  speed_m_s: 0.5
-"""
 
 
 def tum_row(frames: list[RgbdFrame], kind: FeatureType) -> tuple[float, float, int]:
@@ -92,10 +82,8 @@ def main() -> None:
     cv2.setNumThreads(1)
     frames = load_frames()
     with tempfile.TemporaryDirectory() as tmp:
-        scenario = Path(tmp) / "row_uturn_short.yaml"
-        scenario.write_text(UTURN, encoding="utf-8")
         bag = Path(tmp) / "row_uturn_short"
-        run_simulate(SimulateRequest(out=bag, scenario_path=scenario))
+        run_simulate(SimulateRequest(out=bag, preset="row_uturn_short"))
         rows = {kind: (tum_row(frames, kind), sim_row(bag, kind)) for kind in FeatureType}
     print("| features | TUM ATE m | TUM ms/frame | sim RE(1 m) % | sim end drift % "
           "| sim ms/frame | lost TUM/sim |")  # fmt: skip

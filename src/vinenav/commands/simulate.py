@@ -32,7 +32,8 @@ def register(app: typer.Typer) -> None:
         preset: Annotated[
             str | None,
             typer.Option(
-                help="Shipped scenario: thesis_straight, row_uturn, serpentine, gnss_outage."
+                help="Shipped scenario: thesis_straight, row_uturn, row_uturn_short, serpentine, "
+                "gnss_outage."
             ),
         ] = None,
         seed: Annotated[

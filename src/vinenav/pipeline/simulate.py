@@ -24,8 +24,9 @@ class SimulateRequest:
     Attributes:
         out: the rosbag2 directory to create (must not exist).
         scenario_path: a scenario YAML file; exclusive with ``preset``.
-        preset: a shipped scenario name (``thesis_straight``, ``row_uturn``, ``serpentine``,
-            ``gnss_outage``); the default when neither is given is ``thesis_straight``.
+        preset: a shipped scenario name (``thesis_straight``, ``row_uturn``, ``row_uturn_short``,
+            ``serpentine``, ``gnss_outage``); the default when neither is given is
+            ``thesis_straight``.
         seed: overrides the scenario's seed.
         duration_s: overrides the scenario's duration, simulated seconds.
         camera: ``False`` switches the RGB-D camera off, ``True`` on; ``None`` keeps the scenario's.

@@ -3,6 +3,7 @@
 - ``thesis_straight``: the thesis' field test (SPEC §8): start 3 m before the first of three
   landmarks 3 m apart, 9 m straight at 0.4 m/s (22.5 s).
 - ``row_uturn``: down one alley, a 180° U-turn in the headland into the next alley, back.
+- ``row_uturn_short``: the same with 6 m rows (about 38 s instead of 100 s), for quick checks.
 - ``serpentine``: four alleys of a five-row block, joined by headland U-turns.
 - ``gnss_outage``: the straight drive from headland to headland under a 12 m (30 s at 0.4 m/s)
   overhead canopy section that blocks the sky.
@@ -24,6 +25,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     "row_uturn": {
         "name": "row_uturn",
         "vineyard": {"rows": {"count": 3, "length_m": 20.0}},
+        "plan": {"kind": "serpentine", "passes": 2, "speed_m_s": 0.5},
+    },
+    "row_uturn_short": {
+        "name": "row_uturn_short",
+        "vineyard": {"rows": {"count": 3, "length_m": 6.0}},
         "plan": {"kind": "serpentine", "passes": 2, "speed_m_s": 0.5},
     },
     "serpentine": {

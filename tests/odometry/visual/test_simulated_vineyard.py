@@ -1,7 +1,7 @@
 """Simulated vineyard: the whole ``thesis_straight`` drive (9 m along a row) and a row U-turn
-(two 6 m passes joined by a headland turn) recorded by ``vinenav simulate``, the visual odometry
-scored against the simulator's ground truth: relative error over 1 m sub-trajectories and the
-end-point drift, both as a percentage of the distance travelled."""
+(``row_uturn_short``: two 6 m passes joined by a headland turn) recorded by ``vinenav simulate``,
+the visual odometry scored against the simulator's ground truth: relative error over 1 m
+sub-trajectories and the end-point drift, both as a percentage of the distance travelled."""
 
 from __future__ import annotations
 
@@ -17,18 +17,6 @@ from vinenav.io.bags import read_pose_topic
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 from vinenav.pipeline.vo import VoOutcome, VoRequest, run_vo
 
-UTURN_SCENARIO = """\
-name: row_uturn_short
-vineyard:
-  rows:
-    count: 3
-    length_m: 6.0
-plan:
-  kind: serpentine
-  passes: 2
-  speed_m_s: 0.5
-"""
-
 
 @pytest.fixture(scope="module")
 def straight_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
@@ -39,11 +27,8 @@ def straight_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def uturn_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("sim")
-    scenario = folder / "row_uturn_short.yaml"
-    scenario.write_text(UTURN_SCENARIO, encoding="utf-8")
-    bag = folder / "row_uturn_short"
-    run_simulate(SimulateRequest(out=bag, scenario_path=scenario))
+    bag = tmp_path_factory.mktemp("sim") / "row_uturn_short"
+    run_simulate(SimulateRequest(out=bag, preset="row_uturn_short"))
     return bag
 
 
