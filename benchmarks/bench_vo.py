@@ -1,13 +1,13 @@
 """Milliseconds per frame of the RGB-D visual odometry at 640x480 on one core.
 
-Input: the 60 real frames of TUM RGB-D freiburg1_rpy in ../shared/data (decoded once, outside
-the timing). Work timed per frame: the whole ``FrameToMapTracker.track`` (GFTT + BRIEF, guided
+Input: the 60 real frames of TUM RGB-D freiburg1_rpy in ../shared/data (decoded once, outside the
+timing). Work timed per frame: the whole ``FrameToMapTracker.track`` (GFTT + BRIEF, guided
 matching, RANSAC PnP, refinement, keyframes with local bundle adjustment) with the calibrated
-camera, once with the default options (what ``vinenav vo`` runs) and once with the Kinect
-rolling-shutter correction the TUM acceptance test adds (one more unrolling and refinement per
-frame). fr1_rpy is a hard case for speed: it turns so fast that most frames become keyframes and
-run a bundle adjustment. Baseline in the same run: GFTT detection + BRIEF description alone on
-the same frames (the floor no tracker can go under). OpenCV runs on one thread; each
+camera and the Kinect's depth noise, once with the other options at their defaults and once with
+the Kinect rolling-shutter correction the TUM acceptance test adds (one more unrolling and
+refinement per frame). fr1_rpy is a hard case for speed: it turns so fast that most frames become
+keyframes and run a bundle adjustment. Baseline in the same run: GFTT detection + BRIEF description
+alone on the same frames (the floor no tracker can go under). OpenCV runs on one thread; each
 configuration is repeated and the median of the per-run medians is reported.
 
 Last line: ``vo_ms_per_frame <median of the default options> ms``.
@@ -33,8 +33,9 @@ from vinenav.odometry.visual.tracker import FrameToMapTracker
 
 FOLDER = Path(__file__).resolve().parents[2] / "shared" / "data" / "tum_fr1_rpy_head"
 CAMERA = PinholeCamera(517.3, 516.5, 318.6, 255.3, (0.2624, -0.9531, -0.0054, 0.0026, 1.1633))
-OPTIONS = VoOptions()
-ROLLING_SHUTTER = VoOptions(rolling_shutter_readout=0.4)
+KINECT_DEPTH_NOISE = 0.0019  # sigma = k z^2 (Nguyen et al. 2012)
+OPTIONS = VoOptions(depth_noise_per_m2=KINECT_DEPTH_NOISE)
+ROLLING_SHUTTER = VoOptions(depth_noise_per_m2=KINECT_DEPTH_NOISE, rolling_shutter_readout=0.4)
 REPEATS = 5
 
 

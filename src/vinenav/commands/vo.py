@@ -57,6 +57,15 @@ def register(app: typer.Typer) -> None:
                 max=1.0,
             ),
         ] = 0.0,
+        depth_noise: Annotated[
+            float,
+            typer.Option(
+                help="Depth noise k of the sensor, sigma = k z^2 in metres, used to smooth each "
+                "keypoint's depth over its 3x3 neighbours (0: no smoothing; 0.01 is a D435, "
+                "about 0.0019 a Kinect v1).",
+                min=0.0,
+            ),
+        ] = 0.01,
         stats: Annotated[
             bool,
             typer.Option("--stats", help="Print timing percentiles, inliers and lost frames."),
@@ -107,7 +116,9 @@ def register(app: typer.Typer) -> None:
         request = VoRequest(
             input_path=input_path,
             options=VoOptions(
-                features=FeatureType(features), rolling_shutter_readout=rolling_shutter
+                features=FeatureType(features),
+                rolling_shutter_readout=rolling_shutter,
+                depth_noise_per_m2=depth_noise,
             ),
             camera=camera,
             distortion=tuple(distortion) if distortion else (),

@@ -1,4 +1,5 @@
-"""Keypoint depths: the 3x3 smoothing averages noise away but never across a depth edge."""
+"""Keypoint depths: the 3x3 smoothing averages noise away but never across a depth edge, and
+ignores pixels without depth."""
 
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ def test_smoothing_reduces_depth_noise_threefold_on_a_plane():
     depth = 2.0 + rng.normal(0.0, 0.01, (480, 640))
     frame = _frame(depth)
     raw = frame_points(
-        frame, FeatureExtractor(VoOptions()), CAMERA, VoOptions(depth_smoothing_ratio=0)
+        frame, FeatureExtractor(VoOptions()), CAMERA, VoOptions(depth_noise_per_m2=0)
     )
     smooth = frame_points(frame, FeatureExtractor(VoOptions()), CAMERA, VoOptions())
     assert len(raw) == len(smooth) > 500
@@ -37,6 +38,16 @@ def test_smoothing_keeps_each_side_of_a_depth_edge():
     depth = np.full((480, 640), 1.0)
     depth[:, 320:] = 3.0
     smooth = frame_points(_frame(depth), FeatureExtractor(VoOptions()), CAMERA, VoOptions())
-    near_edge = np.abs(smooth.detected_uv[:, 0] - 319.5) < 2.0
-    assert np.count_nonzero(near_edge) >= 3
+    touching = np.isin(np.rint(smooth.detected_uv[:, 0]), (319, 320))  # windows span the edge
+    assert np.count_nonzero(touching) >= 3
     assert set(np.round(smooth.depth_m, 9)) <= {1.0, 3.0}
+
+
+def test_smoothing_ignores_missing_depth_and_the_image_border():
+    depth = np.full((480, 640), 2.0)
+    depth[::2, ::2] = 0.0  # a quarter of the pixels without data
+    depth[:, :1] = 2.04  # the first column reads 4 cm long (within 3 sigma of 2 m)
+    smooth = frame_points(_frame(depth), FeatureExtractor(VoOptions()), CAMERA, VoOptions())
+    assert len(smooth) > 100 and np.all(np.isfinite(smooth.depth_m))
+    inner = np.rint(smooth.detected_uv[:, 0]) >= 2
+    np.testing.assert_allclose(smooth.depth_m[inner], 2.0)

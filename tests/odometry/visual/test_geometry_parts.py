@@ -9,7 +9,12 @@ from scipy.spatial.transform import Rotation
 from vinenav.errors import InputError
 from vinenav.odometry.visual.camera import PinholeCamera
 from vinenav.odometry.visual.covariance import covariance_in_body, registration_covariance
-from vinenav.odometry.visual.matching import descriptor_distances, guided_matches, window_pairs
+from vinenav.odometry.visual.matching import (
+    descriptor_distances,
+    guided_matches,
+    sorted_triples,
+    window_pairs,
+)
 from vinenav.types import CameraInfoSample
 
 TUM_CALIBRATED = PinholeCamera(
@@ -84,6 +89,31 @@ def test_guided_matching_finds_true_pairs_and_rejects_ambiguous_ones():
     assert np.unique(m.map_rows).size == len(m)
 
 
+@pytest.mark.parametrize("scale", [1, 2**40])
+def test_sorted_triples_sort_lexicographically_packed_or_not(scale):
+    rng = np.random.default_rng(8)
+    a, b, c = (rng.integers(0, 50, 3000) * scale for _ in range(3))
+    got = sorted_triples(a, b, c)
+    expected = sorted(zip(a.tolist(), b.tolist(), c.tolist(), strict=True))
+    assert list(zip(*(g.tolist() for g in got), strict=True)) == expected
+
+
+@pytest.mark.parametrize("width", [32, 61, 64])
+def test_hamming_distances_equal_bit_counts(width):
+    rng = np.random.default_rng(width)
+    a = rng.integers(0, 256, (500, width), dtype=np.uint8)
+    b = rng.integers(0, 256, (500, width), dtype=np.uint8)
+    expected = np.unpackbits(a ^ b, axis=1).sum(axis=1)
+    np.testing.assert_array_equal(descriptor_distances(a, b, binary=True), expected)
+
+
+def _oracle_distance(a: np.ndarray, b: np.ndarray, binary: bool) -> float:
+    """Hamming bits by unpacking, or L2 in double precision."""
+    if binary:
+        return float(np.unpackbits(a ^ b).sum())
+    return float(np.linalg.norm(a.astype(np.float64) - b.astype(np.float64)))
+
+
 @pytest.mark.parametrize("binary", [True, False])
 def test_guided_matching_equals_a_plain_loop(binary):
     rng = np.random.default_rng(11 if binary else 12)
@@ -109,7 +139,7 @@ def test_guided_matching_equals_a_plain_loop(binary):
     expected: dict[int, tuple[int, float]] = {}
     for i in range(n_feat):
         cands = [
-            (float(descriptor_distances(f_desc[i : i + 1], m_desc[j : j + 1], binary)[0]), j)
+            (_oracle_distance(f_desc[i], m_desc[j], binary), j)
             for j in range(n_map)
             if np.hypot(*(feature_uv[i] - map_uv[j])) <= 25.0
         ]

@@ -19,6 +19,8 @@ FR1_DISTORTION = (0.2624, -0.9531, -0.0054, 0.0026, 1.1633)
 # frame interval, is not published. 0.4 was picked on this sequence in an earlier sweep, so the
 # second test checks the whole plausible range rather than that one value.
 KINECT_READOUT = 0.4
+# The Kinect v1's depth noise, sigma = 0.0012 + 0.0019 (z - 0.4)^2 m (Nguyen et al., 3DIMPVT 2012).
+KINECT_DEPTH_NOISE = 0.0019
 READOUT_RANGE = (0.3, 0.4, 0.5, 0.6, 0.7)
 
 
@@ -27,7 +29,7 @@ def _run(folder: Path, tmp_path: Path, readout: float) -> tuple[float, VoOutcome
     tum = tmp_path / f"vo_{readout}.tum"
     request = VoRequest(
         folder,
-        options=VoOptions(rolling_shutter_readout=readout),
+        options=VoOptions(rolling_shutter_readout=readout, depth_noise_per_m2=KINECT_DEPTH_NOISE),
         camera=FR1_CAMERA,
         distortion=FR1_DISTORTION,
         tum_path=tum,

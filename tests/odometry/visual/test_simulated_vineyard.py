@@ -65,7 +65,11 @@ def test_drift_through_a_row_u_turn_is_under_one_percent(uturn_run):
     assert path_m > 15.0
     assert re_rms <= 1.0
     assert end_pct <= 1.0
-    # The robot came back along the next row: the odometry turned by 180° too.
+    # The robot came back along the next row: the odometry turned as the robot did.
+    truth = read_pose_topic(uturn_run, "/ground_truth/odom")
+    true_yaws = geometry.yaws_from_matrices(truth.rotations)
     yaws = geometry.yaws_from_matrices(outcome.trajectory.rotations)
+    true_turn = float(geometry.wrap_angle(np.array([true_yaws[-1] - true_yaws[0]]))[0])
     turned = float(geometry.wrap_angle(np.array([yaws[-1] - yaws[0]]))[0])
-    assert abs(abs(turned) - np.pi) < np.radians(3.0)
+    assert abs(abs(true_turn) - np.pi) < np.radians(10.0)
+    assert abs(float(geometry.wrap_angle(np.array([turned - true_turn]))[0])) < np.radians(1.0)

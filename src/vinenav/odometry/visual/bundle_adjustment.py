@@ -63,15 +63,6 @@ class BundleResult:
     iterations: int
 
 
-def _skew(v: Array) -> Array:
-    """Skew-symmetric matrices (N, 3, 3) of vectors (N, 3)."""
-    out = np.zeros((v.shape[0], 3, 3))
-    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
-    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
-    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
-    return out
-
-
 class _Model:
     """Residuals and per-observation Jacobians of one :class:`BundleProblem`."""
 

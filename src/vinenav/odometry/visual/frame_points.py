@@ -1,8 +1,9 @@
 """The keypoints of one RGB-D frame with their depth, normalised rays and 3-D points.
 
-Keypoints are detected where the depth lies in the usable range, looked up in the depth image at
-their nearest pixel, and back-projected into the optical frame (metres). A rolling shutter is
-compensated by :func:`unrolled`, which moves every keypoint's ray to the time of the middle row.
+Keypoints are detected where the depth lies in the usable range, take the depth of their nearest
+pixel (by default smoothed over its 3x3 neighbourhood, never across a depth edge) and are
+back-projected into the optical frame (metres). A rolling shutter is compensated by
+:func:`unrolled`, which moves every keypoint's ray to the time of the middle row.
 """
 
 from __future__ import annotations
@@ -58,8 +59,8 @@ def frame_points(
         cols = np.clip(np.rint(features.uv[:, 0]).astype(np.intp), 0, w - 1)
         rows = np.clip(np.rint(features.uv[:, 1]).astype(np.intp), 0, h - 1)
         z = depth[rows, cols].astype(np.float64)
-        if options.depth_smoothing_ratio > 0.0:
-            z = _smoothed_depth(depth, rows, cols, z, options.depth_smoothing_ratio)
+        if options.depth_noise_per_m2 > 0.0:
+            z = _smoothed_depth(depth, rows, cols, z, options.depth_noise_per_m2)
         good = (z > options.min_depth_m) & (z < options.max_depth_m)
         features = Features(features.uv[good], features.descriptors[good], features.responses[good])
         z = z[good]
@@ -73,21 +74,35 @@ def _smoothed_depth(
     rows: NDArray[np.intp],
     cols: NDArray[np.intp],
     z: Array,
-    ratio: float,
+    noise_per_m2: float,
 ) -> Array:
-    """Mean of the 3x3 depths around each keypoint that lie within ``ratio · z`` of its own depth
-    ``z`` (a depth edge keeps only its own side), metres."""
+    """Depth of each keypoint (metres) as the mean of the valid depths of its 3x3 neighbourhood
+    (inside the image) within 3 σ of their median ``m`` (σ = ``noise_per_m2 · m²``, the sensor's
+    depth noise), so a depth edge keeps only the side most of the window is on (no side when the
+    median falls between them: then ``z``). The median, not the keypoint's own noisy pixel,
+    centres the window: a centre reading long would widen it and bias far depths short.
+    Keypoints whose own pixel has no valid depth keep ``z`` (they are dropped later)."""
     h, w = depth.shape
-    total, count = np.zeros(z.size), np.zeros(z.size)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            r = np.clip(rows + dr, 0, h - 1)
-            c = np.clip(cols + dc, 0, w - 1)
-            d = depth[r, c].astype(np.float64)
-            near = np.isfinite(d) & (np.abs(d - z) <= ratio * z)
-            total += np.where(near, d, 0.0)
-            count += near
-    return np.where(count > 0, total / np.maximum(count, 1.0), z)
+    window = np.full((z.size, 9), np.nan)
+    for k, (dr, dc) in enumerate((dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)):
+        r, c = rows + dr, cols + dc
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        d = np.full(z.size, np.nan)
+        d[inside] = depth[r[inside], c[inside]]
+        window[:, k] = np.where(np.isfinite(d) & (d > 0.0), d, np.nan)
+    own = np.isfinite(z) & (z > 0.0)
+    if not np.any(own):
+        return z
+    sub = window[own]
+    median = np.nanmedian(sub, axis=1)
+    limit = 3.0 * noise_per_m2 * median**2
+    near = np.abs(sub - median[:, None]) <= limit[:, None]  # NaN compares False
+    count = np.count_nonzero(near, axis=1)
+    mean = np.sum(np.where(near, sub, 0.0), axis=1) / np.maximum(count, 1)
+    out = z.copy()
+    # An even split of valid pixels across an edge has a median on neither side: keep z there.
+    out[own] = np.where(count > 0, mean, z[own])
+    return out
 
 
 def unrolled(

@@ -60,12 +60,32 @@ def descriptor_distances(a: NDArray[Any], b: NDArray[Any], binary: bool) -> Arra
         if x.shape[1] % 8 == 0:
             x = x.view(np.uint64)  # 8 bytes per popcount
         bits = np.bitwise_count(x)
+        if bits.shape[1] > 8:
+            return np.asarray(bits.sum(axis=1, dtype=np.int64), dtype=np.float64)
         total = bits[:, 0].astype(np.float64)
         for column in range(1, bits.shape[1]):  # faster than a reduction over a short axis
             total += bits[:, column]
         return np.asarray(total, dtype=np.float64)
     diff = a.astype(np.float32) - b.astype(np.float32)
     return np.asarray(np.sqrt(np.einsum("ij,ij->i", diff, diff)), dtype=np.float64)
+
+
+def sorted_triples(
+    a: NDArray[np.int64], b: NDArray[np.int64], c: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """Non-negative integer triples sorted by ``a``, then ``b``, then ``c``: one sort of the
+    three packed into an int64 when their bits fit, a lexicographic sort otherwise."""
+    bits = [max(int(v.max()).bit_length(), 1) for v in (a, b, c)]
+    if sum(bits) > 62:
+        order = np.lexsort((c, b, a))
+        return a[order], b[order], c[order]
+    shift_b, shift_a = bits[2], bits[1] + bits[2]
+    packed = np.sort((a << shift_a) | (b << shift_b) | c)
+    return (
+        packed >> shift_a,
+        (packed >> shift_b) & ((1 << bits[1]) - 1),
+        packed & ((1 << bits[2]) - 1),
+    )
 
 
 def guided_matches(
@@ -105,12 +125,8 @@ def guided_matches(
         order = np.argsort(dist, kind="stable")
         rank = np.empty(dist.size, dtype=np.int64)
         rank[order] = np.arange(dist.size)
-    c_bits = max(int(c.max()).bit_length(), 1)
-    r_bits = max(int(rank.max()).bit_length(), 1)
-    packed = np.sort((q.astype(np.int64) << (r_bits + c_bits)) | (rank << c_bits) | c)
-    q = packed >> (r_bits + c_bits)
-    c = (packed & ((1 << c_bits) - 1)).astype(np.intp)
-    rank_sorted = (packed >> c_bits) & ((1 << r_bits) - 1)
+    q, rank_sorted, c = sorted_triples(q.astype(np.int64), rank, c.astype(np.int64))
+    c = c.astype(np.intp)
     dist = rank_sorted.astype(np.float64) if binary else dist[order][rank_sorted]
     first = np.ones(q.size, dtype=bool)
     first[1:] = q[1:] != q[:-1]

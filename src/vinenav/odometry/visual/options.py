@@ -33,9 +33,11 @@ class VoOptions:
             the D435's range: a nearer cut biases the scale, because a noisy depth survives it
             more often when it reads short (on the simulated rows, whose depth noise is
             0.01 z² m, a 4 m cut made the odometry 0.3 % short, 10 m 0.06 %).
-        depth_smoothing_ratio: a keypoint's depth is the mean of its 3x3 neighbours within this
-            fraction of its own depth (0: the single pixel's depth). 0.05 is 2.5 σ of a D435 at
-            2 m; on the simulated rows it cut RE(1 m) from 0.56-0.68 % to 0.43-0.47 %.
+        depth_noise_per_m2: the depth sensor's noise ``k`` in σ = k·z² (metres); a keypoint's
+            depth is the mean of the depths of its 3x3 neighbourhood within 3 σ of their median
+            (0: the single pixel's depth). The default 0.01 is a D435 at its datasheet's 2 % at
+            2 m (and the simulator's camera); a Kinect v1 is about 0.0019 (Nguyen et al. 2012).
+            On the simulated rows the smoothing cut RE(1 m) from 0.56-0.68 % to 0.38-0.44 %.
         max_map_points: size limit of the local map.
         window_px: radius around a map point's predicted pixel in which matches are searched.
         nndr: nearest-neighbour distance ratio (best / second best) a match must stay under.
@@ -48,7 +50,9 @@ class VoOptions:
         min_inliers: fewest PnP inliers for a frame to count as tracked.
         keyframe_ratio: a frame becomes a keyframe when inliers / features fall below this.
         ba_window: keyframes in the local bundle adjustment (0 disables it).
-        ba_iterations: most Levenberg-Marquardt iterations of one bundle adjustment.
+        ba_iterations: most Levenberg-Marquardt iterations (rejected steps included) of one
+            bundle adjustment and of the per-frame refinement; 3 kept the accuracy of 5 on the
+            simulated rows at 1 ms less a keyframe.
         ba_fix_past: hold every keyframe but the newest (RTAB-Map's odometry BA); otherwise only
             the oldest is held.
         ba_huber_px: Huber loss scale of the bundle adjustment, pixels.
@@ -72,7 +76,7 @@ class VoOptions:
     subpixel_window_px: int = 0
     min_depth_m: float = 0.1
     max_depth_m: float = 10.0
-    depth_smoothing_ratio: float = 0.05
+    depth_noise_per_m2: float = 0.01
     max_map_points: int = 2000
     window_px: float = 40.0
     nndr: float = 0.8
@@ -103,6 +107,7 @@ class VoOptions:
             "keyframe_ratio": 0.0 <= self.keyframe_ratio <= 1.0,
             "ba_window": self.ba_window >= 0,
             "depth range": 0.0 <= self.min_depth_m < self.max_depth_m,
+            "depth_noise_per_m2": self.depth_noise_per_m2 >= 0.0,
         }
         for name, ok in checks.items():
             if not ok:

@@ -138,8 +138,9 @@ class FrameToMapTracker:
         timings["matching"] = _lap(start)
         if len(matches) < opts.min_inliers:
             return self._lose(frame, data, timings, clock, "few matches", len(matches), 0)
-        # 4. RANSAC PnP from the prediction, then Levenberg-Marquardt on the inliers. Both work
-        # on undistorted normalised coordinates (camera matrix I), the threshold scaled by f.
+        # 4. RANSAC PnP, Levenberg-Marquardt on its inliers, the inliers re-selected with the
+        # refined pose, LM again. All on undistorted normalised coordinates (camera matrix I),
+        # the threshold scaled by f.
         start = time.perf_counter()
         object_pts = self.map.points_xyz[matches.map_rows]
         image_pts = data.xy_norm[matches.feature_rows]
