@@ -231,24 +231,26 @@ def plot_ate_over_distance(evaluations: Sequence[EstimateEvaluation], path: Path
 
 
 @dataclass(frozen=True)
-class _Panel:
-    """One error series per estimate that has it: ``(estimate index, values)``."""
+class DistributionPanel:
+    """One panel of the error-distribution figure: its title, y label and one error series per
+    estimate that has it, ``(estimate index, values in metres)``."""
 
     title: str
     ylabel: str
     series: list[tuple[int, Array]]
 
 
-def distribution_panels(evaluations: Sequence[EstimateEvaluation]) -> list[_Panel]:
+def distribution_panels(evaluations: Sequence[EstimateEvaluation]) -> list[DistributionPanel]:
+    """The ATE panel, then one per RPE delta and one per RE length the evaluations hold."""
     ate = [(k, ev.ate.trans_m) for k, ev in enumerate(evaluations)]
-    panels = [_Panel("ATE", "ATE translation (m)", ate)]
+    panels = [DistributionPanel("ATE", "ATE translation (m)", ate)]
     for key in sorted_labels(key for ev in evaluations for key in ev.rpe):
         unit = next(UNIT_NAMES[ev.rpe[key].unit] for ev in evaluations if key in ev.rpe)
         series = [(k, ev.rpe[key].trans_m) for k, ev in enumerate(evaluations) if key in ev.rpe]
-        panels.append(_Panel(f"RPE Δ {key} {unit}", "RPE translation (m)", series))
+        panels.append(DistributionPanel(f"RPE Δ {key} {unit}", "RPE translation (m)", series))
     for key in sorted_labels(key for ev in evaluations for key in ev.re):
         series = [(k, ev.re[key].trans_m) for k, ev in enumerate(evaluations) if key in ev.re]
-        panels.append(_Panel(f"RE {key} m", "RE translation (m)", series))
+        panels.append(DistributionPanel(f"RE {key} m", "RE translation (m)", series))
     return panels
 
 
@@ -288,7 +290,7 @@ def _draw_violin(ax: Axes, values: Array, position: float, colour: str) -> None:
 
 
 def draw_distribution_panel(
-    box_ax: Axes, violin_ax: Axes, panel: _Panel, names: Sequence[str]
+    box_ax: Axes, violin_ax: Axes, panel: DistributionPanel, names: Sequence[str]
 ) -> None:
     colours = estimate_colours(len(names))
     positions = list(range(len(panel.series)))
