@@ -28,7 +28,8 @@ import numpy as np
 
 from vinenav.fusion import model
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
-from vinenav.fusion.filter import Ekf, Measurement
+from vinenav.fusion.ekf import Ekf
+from vinenav.fusion.filter import Measurement
 from vinenav.fusion.localizer import Localizer
 from vinenav.fusion.model import Array
 from vinenav.fusion.ukf import Ukf

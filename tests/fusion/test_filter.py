@@ -9,13 +9,13 @@ import pytest
 
 from tests.fusion.helpers import meas
 from vinenav.fusion import model
+from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import (
     FUSED,
     INITIALIZED,
     REJECTED,
     SKIPPED,
     ControlConfig,
-    Ekf,
     FilterError,
     Measurement,
 )

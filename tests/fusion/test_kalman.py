@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from tests.fusion.helpers import meas
 from vinenav.fusion import kalman, model
-from vinenav.fusion.filter import Ekf, Measurement
+from vinenav.fusion.ekf import Ekf
+from vinenav.fusion.filter import Measurement
 
 
 def random_spd(rng, n, scale=1.0):

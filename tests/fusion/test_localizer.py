@@ -279,7 +279,8 @@ def test_innovation_statistics_of_a_consistent_filter_match_chi_square():
     """A 1-D random walk measured with the noise the filter is told: mean NIS ≈ 1, ~95 % in band."""
     import numpy as np
 
-    from vinenav.fusion.filter import Ekf, Measurement
+    from vinenav.fusion.ekf import Ekf
+    from vinenav.fusion.filter import Measurement
     from vinenav.fusion.localizer import InnovationStats
 
     rng = np.random.default_rng(5)

@@ -10,7 +10,7 @@ from scipy.stats import chi2
 
 from tests.fusion.helpers import meas
 from vinenav.fusion import model
-from vinenav.fusion.filter import Ekf
+from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.ukf import Ukf
 
 finite = st.floats(-5.0, 5.0, allow_nan=False)

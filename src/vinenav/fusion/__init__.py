@@ -4,7 +4,8 @@
 """
 
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
-from vinenav.fusion.filter import ControlConfig, Ekf, FilterBase, FilterSnapshot, Measurement
+from vinenav.fusion.ekf import Ekf
+from vinenav.fusion.filter import ControlConfig, FilterBase, FilterSnapshot, Measurement
 from vinenav.fusion.localizer import FilteredState, Localizer, SensorStats
 from vinenav.fusion.ukf import Ukf
 

@@ -27,12 +27,12 @@ from scipy.stats import chi2
 
 from vinenav.errors import VinenavError
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
+from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import (
     FUSED,
     INITIALIZED,
     REJECTED,
     SKIPPED,
-    Ekf,
     FilterBase,
     FilterSnapshot,
     Measurement,
