@@ -12,7 +12,9 @@ import pynmea2
 import pytest
 
 from vinenav.errors import InputError
-from vinenav.io.gnss_logs import gps_minus_utc_s, read_gnss_log, read_nmea, read_rtklib_pos
+from vinenav.io.gnss_fixes import gps_minus_utc_s
+from vinenav.io.gnss_logs import read_gnss_log, read_nmea
+from vinenav.io.rtklib_pos import read_rtklib_pos
 
 
 def checksum(body: str) -> str:

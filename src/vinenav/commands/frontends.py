@@ -13,7 +13,7 @@ from rich.table import Table
 from vinenav.commands.common import console, reports_errors
 
 if TYPE_CHECKING:
-    from vinenav.io.gnss_logs import LogStats
+    from vinenav.io.gnss_fixes import LogStats
 
 QUALITY_NAMES = {0: "invalid", 1: "single", 2: "dgps", 3: "pps", 4: "rtk fixed", 5: "rtk float",
                  6: "dead reckoning", 7: "manual", 8: "simulation", 9: "sbas"}  # fmt: skip

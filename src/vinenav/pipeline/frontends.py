@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from vinenav.errors import InputError
-from vinenav.io.gnss_logs import LogStats, read_gnss_log
+from vinenav.io.gnss_fixes import LogStats
+from vinenav.io.gnss_logs import read_gnss_log
 from vinenav.io.raw_bags import (
     BagWriter,
     read_bag_metadata,
