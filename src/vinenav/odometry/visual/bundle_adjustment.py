@@ -18,6 +18,7 @@ poses where they started, because ``lsmr`` solves these ill-conditioned systems 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,6 +188,52 @@ def _step(
     return np.asarray(d_pose.reshape(k, 6), dtype=np.float64), np.asarray(d_point, dtype=np.float64)
 
 
+@dataclass(frozen=True, eq=False)
+class _Evaluation:
+    """One linearisation point: camera-frame points (M, 3), residuals (M, 3), robust cost and
+    IRLS weights."""
+
+    pc: Array
+    res: Array
+    cost: float
+    weights: Array
+
+
+def _evaluation(model: _Model, pc: Array, huber_px: float) -> _Evaluation:
+    res = model.residuals(pc)
+    cost, weights = _huber(res, huber_px)
+    return _Evaluation(pc, res, cost, weights)
+
+
+def _levenberg_marquardt(
+    state: tuple[Array, ...],
+    evaluate: Callable[[tuple[Array, ...]], _Evaluation],
+    propose: Callable[[tuple[Array, ...], _Evaluation, float], tuple[Array, ...]],
+    max_iterations: int,
+) -> tuple[tuple[Array, ...], float, float, int]:
+    """Damped Gauss-Newton on ``state``: ``propose(state, evaluation, λ)`` gives a step's result,
+    kept when its robust cost is lower (λ / 3), else λ · 8; stops after ``max_iterations`` steps
+    (rejected ones included) or when a step gains less than 1e-6 of the cost. Returns the state,
+    the initial and final costs and the number of steps."""
+    current = evaluate(state)
+    initial = current.cost
+    lam = 1e-4
+    iterations = 0
+    while iterations < max_iterations:
+        iterations += 1
+        candidate = propose(state, current, lam)
+        trial = evaluate(candidate)
+        if trial.cost < current.cost:
+            converged = current.cost - trial.cost < 1e-6 * current.cost
+            state, current = candidate, trial
+            lam = max(lam / 3.0, 1e-9)
+            if converged:
+                break
+        else:
+            lam *= 8.0
+    return state, initial, current.cost, iterations
+
+
 def bundle_adjust(
     problem: BundleProblem,
     focal_px: float,
@@ -203,33 +250,28 @@ def bundle_adjust(
     inputs are left untouched. With nothing free the problem comes back unchanged.
     """
     model = _Model(problem, focal_px, baseline_m)
-    R = problem.T_cam_odom[:, :3, :3].copy()
-    t = problem.T_cam_odom[:, :3, 3].copy()
-    points = problem.points_xyz.copy()
-    n_poses = R.shape[0]
-    cost, w = _huber(model.residuals(model.camera_points(R, t, points)), huber_px)
-    initial = cost
-    lam = 1e-4
-    iterations = 0
+    n_poses = problem.T_cam_odom.shape[0]
     n_fixed = max(n_fixed, 1)
-    while n_poses > n_fixed and iterations < max_iterations:
-        iterations += 1
-        pc = model.camera_points(R, t, points)
-        res = model.residuals(pc)
-        J_pose, J_point = model.jacobians(pc, R)
-        d_pose, d_point = _step(model, J_pose, J_point, res, w, n_poses, n_fixed, lam)
-        R_new, t_new, p_new = _apply(R, t, points, d_pose, d_point, n_fixed)
-        new_cost, new_w = _huber(
-            model.residuals(model.camera_points(R_new, t_new, p_new)), huber_px
-        )
-        if new_cost < cost:
-            converged = cost - new_cost < 1e-6 * cost
-            R, t, points, cost, w = R_new, t_new, p_new, new_cost, new_w
-            lam = max(lam / 3.0, 1e-9)
-            if converged:
-                break
-        else:
-            lam *= 8.0
+
+    def evaluate(state: tuple[Array, ...]) -> _Evaluation:
+        R, t, points = state
+        return _evaluation(model, model.camera_points(R, t, points), huber_px)
+
+    def propose(state: tuple[Array, ...], ev: _Evaluation, lam: float) -> tuple[Array, ...]:
+        R, t, points = state
+        J_pose, J_point = model.jacobians(ev.pc, R)
+        d_pose, d_point = _step(model, J_pose, J_point, ev.res, ev.weights, n_poses, n_fixed, lam)
+        return _apply(R, t, points, d_pose, d_point, n_fixed)
+
+    start = (
+        problem.T_cam_odom[:, :3, :3].copy(),
+        problem.T_cam_odom[:, :3, 3].copy(),
+        problem.points_xyz.copy(),
+    )
+    steps = max_iterations if n_poses > n_fixed else 0
+    (R, t, points), initial, cost, iterations = _levenberg_marquardt(
+        start, evaluate, propose, steps
+    )
     poses = np.tile(np.eye(4), (n_poses, 1, 1))
     poses[:, :3, :3] = R
     poses[:, :3, 3] = t
@@ -255,34 +297,24 @@ def refine_pose(
         T_cam_odom[None], points_xyz, np.zeros(n, np.intp), np.arange(n), xy_norm, inv_depth
     )
     model = _Model(problem, focal_px, baseline_m)
-    R, t = T_cam_odom[:3, :3].copy(), T_cam_odom[:3, 3].copy()
 
-    def evaluate(R_: Array, t_: Array) -> tuple[Array, float, Array]:
-        pc_ = points_xyz @ R_.T + t_
-        cost_, w_ = _huber(model.residuals(pc_), huber_px)
-        return pc_, cost_, w_
+    def evaluate(state: tuple[Array, ...]) -> _Evaluation:
+        R, t = state
+        return _evaluation(model, points_xyz @ R.T + t, huber_px)
 
-    pc, cost, w = evaluate(R, t)
-    lam = 1e-4
-    for _ in range(max_iterations):
-        res = model.residuals(pc)
-        J, _unused = model.jacobians(pc, R[None])
+    def propose(state: tuple[Array, ...], ev: _Evaluation, lam: float) -> tuple[Array, ...]:
+        R, t = state
+        J, _unused = model.jacobians(ev.pc, R[None])
         J_rows = J.reshape(-1, 6)
-        Jw_rows = J_rows * w.reshape(-1, 1)
+        Jw_rows = J_rows * ev.weights.reshape(-1, 1)
         H = Jw_rows.T @ J_rows
-        g = Jw_rows.T @ res.reshape(-1)
+        g = Jw_rows.T @ ev.res.reshape(-1)
         step = np.linalg.solve(H + np.diag(lam * np.diag(H) + 1e-9), -g)
         dR = Rotation.from_rotvec(step[:3]).as_matrix()
-        R_new, t_new = dR @ R, dR @ t + step[3:]
-        pc_new, new_cost, w_new = evaluate(R_new, t_new)
-        if new_cost < cost:
-            converged = cost - new_cost < 1e-6 * cost
-            R, t, pc, cost, w = R_new, t_new, pc_new, new_cost, w_new
-            lam = max(lam / 3.0, 1e-9)
-            if converged:
-                break
-        else:
-            lam *= 8.0
+        return dR @ R, dR @ t + step[3:]
+
+    start = (T_cam_odom[:3, :3].copy(), T_cam_odom[:3, 3].copy())
+    (R, t), _initial, _cost, _steps = _levenberg_marquardt(start, evaluate, propose, max_iterations)
     out = np.eye(4)
     out[:3, :3], out[:3, 3] = R, t
     return out
