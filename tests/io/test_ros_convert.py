@@ -21,11 +21,11 @@ from vinenav.io.ros_convert import (
     message_from_sample,
     nanoseconds_from_seconds,
     sample_from_message,
-    seconds_from_time,
     static_transforms_from_message,
     tf_message_from_static_transforms,
     time_from_seconds,
 )
+from vinenav.io.ros_messages import seconds_from_time
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,

@@ -35,7 +35,6 @@ Dead reckoning (6) therefore reads back as 1 and DGPS-less single fixes stay 1.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -49,7 +48,7 @@ from rosbags.typesys.store import Typestore
 
 from vinenav.errors import InputError
 from vinenav.io import ros_messages
-from vinenav.io.ros_messages import IMU, ODOMETRY, POSE, TF, TWIST
+from vinenav.io.ros_messages import IMU, ODOMETRY, POSE, TF, TWIST, seconds_from_time
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,
@@ -154,11 +153,6 @@ def time_from_seconds(stamp_s: float) -> tuple[int, int]:
     if not _INT32_MIN <= sec <= _INT32_MAX:
         raise InputError(f"stamp {stamp_s!r} s is outside ROS 2 time (int32 s)", field="stamp_s")
     return sec, nanosec
-
-
-def seconds_from_time(sec: int, nanosec: int) -> float:
-    """The float64 nearest to ``sec + nanosec·1e-9`` seconds (correctly rounded)."""
-    return (int(sec) * _NS_PER_S + int(nanosec)) / _NS_PER_S
 
 
 def _stamp_s(header: Any) -> float:
@@ -411,12 +405,6 @@ def _array(values: Any) -> NDArray[np.float64]:
     return np.array(values, dtype=np.float64)
 
 
-def _kinematic(msg: Any, msgtype: str) -> Sample:
-    """Imu, Odometry, Pose, Twist via :mod:`vinenav.io.ros_messages`, with the exact stamp."""
-    sample = ros_messages.sample_from_message(msg, msgtype)
-    return dataclasses.replace(sample, stamp_s=_stamp_s(msg.header))
-
-
 def fix_quality_from_navsat(status: int, position_cov: NDArray[np.float64], cov_type: int) -> int:
     """NMEA GGA quality implied by a NavSatFix ``status`` and ENU ``position_cov`` (3, 3), m²."""
     if status != 2:
@@ -514,10 +502,10 @@ def _image(msg: Any, _: str) -> ImageSample:
 
 
 _READ: dict[str, Callable[[Any, str], Sample]] = {
-    IMU: _kinematic,
-    ODOMETRY: _kinematic,
-    POSE: _kinematic,
-    TWIST: _kinematic,
+    IMU: ros_messages.sample_from_message,
+    ODOMETRY: ros_messages.sample_from_message,
+    POSE: ros_messages.sample_from_message,
+    TWIST: ros_messages.sample_from_message,
     NAVSATFIX: _navsatfix,
     JOINT_STATE: _joint_state,
     LASER_SCAN: _laser_scan,

@@ -34,6 +34,7 @@ POSE, TWIST = (
 TF = "tf2_msgs/msg/TFMessage"
 SENSOR_MSGTYPES = (IMU, ODOMETRY, POSE, TWIST)
 _NS = 1e-9
+_NS_PER_S = 1_000_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,8 +46,13 @@ class BagMessage:
     sample: Sample
 
 
+def seconds_from_time(sec: int, nanosec: int) -> float:
+    """The float64 nearest to ``sec + nanosec·1e-9`` seconds (correctly rounded)."""
+    return (int(sec) * _NS_PER_S + int(nanosec)) / _NS_PER_S
+
+
 def _stamp(header: Any) -> float:
-    return float(header.stamp.sec) + float(header.stamp.nanosec) * _NS
+    return seconds_from_time(header.stamp.sec, header.stamp.nanosec)
 
 
 def _vec(v: Any) -> np.ndarray:
