@@ -33,6 +33,7 @@ from vinenav.report.figures import (
     estimate_colours,
     plot_ate_over_time,
     save_figure,
+    top_view_axes,
 )
 from vinenav.report.tables import safe_stem
 from vinenav.report.thesis_tables import (
@@ -90,12 +91,7 @@ def _map_figure(trajectories: Iterable[Trajectory], landmarks_xy: Array) -> Figu
 
 
 def _map_axes(fig: Figure, title: str, landmarks_xy: Array) -> Axes:
-    ax = fig.add_subplot()
-    ax.set_title(title)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, alpha=0.3)
+    ax = top_view_axes(fig, title)
     if landmarks_xy.size:
         ax.scatter(
             landmarks_xy[:, 0],

@@ -78,7 +78,8 @@ def save_figure(fig: Figure, path: Path) -> Path:
     return write_atomic(path, buffer.getvalue())
 
 
-def _top_view_axes(fig: Figure, title: str) -> Axes:
+def top_view_axes(fig: Figure, title: str) -> Axes:
+    """A new x-y axes of ``fig`` in metres, equal aspect, with a light grid."""
     ax = fig.add_subplot()
     ax.set_title(title)
     ax.set_xlabel("x (m)")
@@ -125,7 +126,7 @@ def plot_raw(ref_raw: Trajectory, ests_raw: Sequence[Trajectory], path: Path) ->
         ``path``.
     """
     fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    ax = _top_view_axes(fig, "Trajectories as given (each in its own frame)")
+    ax = top_view_axes(fig, "Trajectories as given (each in its own frame)")
     _plot_xy(ax, ref_raw, REFERENCE_COLOUR, f"{ref_raw.name} (reference)", mark_start=False)
     for traj, colour in zip(ests_raw, estimate_colours(len(ests_raw)), strict=True):
         _plot_xy(ax, traj, colour, traj.name, mark_start=False)
@@ -153,7 +154,7 @@ def plot_aligned(
     """
     reference = _longest_reference(evaluations) if ref is None else ref
     fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    ax = _top_view_axes(fig, "Aligned estimates in the reference frame")
+    ax = top_view_axes(fig, "Aligned estimates in the reference frame")
     _plot_xy(ax, reference, REFERENCE_COLOUR, f"{reference.name} (reference)", mark_start=True)
     for ev, colour in zip(evaluations, estimate_colours(len(evaluations)), strict=True):
         _plot_xy(ax, ev.aligned, colour, ev.name, mark_start=True)
