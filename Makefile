@@ -14,7 +14,7 @@ $(STAMP): requirements.lock pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/vinenav experiment --out demo_out --force
+	$(BIN)/vinenav experiment --out demo_out --overwrite
 
 # The report's browser test needs Debian's chromium; the script installs it once (apt-get).
 test: $(STAMP)

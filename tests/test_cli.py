@@ -92,7 +92,6 @@ BAD_INPUTS = {
     "non_numeric": (GOOD_LINE + "2.0 0 abc 0 0 0 0 1\n", "ty"),
     "nan": (GOOD_LINE + "2.0 0 0 nan 0 0 0 1\n", "tz"),
     "unsorted": (GOOD_LINE + "3.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 0 1\n", "line 3|:3"),
-    "duplicate": (GOOD_LINE + "1.0 0 0 0 0 0 0 1\n", ":2"),
 }
 
 
@@ -100,16 +99,14 @@ BAD_INPUTS = {
 def test_bad_estimate_file_is_one_clear_line_and_exit_2(tmp_path: Path, case: str):
     text, expected = BAD_INPUTS[case]
     path = bad_file(tmp_path, f"{case}.txt", text)
-    existing = tmp_path / "keep.json"
-    existing.write_text('{"kept": true}')
-    proc = vinenav("evaluate", GT, path, "--format", "tum", "--json", existing)
+    proc = vinenav("evaluate", GT, path, "--format", "tum", "--json", tmp_path / "s.json")
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     assert path.name in lines[0]
     assert any(part in lines[0] for part in expected.split("|")), lines[0]
-    assert existing.read_text() == '{"kept": true}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # nothing written
 
 
 def test_no_time_overlap_and_too_few_poses(tmp_path: Path):

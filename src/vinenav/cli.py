@@ -13,8 +13,8 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from vinenav import __version__
-from vinenav.commands.common import console, reports_errors
+from vinenav import __version__, interrupts
+from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
 from vinenav.errors import VinenavError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.association import AssociationMode
@@ -138,6 +138,7 @@ def evaluate_command(
     json_path: Annotated[
         Path | None, typer.Option("--json", help="Write the statistics to this JSON file.")
     ] = None,
+    overwrite: Overwrite = False,
 ) -> None:
     """Score estimated trajectories against a reference: ATE, RPE and RE (Zhang & Scaramuzza).
 
@@ -165,6 +166,7 @@ def evaluate_command(
         out_dir=out,
         json_path=json_path,
         command=shlex.join(["vinenav", *sys.argv[1:]]),
+        overwrite=overwrite,
     )
     with console.status("evaluating…") as status:
         outcome = run_evaluate(request, on_step=lambda msg: status.update(msg))
@@ -173,6 +175,8 @@ def evaluate_command(
 
 def print_outcome(outcome: EvaluateOutcome) -> None:
     """One statistics table per estimate, then notes and where the outputs went."""
+    for warning in outcome.warnings:
+        console.print(f"[yellow]warning:[/yellow] {warning}", highlight=False)
     columns = ("rmse", "mean", "median", "std", "min", "max", "n")
     for name, summary in outcome.summary["estimates"].items():
         table = Table(title=f"{name} vs {outcome.ref.name}", title_justify="left")
@@ -197,13 +201,32 @@ def _cell(value: float | int) -> str:
     return str(value) if isinstance(value, int) else f"{value:.6f}"
 
 
+FUSE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("messages", "messages", "messages read from the sensor's topic"),
+    ("fused", "fused", "measurements the filter accepted; a message holds one measurement per "
+     "part it feeds (pose, twist, acceleration), so an IMU message can count 2 or 3"),
+    ("rejected", "gated", "measurements refused by the Mahalanobis gate (*_rejection_threshold)"),
+    ("skipped", "unusable", "measurements with no usable value (all NaN/inf, or nothing "
+     "configured survived the frame transform)"),
+    ("stale", "older stamp", "messages dropped: stamp older than the sensor's previous one"),
+    ("duplicate", "same stamp", "messages dropped: stamp equal to the sensor's previous one"),
+    ("dropped_components", "NaN values", "NaN/inf values left out of otherwise used measurements"),
+    ("fixed_variances", "fixed variances", "negative or huge (> 1e12) variances repaired"),
+    ("late", "behind filter", "measurements stamped before the filter's time, fused without "
+     "predicting (robot_localization does the same unless smooth_lagged_data)"),
+)  # fmt: skip
+"""``vinenav fuse``'s table: count key, column header, what it counts."""
+
+
 @app.command(
     "fuse",
     context_settings={"ignore_unknown_options": True},
     epilog="--static-tf PARENT CHILD X Y Z YAW PITCH ROLL (repeatable): a fixed transform "
     "T_parent_child as static_transform_publisher takes it (metres, radians, angles in its "
     "order yaw pitch roll), e.g. --static-tf base_link imu_link 0 -0.3 0.52 -1.570796327 0 "
-    "1.570796327. Transforms recorded on /tf_static are used too.",
+    "1.570796327. Transforms recorded on /tf_static are used too.\n\nThe table, per sensor: "
+    + "; ".join(f"{header}: {text}" for _, header, text in FUSE_COLUMNS)
+    + ".",
 )
 @reports_errors
 def fuse_command(
@@ -237,10 +260,17 @@ def fuse_command(
             help="Differential velocity covariance as robot_localization computes it (x dt).",
         ),
     ] = False,
+    strict: Annotated[
+        bool,
+        typer.Option(help="Unknown keys in the parameter YAML are errors, not warnings."),
+    ] = False,
+    overwrite: Overwrite = False,
 ) -> None:
     """Fuse bag sensor topics with a robot_localization EKF/UKF configuration.
 
-    Prints per sensor how many measurements were fused, rejected (Mahalanobis gate) and skipped.
+    Prints per sensor how many messages were read and how many measurements were fused, gated
+    and dropped (the columns are explained below). Ctrl-C or SIGTERM stops the run and writes
+    the states filtered until then.
     """
     from rich.progress import Progress
 
@@ -255,6 +285,8 @@ def fuse_command(
         out_bag=out_bag,
         static_transforms=transforms,
         rl_differential_covariance=rl_differential_covariance,
+        strict=strict,
+        overwrite=overwrite,
     )
     with Progress(console=console, transient=True) as progress:
         task = progress.add_task("fusing (bag seconds)", total=None)
@@ -265,13 +297,11 @@ def fuse_command(
     for warning in outcome.warnings:
         console.print(f"[yellow]warning:[/yellow] {warning}", highlight=False)
     table = Table(title=f"{outcome.filter_type} {outcome.node}", title_justify="left")
-    for column in ("sensor", "messages", "fused", "rejected", "skipped", "stale", "duplicate",
-                   "dropped_components", "fixed_variances", "late"):  # fmt: skip
-        table.add_column(column, justify="left" if column == "sensor" else "right")
+    table.add_column("sensor")
+    for _, header, _ in FUSE_COLUMNS:
+        table.add_column(header, justify="right")
     for name, counts in outcome.counts.items():
-        table.add_row(name, *(str(counts[c]) for c in (
-            "messages", "fused", "rejected", "skipped", "stale", "duplicate",
-            "dropped_components", "fixed_variances", "late")))  # fmt: skip
+        table.add_row(name, *(str(counts[key]) for key, _, _ in FUSE_COLUMNS))
     console.print(table)
     console.print(f"published states: {outcome.outputs}", highlight=False)
     for label, path in (("tum", outcome.tum_path), ("bag", outcome.out_bag)):
@@ -282,6 +312,8 @@ def fuse_command(
             raise VinenavError("the filter produced no state (no usable measurement)")
         x, y, z = outcome.final_position
         typer.echo(f"final_position {x!r} {y!r} {z!r}")
+    if outcome.interrupted:
+        exit_interrupted(f"the outputs hold the {outcome.outputs} states filtered until then")
 
 
 # Sub-commands of the other stages live in vinenav.commands.<module>; each module's
@@ -292,6 +324,7 @@ for _module in COMMAND_MODULES:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Console-script entry point."""
+    """Console-script entry point (SIGTERM and SIGHUP are handled like Ctrl-C)."""
+    interrupts.install()
     args = expand_multi_value(sys.argv[1:] if argv is None else argv)
     app(args=args, prog_name="vinenav")

@@ -40,5 +40,9 @@ class TrajectoryError(VinenavError, ValueError):
     """A trajectory whose arrays are malformed (shape, finiteness, stamp order)."""
 
 
+class RepeatedStampsWarning(UserWarning):
+    """A trajectory file repeats a stamp: read as is (evo does too), said once per file."""
+
+
 class EvaluationError(VinenavError, ValueError):
     """An evaluation that cannot be computed (no overlap, too few poses, degenerate alignment)."""

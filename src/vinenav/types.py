@@ -25,8 +25,9 @@ class Trajectory:
     """Poses ``T_frame_body`` over time.
 
     Attributes:
-        stamps_s: (N,) strictly increasing stamps in seconds, or ``None`` for formats without time
-            (KITTI without a times file), which can only be associated pose by pose.
+        stamps_s: (N,) stamps in seconds in time order (a stamp may repeat, as in real benchmark
+            files; they are paired by nearest stamp as evo does), or ``None`` for formats
+            without time (KITTI without a times file), which can only be associated pose by pose.
         positions_xyz: (N, 3) positions of the body origin in the fixed frame, metres.
         quats_xyzw: (N, 4) unit quaternions of the body orientation in the fixed frame.
         name: a label (by default the file's stem).
@@ -63,10 +64,8 @@ class Trajectory:
                 )
             if not np.all(np.isfinite(stamps)):
                 raise TrajectoryError(f"trajectory '{self.name}': stamps hold NaN or inf")
-            if stamps.size > 1 and not np.all(np.diff(stamps) > 0.0):
-                raise TrajectoryError(
-                    f"trajectory '{self.name}': stamps are not strictly increasing"
-                )
+            if stamps.size > 1 and not np.all(np.diff(stamps) >= 0.0):
+                raise TrajectoryError(f"trajectory '{self.name}': stamps are not in time order")
             object.__setattr__(self, "stamps_s", stamps)
 
     def __len__(self) -> int:

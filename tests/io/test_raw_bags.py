@@ -126,20 +126,28 @@ def test_out_of_order_stamps_are_read_in_log_time_order(tmp_path: Path):
     assert [topic for topic, _ in back[:2]] == ["/scan", "/imu/data"]
 
 
-@pytest.mark.parametrize("interrupt", [RuntimeError("simulator crashed"), KeyboardInterrupt()])
-def test_interrupted_writer_leaves_a_valid_shorter_bag(tmp_path: Path, interrupt: BaseException):
+def _write_until(bag: Path, recording: list, stop: BaseException, at: int) -> None:
+    with pytest.raises(type(stop)), BagWriter(bag) as writer:
+        for n, (topic, sample) in enumerate(recording):
+            if n == at:
+                raise stop
+            writer.write(topic, sample)
+
+
+def test_interrupted_writer_leaves_a_valid_shorter_bag(tmp_path: Path):
     recording = _recording(5)
     bag = tmp_path / "run"
-    with pytest.raises(type(interrupt)), BagWriter(bag) as writer:
-        for n, (topic, sample) in enumerate(recording):
-            if n == 17:
-                raise interrupt
-            writer.write(topic, sample)
+    _write_until(bag, recording, KeyboardInterrupt(), 17)  # Ctrl-C, SIGTERM or SIGHUP
     back = list(read_samples(bag))
     assert len(back) == 17
     for (_, got), (_, want) in zip(back, recording[:17], strict=True):
         assert_same_sample(got, want)
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_failed_writer_leaves_no_bag(tmp_path: Path):
+    _write_until(tmp_path / "run", _recording(5), RuntimeError("front-end failed"), 17)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_static_transforms_wait_for_first_stamp_or_use_given_one(tmp_path: Path):

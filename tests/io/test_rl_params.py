@@ -106,7 +106,7 @@ def test_not_robot_localization(tmp_path, shared_data):
         read_rl_params(write(tmp_path, "- a list\n- of things\n"))
     with pytest.raises(InputError, match="not valid YAML"):
         read_rl_params(write(tmp_path, "a: [unclosed\n"))
-    with pytest.raises(InputError, match="cannot read"):
+    with pytest.raises(InputError, match="no such parameter file"):
         read_rl_params(tmp_path / "absent.yaml")
 
 

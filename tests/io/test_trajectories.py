@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from vinenav.errors import InputError
+from vinenav.errors import InputError, RepeatedStampsWarning
 from vinenav.io import trajectories
 from vinenav.io.trajectories import (
     detect_format,
@@ -166,19 +166,23 @@ def test_read_tum_unsorted_stamps_name_both_lines(tmp_path: Path, slow: bool) ->
         first,
         "timestamp",
         "'1.5' is earlier than '2.0' at line " + str(first - 3),
-        "strictly increasing",
+        "time order",
     )
 
 
 @pytest.mark.parametrize("slow", [False, True])
 def test_read_tum_duplicate_stamp(tmp_path: Path, slow: bool) -> None:
-    lines = list(TUM_LINES)
-    lines[3] = "3.00 3.0 0.0 0.0 0.0 0.0 0.0 1.0"
+    lines = [*TUM_LINES[:3], "3.00 3.0 0.0 0.0 0.0 0.0 0.0 1.0", "3.0 3.5 0.0 0.0 0.0 0.0 0.0 1.0"]
     path = write_text(tmp_path / "dup.txt", tum_text(lines, slow))
-    with pytest.raises(InputError) as excinfo:
-        read_tum(path)
+    with pytest.warns(RepeatedStampsWarning) as caught:
+        traj = read_tum(path)
+    assert len(caught) == 1  # one warning per file, however many repeats
     line = 7 + int(slow)
-    assert_input_error(excinfo, path, line, "timestamp", f"'3.00' repeats '3.0' at line {line - 1}")
+    assert str(caught[0].message) == (
+        f"{path}: 2 repeated stamp(s), the first '3.00' at line {line}; each pose is kept and "
+        "paired by nearest stamp as evo does"
+    )
+    assert len(traj) == len(lines) and list(traj.stamps_s[2:5]) == [3.0, 3.0, 3.0]
 
 
 NO_POSES = {"empty": "", "blank": "\n\n", "header": TUM_HEADER, "comments": "# a\n   \n# b\n"}
@@ -289,12 +293,19 @@ def test_failed_write_keeps_target_and_removes_temp(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["traj.txt"]
 
 
-def test_write_into_missing_directory(tmp_path: Path) -> None:
+def test_write_into_missing_directory_creates_it(tmp_path: Path) -> None:
+    path = tmp_path / "missing" / "traj.txt"
+    traj = random_trajectory(2)
+    write_kitti(traj, path)
+    assert np.array_equal(read_kitti(path).positions_xyz, traj.positions_xyz)
+
+
+def test_write_where_a_file_blocks_the_folder(tmp_path: Path) -> None:
+    (tmp_path / "missing").write_text("a file, not a folder")
     path = tmp_path / "missing" / "traj.txt"
     with pytest.raises(InputError) as excinfo:
         write_kitti(random_trajectory(2), path)
     assert_input_error(excinfo, path, None, None, "cannot write")
-    assert not path.parent.exists()
 
 
 def test_written_files_are_read_by_evo(tmp_path: Path) -> None:
@@ -455,7 +466,6 @@ def test_read_euroc_stamps_equal_integer_division(tmp_path: Path) -> None:
         ("1403636579768555520,4.6,-1.7,inf,0.5,-0.1,-0.8,0.0", "p_RS_R_z", ("finite",)),
         ("1403636579768555520,4.6,-1.7,0.7,0,0,0,0", "q_RS_w", ("quaternion", "is zero")),
         ("1403636579758555392,4.6,-1.7,0.7,0.5,-0.1,-0.8,0.0", "timestamp", ("earlier than",)),
-        ("1403636579763555584,4.6,-1.7,0.7,0.5,-0.1,-0.8,0.0", "timestamp", ("repeats",)),
     ],
 )
 def test_read_euroc_bad_line(

@@ -23,7 +23,6 @@ from vinenav.report import (
     safe_stem,
     stats_rows,
     unique_stems,
-    write_atomic,
     write_error_csvs,
     write_figures,
     write_report,
@@ -343,28 +342,6 @@ def test_failed_render_leaves_the_previous_page(tmp_path: Path, synthetic, monke
         )
     assert index.read_text(encoding="utf-8") == "previous report"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["index.html"]
-
-
-def test_failed_replace_leaves_the_file_and_no_temporary(tmp_path: Path, monkeypatch) -> None:
-    target = tmp_path / "data.csv"
-    target.write_bytes(b"old")
-
-    def broken(self: Path, other: Path) -> Path:
-        raise OSError("disk full")
-
-    monkeypatch.setattr(Path, "replace", broken)
-    with pytest.raises(OSError, match="disk full"):
-        write_atomic(target, b"new")
-    assert target.read_bytes() == b"old"
-    assert [p.name for p in tmp_path.iterdir()] == ["data.csv"]
-
-
-def test_write_atomic_replaces_whole_file(tmp_path: Path) -> None:
-    target = tmp_path / "x.txt"
-    write_atomic(target, b"first version, longer")
-    write_atomic(target, b"second")
-    assert target.read_bytes() == b"second"
-    assert [p.name for p in tmp_path.iterdir()] == ["x.txt"]
 
 
 @pytest.mark.parametrize(

@@ -1,15 +1,16 @@
-"""What every sub-command shares: the console, the error-to-exit-code rule."""
+"""What every sub-command shares: the console, the error-to-exit-code rule, ``--overwrite``."""
 
 from __future__ import annotations
 
 import functools
 import sys
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
 
+from vinenav import interrupts
 from vinenav.errors import VinenavError
 
 # Piped output (logs, CI) gets a fixed width wide enough for the statistics tables.
@@ -17,9 +18,22 @@ console = Console(width=None if sys.stdout.isatty() else 120)
 EXIT_BAD_INPUT = 2
 F = TypeVar("F", bound=Callable[..., Any])
 
+Overwrite = Annotated[
+    bool,
+    typer.Option(
+        "--overwrite",
+        help="Replace outputs that already exist (never an input of the command; a folder only "
+        "if an earlier run of this kind wrote it). The new output replaces the old one only "
+        "once it is complete.",
+    ),
+]
+"""The one ``--overwrite`` flag of every command that writes files."""
+
 
 def reports_errors(func: F) -> F:
-    """Turn a :class:`VinenavError` into one line on stderr and exit code 2."""
+    """Turn a :class:`VinenavError` into one line on stderr and exit code 2, and an interrupt
+    (Ctrl-C, SIGTERM, SIGHUP) that the command did not handle into one line and ``128 + signal``.
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -28,5 +42,20 @@ def reports_errors(func: F) -> F:
         except VinenavError as exc:
             typer.echo(f"vinenav: error: {exc}", err=True)
             raise typer.Exit(EXIT_BAD_INPUT) from None
+        except KeyboardInterrupt:
+            typer.echo(
+                f"vinenav: interrupted by {interrupts.last_signal().name}: outputs that were not "
+                "finished were not written",
+                err=True,
+            )
+            raise typer.Exit(interrupts.exit_code()) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def exit_interrupted(what: str) -> None:
+    """Say that the run was cut short and what its outputs hold, then exit ``128 + signal``."""
+    console.print(
+        f"[yellow]interrupted[/yellow] by {interrupts.last_signal().name}: {what}", highlight=False
+    )
+    raise typer.Exit(interrupts.exit_code())

@@ -10,7 +10,7 @@ import yaml
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from vinenav.commands.common import console, reports_errors
+from vinenav.commands.common import Overwrite, console, reports_errors
 from vinenav.errors import InputError
 
 
@@ -81,15 +81,16 @@ def register_experiment(app: typer.Typer) -> None:
             Path | None,
             typer.Option(help="Run on this recording (ROS 1 or 2) instead of simulating."),
         ] = None,
-        out: Annotated[Path, typer.Option(help="Report folder (must not exist).")] = Path(
-            "experiment_out"
-        ),
+        out: Annotated[
+            Path,
+            typer.Option(help="Report folder (built beside, moved into place when complete)."),
+        ] = Path("experiment_out"),
         seed: Annotated[int | None, typer.Option(help="Simulation seed.")] = None,
         settings: Annotated[
             list[str] | None,
             typer.Option("--set", help="Override a setting: --set duration_s=5 (repeatable)."),
         ] = None,
-        force: Annotated[bool, typer.Option(help="Write into an existing --out folder.")] = False,
+        overwrite: Overwrite = False,
     ) -> None:
         """Run the thesis experiment end to end (or yours): simulate, odometries, filters, LiDAR
         ground truth, scores against the truth and the LiDAR reference, and an HTML report."""
@@ -105,7 +106,13 @@ def register_experiment(app: typer.Typer) -> None:
                     console.print(f"  {stage:<14} {status:<8} {seconds:7.1f} s", highlight=False)
 
             outcome = run_experiment(
-                ExperimentRequest(config=config, out_dir=out, force=force), on_stage=on_stage
+                ExperimentRequest(
+                    config=config,
+                    out_dir=out,
+                    overwrite=overwrite,
+                    inputs=tuple(p for p in (experiment,) if p is not None),
+                ),
+                on_stage=on_stage,
             )
         print_summary(outcome.summary)
         for note in outcome.notes:
@@ -146,10 +153,11 @@ def register_sweep(app: typer.Typer) -> None:
             typer.Option(help="Dask scheduler address (default: a local cluster here)."),
         ] = None,
         workers: Annotated[int, typer.Option(help="Local cluster processes.", min=1)] = 2,
-        out: Annotated[Path, typer.Option(help="Sweep folder (must not exist).")] = Path(
-            "sweep_out"
-        ),
-        force: Annotated[bool, typer.Option(help="Write into an existing --out folder.")] = False,
+        out: Annotated[
+            Path,
+            typer.Option(help="Sweep folder (built beside, moved into place when complete)."),
+        ] = Path("sweep_out"),
+        overwrite: Overwrite = False,
     ) -> None:
         """Run an experiment over many seeds on Dask and aggregate ATE with 95 % intervals."""
         from vinenav.pipeline.sweep import SweepRequest, run_sweep
@@ -161,7 +169,8 @@ def register_sweep(app: typer.Typer) -> None:
             out_dir=out,
             scheduler=scheduler,
             workers=workers,
-            force=force,
+            overwrite=overwrite,
+            inputs=(experiment,),
         )
         with Progress(*_columns(), console=console, transient=True) as progress:
             task = progress.add_task("sweep", total=len(request.seeds))

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.table import Table
 
-from vinenav.commands.common import console, reports_errors
+from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
 
 if TYPE_CHECKING:
     from vinenav.io.gnss_fixes import LogStats
@@ -47,7 +47,7 @@ def register(app: typer.Typer) -> None:
             str, typer.Option(help="sensor_msgs/JointState topic.")
         ] = "/wheel/joint_states",
         out_topic: Annotated[str, typer.Option(help="Odometry topic written.")] = "/odometry/wheel",
-        overwrite: Annotated[bool, typer.Option(help="Replace an existing --out-bag.")] = False,
+        overwrite: Overwrite = False,
     ) -> None:
         """Wheel odometry (exact arc integration, skid-steer track) from joint states."""
         from rich.progress import Progress
@@ -79,6 +79,8 @@ def register(app: typer.Typer) -> None:
         for label, path in (("bag", outcome.out_bag), ("tum", outcome.tum_path)):
             if path is not None:
                 console.print(f"{label}: {path}", highlight=False)
+        if outcome.interrupted:
+            exit_interrupted(f"the outputs hold the {outcome.published} poses until then")
 
     @app.command("gnss")
     @reports_errors
@@ -115,7 +117,7 @@ def register(app: typer.Typer) -> None:
         fix_topic: Annotated[str, typer.Option(help="NavSatFix topic (bags).")] = "/gps/fix",
         imu_topic: Annotated[str, typer.Option(help="IMU topic for the heading.")] = "/imu/data",
         out_topic: Annotated[str, typer.Option(help="Odometry topic written.")] = "/odometry/gps",
-        overwrite: Annotated[bool, typer.Option(help="Replace an existing --out-bag.")] = False,
+        overwrite: Overwrite = False,
         filtered: Annotated[
             Path | None,
             typer.Option(help="Bag of fused odometry: also write it as /gps/filtered lat/lon."),
@@ -176,6 +178,8 @@ def register(app: typer.Typer) -> None:
         for label, path in (("bag", outcome.out_bag), ("tum", outcome.tum_path)):
             if path is not None:
                 console.print(f"{label}: {path}", highlight=False)
+        if outcome.interrupted:
+            exit_interrupted(f"the outputs hold the {outcome.published} fixes converted until then")
 
 
 def _log_rows(stats: LogStats) -> list[tuple[str, str]]:

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from vinenav.commands.common import console, reports_errors
+from vinenav.commands.common import Overwrite, console, reports_errors
 
 
 def register(app: typer.Typer) -> None:
@@ -86,6 +86,7 @@ def register(app: typer.Typer) -> None:
         out_topic: Annotated[
             str, typer.Option(help="Topic of the poses in --out-bag.")
         ] = "/groundtruth/pose",
+        overwrite: Overwrite = False,
     ) -> None:
         """Ground truth of base_link in the map frame from reflectors seen by the 2-D LiDAR.
 
@@ -121,6 +122,7 @@ def register(app: typer.Typer) -> None:
             tum_path=tum,
             out_bag=out_bag,
             out_topic=out_topic,
+            overwrite=overwrite,
         )
         with console.status("reading scans…") as status:
             outcome = run_groundtruth(

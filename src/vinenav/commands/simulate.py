@@ -9,9 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from vinenav.commands.common import console, reports_errors
-
-EXIT_INTERRUPTED = 130
+from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
 
 
 def register(app: typer.Typer) -> None:
@@ -52,12 +50,14 @@ def register(app: typer.Typer) -> None:
                 help="Camera render processes (default: one per core, at most 3; 0: none).", min=0
             ),
         ] = None,
+        overwrite: Overwrite = False,
     ) -> None:
         """Simulate a Husky A200 driving a vineyard and record every sensor to a bag.
 
         Topics: /wheel/joint_states, /imu/data, /gps/fix, /scan, /camera/color/image_raw,
         /camera/aligned_depth_to_color/image_raw, /camera/color/camera_info,
         /ground_truth/odom, /tf_static; RUN/landmarks.csv and RUN/scenario.yaml beside them.
+        Ctrl-C, SIGTERM or SIGHUP end the run early with a valid, shorter bag.
         """
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -65,7 +65,7 @@ def register(app: typer.Typer) -> None:
 
         request = SimulateRequest(
             out=out, scenario_path=scenario, preset=preset, seed=seed, duration_s=duration,
-            camera=camera, jobs=jobs,
+            camera=camera, jobs=jobs, overwrite=overwrite,
         )  # fmt: skip
         started = time.perf_counter()
         columns = (TextColumn("simulating"), BarColumn(),
@@ -94,5 +94,4 @@ def register(app: typer.Typer) -> None:
             highlight=False,
         )
         if summary.interrupted:
-            console.print("[yellow]interrupted:[/yellow] the bag holds the run until then")
-            raise typer.Exit(EXIT_INTERRUPTED)
+            exit_interrupted("the bag holds the run until then")

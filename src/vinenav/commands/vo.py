@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 from rich.table import Table
 
-from vinenav.commands.common import console, reports_errors
+from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
 
 if TYPE_CHECKING:
     from vinenav.pipeline.vo import VoOutcome
@@ -93,6 +93,7 @@ def register(app: typer.Typer) -> None:
         max_frames: Annotated[
             int | None, typer.Option(help="Stop after this many frames.", min=1)
         ] = None,
+        overwrite: Overwrite = False,
     ) -> None:
         """Frame-to-map RGB-D visual odometry (RTAB-Map F2M style) with covariances.
 
@@ -130,6 +131,7 @@ def register(app: typer.Typer) -> None:
             base_frame=base_frame,
             odom_frame=odom_frame,
             max_frames=max_frames,
+            overwrite=overwrite,
         )
         columns = (
             TextColumn("visual odometry"),
@@ -146,6 +148,8 @@ def register(app: typer.Typer) -> None:
 
             outcome = run_vo(request, on_progress=advance)
         print_outcome(outcome, stats)
+        if outcome.interrupted:
+            exit_interrupted(f"the outputs hold the {outcome.stats.frames} frames tracked")
 
 
 class _Clock:
@@ -162,6 +166,8 @@ class _Clock:
 def print_outcome(outcome: VoOutcome, stats: bool) -> None:
     """The summary table, warnings and (with ``stats``) timing and inlier details."""
     s = outcome.stats
+    for note in outcome.notes:
+        console.print(f"note: {note}", highlight=False)
     for warning in outcome.warnings:
         console.print(f"[yellow]warning:[/yellow] {warning}", highlight=False)
     table = Table(title="visual odometry", title_justify="left")

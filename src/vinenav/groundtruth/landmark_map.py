@@ -11,7 +11,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.errors import InputError
+from vinenav.output_files import write_text
 
 Array = NDArray[np.float64]
 CSV_COLUMNS = ("id", "x_m", "y_m", "radius_m")
@@ -118,9 +118,7 @@ def write_landmark_map(landmarks: LandmarkMap, path: str | os.PathLike[str]) -> 
         landmarks.ids, landmarks.positions_xy, landmarks.radii_m, strict=True
     ):
         lines.append(f"{ident},{float(x)!r},{float(y)!r},{float(radius)!r}")
-    temp = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
-    temp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    temp.replace(target)
+    write_text(target, "\n".join(lines) + "\n")
 
 
 @dataclass

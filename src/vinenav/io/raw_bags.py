@@ -14,9 +14,9 @@ quality carried in ``NavSatStatus``…) are those of :mod:`vinenav.io.ros_conver
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
-import uuid
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -35,6 +35,7 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
+from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.io.bags import list_topics, open_bag, reading_bag
 from vinenav.io.ros_convert import (
@@ -48,6 +49,7 @@ from vinenav.io.ros_convert import (
     static_transforms_from_message,
     tf_message_from_static_transforms,
 )
+from vinenav.output_files import replace_path, temp_sibling
 from vinenav.types import StaticTransform
 
 PathLike = str | os.PathLike[str]
@@ -76,9 +78,9 @@ class BagWriter:
     """A new rosbag2 MCAP recording of vinenav samples; use it as a context manager.
 
     The bag is built in a hidden directory beside ``path`` and renamed to ``path`` when the
-    ``with`` block ends, also when it ends by an exception or ``KeyboardInterrupt`` (which are
-    re-raised): what was written until then becomes a valid, shorter bag. Only a failure to
-    finish the bag itself removes it.
+    ``with`` block ends, also when it ends by ``KeyboardInterrupt`` (re-raised; SIGTERM and SIGHUP
+    raise it too, see :mod:`vinenav.interrupts`): what was written until then becomes a valid,
+    shorter bag. Any other exception removes the unfinished bag, as does a failure to finish it.
 
     Args:
         path: the bag directory to create; its storage file is ``path/<name>.mcap``.
@@ -121,7 +123,7 @@ class BagWriter:
         if self.path.exists() and not self._overwrite:
             raise InputError("already exists; refusing to overwrite it", path=self.path)
         # The storage file is named after its directory, so stage under a hidden parent.
-        self._staging = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex}.partial")
+        self._staging = temp_sibling(self.path)
         try:
             self._staging.mkdir(parents=True)
             writer = Writer(
@@ -148,7 +150,21 @@ class BagWriter:
         exc: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
-        self._finish()
+        if exc_type is None or issubclass(exc_type, KeyboardInterrupt):
+            with interrupts.deferred():  # a second Ctrl-C must not cut the closing short
+                self._finish()
+        else:
+            self._abort()
+
+    def _abort(self) -> None:
+        """Remove the unfinished bag: an error leaves no output behind."""
+        writer, staging = self._writer, self._staging
+        self._writer = None
+        if writer is not None:
+            with contextlib.suppress(Exception):  # the bag is discarded; its error is secondary
+                writer.close()
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
 
     def write(self, topic: str, sample: Sample) -> None:
         """Append ``sample`` to ``topic`` (its type follows from the sample's class).
@@ -171,10 +187,11 @@ class BagWriter:
             ) from exc
         if log_ns < 0:
             raise InputError(f"negative stamp {sample.stamp_s!r} s", path=self.path, field=topic)
-        if self._first_stamp_s is None:
-            self._first_stamp_s = sample.stamp_s
-            self._flush_static(sample.stamp_s)
-        self._append(topic, msgtype, message, log_ns)
+        with interrupts.deferred():  # a message is stored whole or not at all
+            if self._first_stamp_s is None:
+                self._first_stamp_s = sample.stamp_s
+                self._flush_static(sample.stamp_s)
+            self._append(topic, msgtype, message, log_ns)
 
     def write_static_transforms(
         self,
@@ -255,7 +272,7 @@ class BagWriter:
         try:
             self._flush_static(0.0)
             writer.close()
-            _replace(staging / self.path.name, self.path)
+            replace_path(staging / self.path.name, self.path)
             staging.rmdir()
         except Exception as exc:
             shutil.rmtree(staging, ignore_errors=True)
@@ -264,20 +281,6 @@ class BagWriter:
             ) from exc
         finally:
             self._writer = None
-
-
-def _replace(source: Path, target: Path) -> None:
-    """Rename ``source`` to ``target``, replacing ``target`` only once the rename can happen."""
-    if not target.exists():
-        source.rename(target)
-        return
-    backup = target.with_name(f".{target.name}.{uuid.uuid4().hex}.old")
-    target.rename(backup)
-    source.rename(target)
-    if backup.is_dir():
-        shutil.rmtree(backup)
-    else:
-        backup.unlink()
 
 
 # --- reading --------------------------------------------------------------------------------------

@@ -4,12 +4,15 @@ Two layouts are read: ROS 2 (``<node_name>: ros__parameters: {...}``, possibly u
 ``node`` picks one when several nodes are present) and ROS 1 (the parameters at the top level, or
 under one node-name key). Numbers such as ``1e-9`` that PyYAML (YAML 1.1) reads as strings are
 accepted as floats, as ROS's own parser does. Matrices are 225 row-major entries or the 15
-diagonal values. Unknown keys end up in :attr:`RlParams.warnings`; values of the wrong type or
-size raise :class:`~vinenav.errors.InputError` naming the key.
+diagonal values. Unknown keys end up in :attr:`RlParams.warnings` with the closest known key
+("did you mean two_d_mode?"), or raise with ``strict``; values of the wrong type or size, and
+negative variances on the diagonal of the covariance matrices, raise
+:class:`~vinenav.errors.InputError` naming the key.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from dataclasses import dataclass, field
@@ -17,10 +20,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from vinenav.errors import InputError
+from vinenav.io.yaml_files import load_yaml
 
 Array = NDArray[np.float64]
 STATE_SIZE = 15
@@ -63,6 +66,9 @@ _STRINGS = {
     "base_link_frame": "base_link", "base_link_frame_output": "", "world_frame": "",
 }  # fmt: skip
 _MATRICES = ("process_noise_covariance", "initial_estimate_covariance")
+STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "vroll", "vpitch", "vyaw",
+               "ax", "ay", "az")  # fmt: skip
+"""robot_localization's state order, for naming matrix entries."""
 _SIX = ("acceleration_limits", "acceleration_gains", "deceleration_limits", "deceleration_gains")
 
 
@@ -202,11 +208,18 @@ class _Reader:
         flat = self.numbers(key, (STATE_SIZE, STATE_SIZE * STATE_SIZE))
         if flat is None:
             return None
-        if flat.size == STATE_SIZE:
-            return np.diag(flat)
-        mat = flat.reshape(STATE_SIZE, STATE_SIZE)
+        mat = np.diag(flat) if flat.size == STATE_SIZE else flat.reshape(STATE_SIZE, STATE_SIZE)
         if not np.allclose(mat, mat.T, rtol=1e-9, atol=1e-12):
             raise self.error(key, "matrix is not symmetric")
+        negative = np.flatnonzero(np.diag(mat) < 0.0)
+        if negative.size:
+            i = int(negative[0])
+            where = f"value {i}" if flat.size == STATE_SIZE else f"entry [{i}][{i}]"
+            raise self.error(
+                key,
+                f"{where} (variance of {STATE_NAMES[i]}) is negative ({mat[i, i]!r}); "
+                "variances must be >= 0",
+            )
         return mat
 
 
@@ -317,49 +330,59 @@ def _sensors(reader: _Reader, warnings: list[str]) -> tuple[RlSensor, ...]:
     return tuple(sensors)
 
 
-def _unknown_keys(params: dict[str, Any], sensors: tuple[RlSensor, ...]) -> list[str]:
+_KNOWN = (
+    frozenset(_FLOATS) | frozenset(_BOOLS) | frozenset(_STRINGS) | frozenset(_MATRICES)
+    | frozenset(_SIX) | {"initial_state", "control_config"} | _IGNORED
+)  # fmt: skip
+
+
+def _unknown_keys(params: dict[str, Any], sensors: tuple[RlSensor, ...]) -> list[tuple[str, str]]:
+    """``(key, message)`` for every key robot_localization would not read, with a suggestion."""
     names = {s.name for s in sensors}
-    known = set(_FLOATS) | set(_BOOLS) | set(_STRINGS) | set(_MATRICES) | set(_SIX)
-    known |= {"initial_state", "control_config"} | _IGNORED
+    known = sorted(_KNOWN | names | {f"{n}_{x}" for n in names for x in _SENSOR_SUFFIXES})
     out = []
-    for key in params:
-        match = _SENSOR_KEY.match(str(key))
+    for key in map(str, params):
+        match = _SENSOR_KEY.match(key)
         if match:
             name = f"{match.group(1)}{match.group(2)}"
             suffix = match.group(3)
             if name in names and (suffix is None or suffix in _SENSOR_SUFFIXES):
                 continue
-            out.append(f"unknown or orphan sensor parameter '{key}' ignored")
-        elif key not in known:
-            out.append(f"unknown parameter '{key}' ignored")
+            what = "unknown or orphan sensor parameter"
+        elif key in _KNOWN:
+            continue
+        else:
+            what = "unknown parameter"
+        close = difflib.get_close_matches(key, known, n=1, cutoff=0.75)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        out.append((key, f"{what} '{key}' ignored{hint}"))
     return out
 
 
-def read_rl_params(path: str | Path, node: str | None = None) -> RlParams:
+def read_rl_params(path: str | Path, node: str | None = None, *, strict: bool = False) -> RlParams:
     """Read the parameters of one robot_localization filter node from a YAML file.
 
     Args:
         path: the YAML file (ROS 2 ``ros__parameters`` layout or ROS 1 flat).
         node: the node name to use when the file holds several (``ekf_filter_node``…).
+        strict: an unknown key is an error instead of a warning.
 
     Raises:
-        InputError: unreadable file, not robot_localization filter parameters, no such node,
-            or a parameter of the wrong type or size (named in ``field``).
+        InputError: unreadable file (a YAML syntax error names line and column), not
+            robot_localization filter parameters, no such node, an unknown key with ``strict``,
+            a parameter of the wrong type or size, or a negative variance (named in ``field``).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror or exc}", path=path) from exc
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML ({exc})", path=path) from exc
+    doc = load_yaml(path, "parameter file")
     name, params = _select(doc, path, node)
     reader = _Reader(params, path)
     warnings: list[str] = []
     sensors = _sensors(reader, warnings)
-    warnings += _unknown_keys(params, sensors)
+    unknown = _unknown_keys(params, sensors)
+    if strict and unknown:
+        key, message = unknown[0]
+        raise reader.error(key, f"{message.replace(' ignored', '')}; --strict refuses it")
+    warnings += [message for _, message in unknown]
     if not sensors:
         warnings.append("no odomN, poseN, twistN or imuN inputs configured")
     values: dict[str, Any] = {k: reader.floating(k, d) for k, d in _FLOATS.items()}

@@ -24,7 +24,7 @@ from typing import TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from vinenav.errors import InputError
+from vinenav.errors import InputError, RepeatedStampsWarning
 
 Array = NDArray[np.float64]
 
@@ -284,15 +284,31 @@ def check_quaternions(table: Table, columns_xyzw: list[int]) -> Array:
 
 
 def check_increasing(table: Table, stamps_s: Array, column: int) -> None:
-    """Raise at the first stamp (seconds) that does not follow its predecessor strictly."""
-    bad = np.flatnonzero(np.diff(stamps_s) <= 0.0)
+    """Raise at the first stamp (seconds) earlier than its predecessor; warn once about repeats.
+
+    Real benchmark files repeat stamps (4-decimal stamps at 100 Hz collide); evo reads them, so
+    a repeat is a :class:`~vinenav.errors.RepeatedStampsWarning` naming how many and the first
+    line, not an error.
+    """
+    steps = np.diff(stamps_s)
+    bad = np.flatnonzero(steps < 0.0)
     if bad.size:
         row = int(bad[0]) + 1
         previous = f"{table.token(row - 1, column)!r} at line {table.line(row - 1)}"
         token = table.token(row, column)
-        relation = "repeats" if stamps_s[row] == stamps_s[row - 1] else "is earlier than"
         raise table.error(
             row,
             column,
-            f"stamp {token!r} {relation} {previous}; expected strictly increasing stamps",
+            f"stamp {token!r} is earlier than {previous}; expected stamps in time order",
+        )
+    repeats = np.flatnonzero(steps == 0.0)
+    if repeats.size:
+        row = int(repeats[0]) + 1
+        warnings.warn(
+            RepeatedStampsWarning(
+                f"{table.path}: {repeats.size} repeated stamp(s), the first "
+                f"{table.token(row, column)!r} at line {table.line(row)}; each pose is kept and "
+                "paired by nearest stamp as evo does"
+            ),
+            stacklevel=3,
         )

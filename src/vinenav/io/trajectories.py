@@ -15,14 +15,13 @@ files by single commas. Blank lines and lines whose first non-blank character is
 
 The numbers are read by :mod:`vinenav.io.text_tables` (numpy in one call, a line-by-line scan
 that names file, line and field only when that fails) and checked there: finite, non-zero
-quaternions, strictly increasing stamps. Writers replace their target atomically and print
-shortest round-trip floats.
+quaternions, stamps in time order (a repeated stamp is a warning). Writers replace their target
+atomically and print shortest round-trip floats.
 """
 
 from __future__ import annotations
 
 import os
-import uuid
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +36,7 @@ from vinenav.io.text_tables import (
     check_quaternions,
     load_table,
 )
+from vinenav.output_files import write_text
 from vinenav.types import Trajectory
 
 Array = NDArray[np.float64]
@@ -195,26 +195,6 @@ def _format_rows(table: Array) -> str:
     return "".join(" ".join(map(repr, row)) + "\n" for row in table.tolist())
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then rename it over ``path``.
-
-    On any failure the temporary file is removed and an existing ``path`` is left untouched.
-    """
-    temp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        with temp.open("x", encoding="utf-8", newline="\n") as out:
-            out.write(text)
-            out.flush()
-            os.fsync(out.fileno())
-        temp.replace(path)  # os.replace: atomic on POSIX and Windows
-    except OSError as exc:
-        temp.unlink(missing_ok=True)
-        raise InputError(f"cannot write: {exc.strerror or exc}", path=path) from exc
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
-
-
 def _require_poses(traj: Trajectory, path: Path) -> None:
     """Raise if ``traj`` has no poses (its file could not be read back)."""
     if len(traj) == 0:
@@ -243,7 +223,7 @@ def write_tum(traj: Trajectory, path: PathLike) -> None:
         )
     _require_poses(traj, path)
     table = np.column_stack((traj.stamps_s, traj.positions_xyz, traj.quats_xyzw))
-    _write_atomic(path, _TUM_HEADER + _format_rows(table))
+    write_text(path, _TUM_HEADER + _format_rows(table))
 
 
 def write_kitti(traj: Trajectory, path: PathLike) -> None:
@@ -261,7 +241,7 @@ def write_kitti(traj: Trajectory, path: PathLike) -> None:
     """
     path = Path(path)
     _require_poses(traj, path)
-    _write_atomic(path, _format_rows(traj.poses[:, :3, :].reshape(-1, 12)))
+    write_text(path, _format_rows(traj.poses[:, :3, :].reshape(-1, 12)))
 
 
 def _first_data_line(path: Path) -> tuple[int, list[str]] | None:

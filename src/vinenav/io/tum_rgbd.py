@@ -103,6 +103,15 @@ def read_association(path: PathLike) -> list[TumRgbdEntry]:
     ]
 
 
+def association_file(folder: PathLike, association: PathLike | None = None) -> Path | None:
+    """The association file that pairs a folder's frames: ``association`` when given, else the
+    first of :data:`ASSOCIATION_NAMES` in the folder; ``None`` when frames are paired by stamp."""
+    if association is not None:
+        return Path(association)
+    folder = Path(folder)
+    return next((folder / n for n in ASSOCIATION_NAMES if (folder / n).is_file()), None)
+
+
 def read_folder(
     folder: PathLike, association: PathLike | None = None, max_diff_s: float = 0.02
 ) -> list[TumRgbdEntry]:
@@ -116,20 +125,15 @@ def read_folder(
         InputError: no list is found, or a list is malformed.
     """
     folder = Path(folder)
-    if association is not None:
-        entries = read_association(association)
+    found = association_file(folder, association)
+    if found is not None:
+        entries = read_association(found)
+    elif (folder / "rgb.txt").is_file():
+        depth_list = folder / "depth.txt"
+        depth = read_list(depth_list) if depth_list.is_file() else []
+        entries = associate_lists(read_list(folder / "rgb.txt"), depth, max_diff_s)
     else:
-        found = next((folder / n for n in ASSOCIATION_NAMES if (folder / n).is_file()), None)
-        if found is not None:
-            entries = read_association(found)
-        elif (folder / "rgb.txt").is_file():
-            depth_list = folder / "depth.txt"
-            depth = read_list(depth_list) if depth_list.is_file() else []
-            entries = associate_lists(read_list(folder / "rgb.txt"), depth, max_diff_s)
-        else:
-            raise InputError(
-                "not a TUM RGB-D folder: no rgb.txt and no association file", path=folder
-            )
+        raise InputError("not a TUM RGB-D folder: no rgb.txt and no association file", path=folder)
     return sorted(entries, key=lambda e: e.rgb_stamp_s)
 
 

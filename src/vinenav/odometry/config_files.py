@@ -18,9 +18,8 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from vinenav.errors import InputError
+from vinenav.io.yaml_files import load_yaml
 from vinenav.odometry.gnss import NavsatConfig
 from vinenav.odometry.wheel import WheelOdometryConfig
 
@@ -31,12 +30,7 @@ ROS_NODE_ONLY = {"frequency", "delay", "broadcast_utm_transform", "transform_tim
 
 
 def _load(path: Path, known: set[str]) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", path=path) from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML ({exc})", path=path) from None
+    data = load_yaml(Path(path), "parameter file")
     if not isinstance(data, dict):
         raise InputError("expected a mapping of parameters", path=path)
     # Unwrap node / ros__parameters levels until the parameters themselves appear.

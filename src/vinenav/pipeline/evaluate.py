@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vinenav.errors import InputError
+from vinenav.errors import InputError, RepeatedStampsWarning
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
 from vinenav.io.trajectories import read_trajectory
+from vinenav.output_files import REPORT_MARKERS, Output, check_outputs, staged_folder, write_json
 from vinenav.types import Trajectory
 
 
@@ -30,6 +29,7 @@ class EvaluateRequest:
         out_dir: folder for CSV, figures and ``index.html`` (nothing written when ``None``).
         json_path: where to write the statistics as JSON (nothing written when ``None``).
         command: the command line, shown in the report.
+        overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
     """
 
     ref_path: Path
@@ -41,48 +41,43 @@ class EvaluateRequest:
     out_dir: Path | None = None
     json_path: Path | None = None
     command: str | None = None
+    overwrite: bool = False
+
+    def outputs(self) -> list[Output]:
+        """The files and folders this request writes."""
+        return [
+            Output("--out", self.out_dir, folder=True, markers=REPORT_MARKERS),
+            Output("--json", self.json_path),
+        ]
 
 
 @dataclass(frozen=True)
 class EvaluateOutcome:
-    """The trajectories read, their evaluations, the JSON-ready summary and the report's path."""
+    """The trajectories read, their evaluations, the JSON-ready summary, the report's path and
+    what the readers warned about (repeated stamps)."""
 
     ref: Trajectory
     estimates: list[Trajectory]
     evaluations: list[EstimateEvaluation]
     summary: dict[str, Any]
     report_path: Path | None
+    warnings: list[str] = field(default_factory=list)
 
 
 def unique_names(paths: Sequence[Path]) -> list[str]:
-    """File stems as estimate names, with ``_2``, ``_3``… added where two stems coincide."""
-    seen: dict[str, int] = {}
+    """File stems as estimate names, distinct: ``_2``, ``_3``… is added to a stem already taken
+    (``a/est b/est c/est_2`` give ``est est_2 est_2_2``: no estimate hides another)."""
+    taken: set[str] = set()
     names = []
     for path in paths:
         stem = path.stem or path.name
-        seen[stem] = seen.get(stem, 0) + 1
-        names.append(stem if seen[stem] == 1 else f"{stem}_{seen[stem]}")
+        name, k = stem, 1
+        while name in taken:
+            k += 1
+            name = f"{stem}_{k}"
+        taken.add(name)
+        names.append(name)
     return names
-
-
-def write_json_atomic(data: dict[str, Any], path: Path) -> None:
-    """Write ``data`` as indented JSON to ``path`` via a temporary file and a rename.
-
-    A path that exists but is not a regular file (``/dev/stdout``, a pipe) is written directly.
-    """
-    text = json.dumps(data, indent=1, allow_nan=False) + "\n"
-    if path.exists() and not path.is_file():
-        path.write_text(text, encoding="utf-8")
-        return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        Path(tmp).replace(path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def options_summary(options: EvaluationOptions) -> dict[str, Any]:
@@ -110,19 +105,32 @@ def run_evaluate(
         request: inputs, options and outputs.
         on_step: called with a short description before each step (for progress display).
 
+    The report folder is built beside ``out_dir`` and moved into place when complete.
+
     Raises:
-        VinenavError: unreadable input or an evaluation that cannot be computed; nothing is
-            written in that case.
+        VinenavError: unreadable input, an evaluation that cannot be computed, or an output that
+            exists (without ``overwrite``), is an input or cannot be written (checked first);
+            nothing is written in that case.
     """
     step = on_step or (lambda _msg: None)
     if not request.est_paths:
         raise InputError("at least one estimate is needed", field="EST")
-    step(f"reading {request.ref_path}")
-    ref = read_trajectory(request.ref_path, request.fmt, topic=request.ref_topic or request.topic)
-    estimates = []
-    for path, name in zip(request.est_paths, unique_names(request.est_paths), strict=True):
-        step(f"reading {path}")
-        estimates.append(read_trajectory(path, request.fmt, topic=request.topic, name=name))
+    check_outputs(
+        request.outputs(), [request.ref_path, *request.est_paths], overwrite=request.overwrite
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RepeatedStampsWarning)
+        step(f"reading {request.ref_path}")
+        ref_topic = request.ref_topic or request.topic
+        ref = read_trajectory(request.ref_path, request.fmt, topic=ref_topic)
+        estimates = []
+        for path, name in zip(request.est_paths, unique_names(request.est_paths), strict=True):
+            step(f"reading {path}")
+            estimates.append(read_trajectory(path, request.fmt, topic=request.topic, name=name))
+    notes = [str(w.message) for w in caught if issubclass(w.category, RepeatedStampsWarning)]
+    for other in caught:
+        if not issubclass(other.category, RepeatedStampsWarning):
+            warnings.warn_explicit(other.message, other.category, other.filename, other.lineno)
     evaluations = []
     for est in estimates:
         step(f"evaluating {est.name}")
@@ -139,22 +147,22 @@ def run_evaluate(
         from vinenav.report.html import write_report
         from vinenav.report.tables import write_error_csvs
 
-        out_dir = request.out_dir
-        out_dir.mkdir(parents=True, exist_ok=True)
-        step("writing per-pose errors (CSV)")
-        write_error_csvs(evaluations, out_dir)
-        step("drawing figures")
-        figures = write_figures(ref, estimates, evaluations, out_dir)
-        step("writing the report")
-        report_path = write_report(
-            out_dir,
-            evaluations,
-            figures,
-            title=f"Trajectory evaluation against {ref.name}",
-            ref_name=ref.name,
-            options=request.options,
-            command=request.command,
-        )
+        with staged_folder(request.out_dir) as out_dir:
+            step("writing per-pose errors (CSV)")
+            write_error_csvs(evaluations, out_dir)
+            step("drawing figures")
+            figures = write_figures(ref, estimates, evaluations, out_dir)
+            step("writing the report")
+            page = write_report(
+                out_dir,
+                evaluations,
+                figures,
+                title=f"Trajectory evaluation against {ref.name}",
+                ref_name=ref.name,
+                options=request.options,
+                command=request.command,
+            )
+        report_path = request.out_dir / page.name
     if request.json_path is not None:
-        write_json_atomic(summary, request.json_path)
-    return EvaluateOutcome(ref, estimates, evaluations, summary, report_path)
+        write_json(request.json_path, summary)
+    return EvaluateOutcome(ref, estimates, evaluations, summary, report_path, notes)

@@ -30,7 +30,14 @@ from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
 from vinenav.io.bags import list_topics, read_pose_topic
 from vinenav.io.trajectories import read_tum, write_tum
-from vinenav.pipeline.evaluate import write_json_atomic
+from vinenav.output_files import (
+    REPORT_MARKERS,
+    Output,
+    check_outputs,
+    staged_folder,
+    write_json,
+    write_text,
+)
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.stage_cache import StageCache, default_cache_dir, file_fingerprint
 from vinenav.types import Trajectory
@@ -50,18 +57,29 @@ class ExperimentRequest:
 
     Attributes:
         config: the validated experiment.
-        out_dir: the report folder; it must not exist unless ``force``.
-        force: write into an existing ``out_dir`` (vinenav's own files are replaced; nothing
-            else in it is touched).
+        out_dir: the report folder; built beside its place and moved there when complete.
+        overwrite: replace an existing ``out_dir`` written by an earlier experiment.
+        inputs: files the user gave (the experiment YAML); never written over.
         cache_dir: stage cache (default ``$VINENAV_CACHE`` or ``~/.cache/vinenav``).
         write_report: draw the figures and the HTML page (a sweep keeps only the numbers).
     """
 
     config: ExperimentConfig
     out_dir: Path
-    force: bool = False
+    overwrite: bool = False
     cache_dir: Path | None = None
     write_report: bool = True
+    inputs: tuple[Path, ...] = ()
+
+    def outputs(self) -> list[Output]:
+        """The folder this request writes."""
+        return [Output("--out", self.out_dir, folder=True, markers=REPORT_MARKERS)]
+
+    def input_paths(self) -> list[Path | None]:
+        """Every file the run reads: the given inputs, the recording and the parameter files."""
+        config = self.config
+        scenario = config.scenario.path if config.scenario is not None else None
+        return [*self.inputs, config.bag, config.gnss_params, scenario, *config.filters.values()]
 
 
 @dataclass
@@ -145,7 +163,7 @@ def _simulate(run: _Run) -> Path:
 
     def produce(folder: Path) -> None:
         path = folder / "scenario.yaml"
-        path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        write_text(path, yaml.safe_dump(data, sort_keys=False))
         run_simulate(SimulateRequest(out=folder / "run", scenario_path=path))
 
     return run.stage("simulate", {"scenario": data}, [], produce) / "run"
@@ -238,13 +256,13 @@ def _fuse_producer(bags: list[Path], params_path: Path) -> Callable[[Path], None
         outcome = run_fuse(
             FuseRequest(bag_paths=bags, params_path=params_path, tum_path=folder / FILTERED)
         )
-        write_json_atomic(
+        write_json(
+            folder / FILTER_COUNTS,
             {
                 "counts": outcome.counts,
                 "innovations": outcome.innovations,
                 "warnings": outcome.warnings,
             },
-            folder / FILTER_COUNTS,
         )
 
     return produce
@@ -418,25 +436,17 @@ def _timed(run: _Run, name: str) -> Iterator[None]:
     run.on_stage(name, "done", run.seconds[name])
 
 
-def prepare_out_dir(out_dir: Path, force: bool) -> None:
-    """Refuse an existing folder unless ``force`` (and never delete anything in it)."""
-    if out_dir.exists() and not force:
-        raise InputError("already exists; use --force to write into it", path=out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError("exists and is not a folder", path=out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-
-
 def run_experiment(
     request: ExperimentRequest, on_stage: StageCallback | None = None
 ) -> ExperimentOutcome:
     """Run every stage (reusing cached ones), score every estimate, write the report.
 
     Raises:
-        VinenavError: a bad experiment, recording or parameter file; an existing ``out_dir``
+        VinenavError: a bad experiment, recording or parameter file; an ``out_dir`` that exists
+            (without ``overwrite``), holds an input or cannot be written (checked first)
             without ``force``.
     """
-    prepare_out_dir(request.out_dir, request.force)
+    check_outputs(request.outputs(), request.input_paths(), overwrite=request.overwrite)
     run = _Run(request, on_stage)
     config = run.config
     if config.bag is not None:
@@ -466,20 +476,22 @@ def run_experiment(
             summary["gnss_degraded"] = degraded
         summary["experiment"] = config.name
         summary["notes"] = run.notes
-    with _timed(run, "report"):
+    with _timed(run, "report"), staged_folder(request.out_dir) as out_dir:
         for traj in (*references.values(), *estimates.values()):
-            write_tum(traj, request.out_dir / f"{traj.name}.tum")
-        write_json_atomic(summary, request.out_dir / "summary.json")
-        report_path = (
-            _write_report(run, bag, references, estimates, evaluations, summary)
+            write_tum(traj, out_dir / f"{traj.name}.tum")
+        write_json(out_dir / "summary.json", summary)
+        page = (
+            _write_report(run, out_dir, bag, references, estimates, evaluations, summary)
             if request.write_report
             else None
         )
+    report_path = None if page is None else request.out_dir / page.name
     return ExperimentOutcome(summary, report_path, request.out_dir, dict(run.seconds), run.notes)
 
 
 def _write_report(
     run: _Run,
+    out_dir: Path,
     bag: Path,
     references: dict[str, Trajectory],
     estimates: dict[str, Trajectory],
@@ -500,7 +512,7 @@ def _write_report(
         dict(run.seconds),
         list(run.notes),
     )
-    return write_experiment_report(run.request.out_dir, data)
+    return write_experiment_report(out_dir, data)
 
 
 def stats_line(stats: dict[str, Any]) -> str:

@@ -21,11 +21,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from vinenav.errors import InputError
 from vinenav.evaluation.alignment import AlignMethod
+from vinenav.io.yaml_files import load_yaml
 
 CONFIGS_DIR = Path(__file__).resolve().parents[3] / "configs"
 """The repository's shipped presets (present in a source checkout, as ``make demo`` uses)."""
@@ -111,10 +111,7 @@ def load_experiment(path: Path) -> ExperimentConfig:
     """Read and validate an experiment YAML file."""
     if not path.is_file():
         raise InputError("no such experiment file", path=path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML ({exc})", path=path) from None
+    data = load_yaml(path, "experiment file")
     if not isinstance(data, dict):
         raise InputError("expected a mapping of experiment settings", path=path)
     return experiment_from_dict(data, path)

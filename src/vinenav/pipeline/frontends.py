@@ -39,6 +39,7 @@ from vinenav.io.trajectories import write_tum
 from vinenav.odometry.config_files import read_navsat_config, read_wheel_config
 from vinenav.odometry.gnss import NavsatConfig, NavsatTransform
 from vinenav.odometry.wheel import WheelOdometry, WheelOdometryConfig
+from vinenav.output_files import BAG_MARKERS, Output, check_outputs
 from vinenav.types import (
     ImuSample,
     JointStateSample,
@@ -65,6 +66,17 @@ class WheelOdomRequest:
     out_topic: str = "/odometry/wheel"
     overwrite: bool = False
 
+    def outputs(self) -> list[Output]:
+        """The files this request writes."""
+        return _outputs(self.tum_path, self.out_bag)
+
+
+def _outputs(tum_path: Path | None, out_bag: Path | None) -> list[Output]:
+    return [
+        Output("--tum", tum_path),
+        Output("--out-bag", out_bag, folder=True, markers=BAG_MARKERS),
+    ]
+
 
 @dataclass(frozen=True)
 class WheelOdomOutcome:
@@ -79,6 +91,7 @@ class WheelOdomOutcome:
     final_position: tuple[float, float, float] | None
     out_bag: Path | None
     tum_path: Path | None
+    interrupted: bool = False
 
 
 def _trajectory(samples: list[OdometrySample], name: str, frame_id: str) -> Trajectory:
@@ -101,9 +114,16 @@ def run_wheel_odometry(
 ) -> WheelOdomOutcome:
     """Integrate the joint states of ``request.bag`` and write the odometry.
 
+    An interrupt (Ctrl-C, SIGTERM) stops the reading; the odometry until then is written and the
+    outcome says ``interrupted``.
+
     Raises:
-        InputError: missing bag or topic, bad joint states, bad config, unwritable output.
+        InputError: missing bag or topic, bad joint states, bad config, an output that exists
+            (without ``overwrite``), is an input or cannot be written (checked first).
     """
+    check_outputs(
+        request.outputs(), [request.bag, request.config_path], overwrite=request.overwrite
+    )
     config = (
         read_wheel_config(request.config_path) if request.config_path else WheelOdometryConfig()
     )
@@ -111,20 +131,29 @@ def run_wheel_odometry(
     start_s, total = _progress_range(request.bag)
     published: list[OdometrySample] = []
     messages = 0
+    interrupted = False
     with _maybe_writer(request.out_bag, request.overwrite, {"source": str(request.bag)}) as writer:
-        for _, sample in read_samples(request.bag, [request.joint_topic]):
-            if not isinstance(sample, JointStateSample):
-                raise InputError(f"expected sensor_msgs/JointState, got {type(sample).__name__}",
-                                 path=request.bag, field=request.joint_topic)  # fmt: skip
-            messages += 1
-            out = odometry.update(sample)
-            if out is None:
-                continue
-            published.append(out)
-            if writer is not None:
-                writer.write(request.out_topic, out)
-            if on_progress is not None and messages % 200 == 0:
-                on_progress(sample.stamp_s - start_s, total)
+        try:
+            for _, sample in read_samples(request.bag, [request.joint_topic]):
+                if not isinstance(sample, JointStateSample):
+                    raise InputError(
+                        f"expected sensor_msgs/JointState, got {type(sample).__name__}",
+                        path=request.bag,
+                        field=request.joint_topic,
+                    )
+                messages += 1
+                out = odometry.update(sample)
+                if out is None:
+                    continue
+                published.append(out)
+                if writer is not None:
+                    writer.write(request.out_topic, out)
+                if on_progress is not None and messages % 200 == 0:
+                    on_progress(sample.stamp_s - start_s, total)
+        except KeyboardInterrupt:
+            if not published:
+                raise
+            interrupted = True
     if on_progress is not None:
         on_progress(total, total)
     if request.tum_path is not None and published:
@@ -140,6 +169,7 @@ def run_wheel_odometry(
         final_position=None if last is None else _xyz(last.position_xyz),
         out_bag=request.out_bag,
         tum_path=request.tum_path if published else None,
+        interrupted=interrupted,
     )
 
 
@@ -204,6 +234,10 @@ class GnssRequest:
     filtered_topic: str = "/odometry/filtered"
     filtered_out_topic: str = "/gps/filtered"
 
+    def outputs(self) -> list[Output]:
+        """The files this request writes."""
+        return _outputs(self.tum_path, self.out_bag)
+
 
 @dataclass(frozen=True)
 class GnssOutcome:
@@ -222,6 +256,7 @@ class GnssOutcome:
     out_bag: Path | None = None
     tum_path: Path | None = None
     filtered_fixes: int = 0
+    interrupted: bool = False
 
 
 def is_bag(path: Path) -> bool:
@@ -274,12 +309,21 @@ def _bag_stream(request: GnssRequest) -> tuple[Iterator[Sample], bool, list[Stat
 def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssOutcome:
     """Convert the fixes of a bag or a receiver log into world-frame odometry and write it.
 
+    An interrupt (Ctrl-C, SIGTERM) stops the reading; what was converted until then is written
+    and the outcome says ``interrupted``.
+
     Raises:
         InputError: missing input or topic, no usable fix (a log without fixes, or all
-            rejected), bad parameters or datum, an output that cannot be written.
+            rejected), bad parameters or datum, an output that exists (without ``overwrite``),
+            is an input or cannot be written (checked before any reading).
     """
     if not request.source.exists():
         raise InputError("no such file or directory", path=request.source)
+    check_outputs(
+        request.outputs(),
+        [request.source, request.params_path, request.filtered_bag],
+        overwrite=request.overwrite,
+    )
     config, datum_source = _navsat_config(request)
     log_stats = None
     stream: Iterator[Sample]
@@ -302,32 +346,42 @@ def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssO
     metadata = {"source": str(request.source)}
     if navsat.datum is not None:
         metadata.update({k: repr(v) for k, v in zip(DATUM_KEYS, navsat.datum, strict=True)})
+    interrupted = False
     with _maybe_writer(request.out_bag, request.overwrite, metadata) as writer:
-        for sample in stream:
-            if isinstance(sample, ImuSample):
-                navsat.feed_imu(sample)
-                continue
-            if not isinstance(sample, NavSatFixSample):
-                raise InputError(f"expected sensor_msgs/NavSatFix, got {type(sample).__name__}",
-                                 path=request.source, field=request.fix_topic)  # fmt: skip
-            fixes += 1
-            if writer is not None and kind != "bag":
-                writer.write(request.log_fix_topic, sample)
-            out = navsat.update(sample)
-            if out is not None:
-                published.append(out)
-                if writer is not None:
-                    writer.write(request.out_topic, out)
-            if on_progress is not None and fixes % 100 == 0:
-                on_progress(sample.stamp_s - start_s, total)
-        filtered = _write_filtered(request, navsat, writer) if published else 0
+        try:
+            for sample in stream:
+                if isinstance(sample, ImuSample):
+                    navsat.feed_imu(sample)
+                    continue
+                if not isinstance(sample, NavSatFixSample):
+                    raise InputError(
+                        f"expected sensor_msgs/NavSatFix, got {type(sample).__name__}",
+                        path=request.source,
+                        field=request.fix_topic,
+                    )
+                fixes += 1
+                if writer is not None and kind != "bag":
+                    writer.write(request.log_fix_topic, sample)
+                out = navsat.update(sample)
+                if out is not None:
+                    published.append(out)
+                    if writer is not None:
+                        writer.write(request.out_topic, out)
+                if on_progress is not None and fixes % 100 == 0:
+                    on_progress(sample.stamp_s - start_s, total)
+        except KeyboardInterrupt:
+            if not published:
+                raise
+            interrupted = True
+        if not published:  # raised inside the writer's block: no bag is left behind
+            counts = sorted(navsat.counts.items())
+            reasons = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in counts)
+            topic = request.fix_topic if kind == "bag" else None
+            message = f"no usable fix among {fixes} ({reasons or 'none read'})"
+            raise InputError(message, path=request.source, field=topic)
+        filtered = 0 if interrupted else _write_filtered(request, navsat, writer)
     if on_progress is not None:
         on_progress(total, total)
-    if not published:
-        reasons = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in sorted(navsat.counts.items()))
-        topic = request.fix_topic if kind == "bag" else None
-        message = f"no usable fix among {fixes} ({reasons or 'none read'})"
-        raise InputError(message, path=request.source, field=topic)
     if request.tum_path is not None and published:
         write_tum(_trajectory(published, "gnss_odometry", config.world_frame), request.tum_path)
     rejected = Counter({k: n for k, n in navsat.counts.items() if k != "used"})
@@ -345,6 +399,7 @@ def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssO
         out_bag=request.out_bag,
         tum_path=request.tum_path if published else None,
         filtered_fixes=filtered,
+        interrupted=interrupted,
     )
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.filter import ControlConfig
@@ -28,6 +29,7 @@ from vinenav.io.ros_messages import (
     read_static_transforms,
 )
 from vinenav.io.trajectories import write_tum
+from vinenav.output_files import BAG_MARKERS, Output, check_outputs
 from vinenav.types import OdometrySample, StaticTransform, Trajectory
 
 FILTERED_TOPIC = "/odometry/filtered"
@@ -45,6 +47,8 @@ class FuseRequest:
         out_bag: write ``/odometry/filtered`` to this new rosbag2 (MCAP) directory.
         static_transforms: ``T_parent_child`` given by the user (they win over ``/tf_static``).
         rl_differential_covariance: robot_localization's differential covariance (× dt).
+        strict: unknown keys in the parameter YAML are errors instead of warnings.
+        overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
     """
 
     bag_paths: Sequence[Path]
@@ -54,6 +58,15 @@ class FuseRequest:
     out_bag: Path | None = None
     static_transforms: Sequence[StaticTransform] = ()
     rl_differential_covariance: bool = False
+    strict: bool = False
+    overwrite: bool = False
+
+    def outputs(self) -> list[Output]:
+        """The files this request writes."""
+        return [
+            Output("--tum", self.tum_path),
+            Output("--out-bag", self.out_bag, folder=True, markers=BAG_MARKERS),
+        ]
 
 
 @dataclass(frozen=True)
@@ -70,6 +83,7 @@ class FuseOutcome:
     tum_path: Path | None = None
     innovations: dict[str, dict[str, float]] = field(default_factory=dict)
     out_bag: Path | None = None
+    interrupted: bool = False
 
 
 def localizer_config_from_params(
@@ -198,10 +212,17 @@ def run_fuse(
         request: inputs and outputs.
         on_progress: called now and then with (seconds of bag time done, total seconds).
 
+    An interrupt (Ctrl-C, SIGTERM) stops the reading: the states published until then are
+    written, and the outcome says ``interrupted``.
+
     Raises:
-        InputError: bad parameters, a missing bag or topic, or an output that cannot be written.
+        InputError: bad parameters, a missing bag or topic, or an output that exists (without
+            ``overwrite``), is an input, or cannot be written; all checked before any fusing.
     """
-    params = read_rl_params(request.params_path, request.node)
+    check_outputs(
+        request.outputs(), [*request.bag_paths, request.params_path], overwrite=request.overwrite
+    )
+    params = read_rl_params(request.params_path, request.node, strict=request.strict)
     config = localizer_config_from_params(params, request.rl_differential_covariance)
     if not config.sensors:
         raise InputError("no sensor inputs configured", path=request.params_path)
@@ -214,20 +235,25 @@ def run_fuse(
     total = max(end_s - start_s, 0.0)
     last_report = -math.inf
     topics = [s.topic for s in config.sensors]
-    for message in read_sensor_messages(request.bag_paths, topics):
-        localizer.feed_topic(message.topic, message.sample, message.receive_s)
-        if on_progress is not None and message.receive_s - last_report >= 0.5:
-            last_report = message.receive_s
-            on_progress(message.receive_s - start_s, total)
-    final = localizer.finish()
-    if on_progress is not None:
-        on_progress(total, total)
-    if request.tum_path is not None and collector.stamps:
-        write_tum(collector.trajectory(Path(request.tum_path).stem), request.tum_path)
-    if request.out_bag is not None:
-        with BagWriter(Path(request.out_bag), overwrite=True) as writer:
-            for sample in collector.records():
-                writer.write(FILTERED_TOPIC, sample)
+    interrupted = False
+    try:
+        for message in read_sensor_messages(request.bag_paths, topics):
+            localizer.feed_topic(message.topic, message.sample, message.receive_s)
+            if on_progress is not None and message.receive_s - last_report >= 0.5:
+                last_report = message.receive_s
+                on_progress(message.receive_s - start_s, total)
+    except KeyboardInterrupt:
+        interrupted = True
+    with interrupts.deferred():
+        final = localizer.finish()
+        if on_progress is not None and not interrupted:
+            on_progress(total, total)
+        if request.tum_path is not None and collector.stamps:
+            write_tum(collector.trajectory(Path(request.tum_path).stem), request.tum_path)
+        if request.out_bag is not None:
+            with BagWriter(Path(request.out_bag), overwrite=request.overwrite) as writer:
+                for sample in collector.records():
+                    writer.write(FILTERED_TOPIC, sample)
     position = None if final is None else tuple(float(v) for v in final.state[0:3])
     return FuseOutcome(
         node=params.node,
@@ -240,6 +266,7 @@ def run_fuse(
         warnings=list(localizer.warnings),
         tum_path=request.tum_path if collector.stamps else None,
         out_bag=request.out_bag,
+        interrupted=interrupted,
     )
 
 

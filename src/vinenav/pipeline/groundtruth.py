@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.groundtruth.landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
 from vinenav.groundtruth.map_check import MapFit, check_map_fit
@@ -45,6 +46,7 @@ from vinenav.io.raw_bags import (
     topic_types,
 )
 from vinenav.io.trajectories import write_tum
+from vinenav.output_files import BAG_MARKERS, Output, check_outputs
 from vinenav.types import (
     JointStateSample,
     LaserScanSample,
@@ -97,6 +99,7 @@ class GroundTruthRequest:
         odometry_yaw_sigma_rad_per_sqrt_m: odometry heading error per √(m + rad).
         tum_path: write the trajectory as TUM here.
         out_bag: write ``out_topic`` (PoseWithCovarianceStamped) to this new rosbag2 directory.
+        overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
     """
 
     bag: Path
@@ -118,6 +121,14 @@ class GroundTruthRequest:
     tum_path: Path | None = None
     out_bag: Path | None = None
     out_topic: str = "/groundtruth/pose"
+    overwrite: bool = False
+
+    def outputs(self) -> list[Output]:
+        """The files this request writes."""
+        return [
+            Output("--tum", self.tum_path),
+            Output("--out-bag", self.out_bag, folder=True, markers=BAG_MARKERS),
+        ]
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,8 +172,12 @@ def run_groundtruth(
 
     Raises:
         InputError: missing topic or transform, scans without intensities, no reflector at all,
-            an unreadable map, or a map that localizes no scan (with the diagnosis).
+            an unreadable map, a map that localizes no scan (with the diagnosis), or an output
+            that exists (without ``overwrite``), is an input or cannot be written (checked first).
     """
+    check_outputs(
+        request.outputs(), [request.bag, request.landmarks_path], overwrite=request.overwrite
+    )
     notes: list[str] = []
     landmarks, map_source = _landmark_map(request)
     radius = request.radius_m or (landmarks.typical_radius_m if landmarks else DEFAULT_RADIUS_M)
@@ -419,13 +434,23 @@ def _write_outputs(
     mapped: ScanPoses | None,
 ) -> None:
     """TUM file, pose bag (and the on-the-fly map beside the poses)."""
+    with interrupts.deferred():
+        _write_files(request, poses, trajectory, mapped)
+
+
+def _write_files(
+    request: GroundTruthRequest,
+    poses: PlanarPoses,
+    trajectory: Trajectory,
+    mapped: ScanPoses | None,
+) -> None:
     if request.tum_path is not None:
         write_tum(trajectory, request.tum_path)
     if request.out_bag is None:
         return
     covs = poses.covariances_6d()
     meta = {"source_bag": str(request.bag), "groundtruth_method": str(request.method)}
-    with BagWriter(request.out_bag, metadata=meta) as writer:
+    with BagWriter(request.out_bag, metadata=meta, overwrite=request.overwrite) as writer:
         for k in range(len(trajectory)):
             writer.write(
                 request.out_topic,

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from vinenav.errors import InputError
+from vinenav.output_files import BAG_MARKERS, Output, check_outputs
 from vinenav.sim.presets import preset
 from vinenav.sim.scenario import Scenario, load_scenario, scenario_from_dict
 
@@ -32,6 +33,7 @@ class SimulateRequest:
         camera: ``False`` switches the RGB-D camera off, ``True`` on; ``None`` keeps the scenario's.
         jobs: camera render worker processes; ``None``: one per CPU core, at most
             :data:`MAX_DEFAULT_JOBS`; 0 renders in the main process. The bag does not depend on it.
+        overwrite: replace an existing ``out`` written by an earlier simulation.
     """
 
     out: Path
@@ -41,6 +43,7 @@ class SimulateRequest:
     duration_s: float | None = None
     camera: bool | None = None
     jobs: int | None = None
+    overwrite: bool = False
 
 
 def resolve_scenario(request: SimulateRequest) -> tuple[Scenario, str]:
@@ -70,12 +73,23 @@ def run_simulate(
     """Simulate and record; ``on_progress(done_s, total_s)`` is called as simulated time goes.
 
     Raises:
-        InputError: a bad scenario (naming the field), or ``out`` already exists.
+        InputError: a bad scenario (naming the field), or an ``out`` that exists (without
+            ``overwrite``), holds the scenario file or cannot be written.
     """
     scenario, source = resolve_scenario(request)
-    if request.out.exists():
-        raise InputError("already exists; refusing to overwrite it", path=request.out)
+    check_outputs(
+        [Output("--out", request.out, folder=True, markers=BAG_MARKERS)],
+        [request.scenario_path],
+        overwrite=request.overwrite,
+    )
     from vinenav.sim.runner import run_scenario  # PyBullet and OpenCV only once the input is valid
 
     jobs = request.jobs if request.jobs is not None else min(os.cpu_count() or 1, MAX_DEFAULT_JOBS)
-    return run_scenario(scenario, request.out, source=source, on_progress=on_progress, jobs=jobs)
+    return run_scenario(
+        scenario,
+        request.out,
+        source=source,
+        on_progress=on_progress,
+        jobs=jobs,
+        overwrite=request.overwrite,
+    )

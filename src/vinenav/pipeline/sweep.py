@@ -18,8 +18,8 @@ import numpy as np
 from scipy import stats as scipy_stats
 
 from vinenav.errors import InputError
-from vinenav.pipeline.evaluate import write_json_atomic
-from vinenav.pipeline.experiment import ExperimentRequest, prepare_out_dir, run_experiment
+from vinenav.output_files import REPORT_MARKERS, Output, check_outputs, staged_folder, write_json
+from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import ExperimentConfig, experiment_from_dict
 from vinenav.pipeline.stage_cache import default_cache_dir
 
@@ -35,8 +35,9 @@ class SweepRequest:
         scheduler: a Dask scheduler address (``tcp://host:8786``); ``None`` starts a local
             cluster of ``workers`` processes on this machine.
         workers: processes of the local cluster.
-        force: write into an existing ``out_dir``.
+        overwrite: replace an existing ``out_dir`` written by an earlier sweep.
         cache_dir: the shared stage cache.
+        inputs: files the user gave (the experiment YAML); never written over.
     """
 
     config: ExperimentConfig
@@ -44,8 +45,9 @@ class SweepRequest:
     out_dir: Path
     scheduler: str | None = None
     workers: int = 2
-    force: bool = False
+    overwrite: bool = False
     cache_dir: Path | None = None
+    inputs: tuple[Path, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -63,7 +65,6 @@ def run_one(config_data: dict[str, Any], seed: int, out_dir: str, cache_dir: str
     request = ExperimentRequest(
         config=config,
         out_dir=Path(out_dir),
-        force=True,
         cache_dir=Path(cache_dir),
         write_report=False,
     )
@@ -113,17 +114,42 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run every seed on the cluster, then write ``sweep.json`` and the aggregate page.
 
-    ``on_done(finished, total)`` is called as runs complete.
+    ``on_done(finished, total)`` is called as runs complete. The folder is built beside
+    ``out_dir`` and moved into place when every run is done.
 
     Raises:
-        InputError: no seeds, an existing ``out_dir`` without ``force``, a scheduler that cannot
-            be reached; a run's own error names the seed.
+        InputError: no seeds, an ``out_dir`` that exists (without ``overwrite``) or cannot be
+            written, a scheduler that cannot be reached; a run's own error names the seed.
     """
-    from dask.distributed import Client, LocalCluster, as_completed
-
     if not request.seeds:
         raise InputError("no seeds to run", field="--seeds")
-    prepare_out_dir(request.out_dir, request.force)
+    probe = ExperimentRequest(config=request.config, out_dir=request.out_dir)
+    check_outputs(
+        [Output("--out", request.out_dir, folder=True, markers=REPORT_MARKERS)],
+        [*request.inputs, *probe.input_paths()],
+        overwrite=request.overwrite,
+    )
+    from vinenav.report.sweep_page import write_sweep_report
+
+    with staged_folder(request.out_dir) as work:
+        runs = _run_seeds(request, work, on_done)
+        summary: dict[str, Any] = {
+            "experiment": request.config.name,
+            "seeds": list(runs),
+            "aggregate": aggregate(runs),
+            "runs": {str(seed): summary["estimates"] for seed, summary in runs.items()},
+        }
+        write_json(work / "sweep.json", summary)
+        page = write_sweep_report(work, request.config.name, runs, summary["aggregate"])
+    return SweepOutcome(runs, summary["aggregate"], request.out_dir / page.name)
+
+
+def _run_seeds(
+    request: SweepRequest, work: Path, on_done: Callable[[int, int], None] | None
+) -> dict[int, dict[str, Any]]:
+    """Every seed's experiment summary, run on the cluster into ``work/seed_<n>``."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
     cache = str(request.cache_dir or default_cache_dir())
     data = request.config.model_dump(mode="json")
     cluster = None
@@ -143,9 +169,7 @@ def run_sweep(
     runs: dict[int, dict[str, Any]] = {}
     try:
         futures = {
-            client.submit(
-                run_one, data, seed, str(request.out_dir / f"seed_{seed}"), cache, pure=False
-            ): seed
+            client.submit(run_one, data, seed, str(work / f"seed_{seed}"), cache, pure=False): seed
             for seed in request.seeds
         }
         completed = as_completed(futures)  # type: ignore[no-untyped-call]
@@ -161,15 +185,4 @@ def run_sweep(
         client.close()  # type: ignore[no-untyped-call]
         if cluster is not None:
             cluster.close()
-    runs = dict(sorted(runs.items()))
-    summary: dict[str, Any] = {
-        "experiment": request.config.name,
-        "seeds": list(runs),
-        "aggregate": aggregate(runs),
-        "runs": {str(seed): summary["estimates"] for seed, summary in runs.items()},
-    }
-    write_json_atomic(summary, request.out_dir / "sweep.json")
-    from vinenav.report.sweep_page import write_sweep_report
-
-    page = write_sweep_report(request.out_dir, request.config.name, runs, summary["aggregate"])
-    return SweepOutcome(runs, summary["aggregate"], page)
+    return dict(sorted(runs.items()))

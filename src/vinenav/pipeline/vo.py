@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from vinenav import geometry
+from vinenav import geometry, interrupts
 from vinenav.errors import InputError
 from vinenav.fusion.frames import TransformTree
 from vinenav.io import raw_bags, tum_rgbd
@@ -37,6 +37,7 @@ from vinenav.odometry.visual.inputs import (
 )
 from vinenav.odometry.visual.options import VoOptions
 from vinenav.odometry.visual.tracker import FrameToMapTracker, TrackResult, TrackStatus
+from vinenav.output_files import BAG_MARKERS, Output, check_outputs
 from vinenav.types import CameraInfoSample, ImageSample, OdometrySample, Trajectory
 
 Array = NDArray[np.float64]
@@ -73,6 +74,7 @@ class VoRequest:
         max_pair_diff_s: largest colour/depth stamp difference of a frame, seconds.
         base_frame, odom_frame, camera_frame: frame names of the output and of the mount lookup.
         max_frames: stop after this many frames (all when ``None``).
+        overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
     """
 
     input_path: Path
@@ -89,6 +91,14 @@ class VoRequest:
     odom_frame: str = "odom"
     camera_frame: str = ""
     max_frames: int | None = None
+    overwrite: bool = False
+
+    def outputs(self) -> list[Output]:
+        """The files this request writes."""
+        return [
+            Output("--tum", self.tum_path),
+            Output("--out-bag", self.out_bag, folder=True, markers=BAG_MARKERS),
+        ]
 
 
 @dataclass(frozen=True)
@@ -120,6 +130,8 @@ class VoOutcome:
     warnings: list[str]
     tum_path: Path | None = None
     out_bag: Path | None = None
+    notes: list[str] = field(default_factory=list)
+    interrupted: bool = False
 
 
 def is_tum_folder(path: Path) -> bool:
@@ -292,15 +304,28 @@ def summarise(results: list[TrackResult], counts: Counter[str], wall_s: float) -
 def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome:
     """Track every frame of the input, convert to base_link and write the requested outputs.
 
+    An interrupt (Ctrl-C, SIGTERM) stops the tracking: the frames tracked until then are written
+    and the outcome says ``interrupted``.
+
     Raises:
         InputError: unreadable input, no CameraInfo and no ``camera``, an unsupported image
-            encoding, or no usable frame at all.
+            encoding, no usable frame at all, or an output that exists (without ``overwrite``),
+            is an input or cannot be written (checked before any frame is read).
     """
     start = time.perf_counter()
     path = request.input_path
     if not path.exists():
         raise InputError("no such bag or TUM RGB-D folder", path=path)
+    check_outputs(request.outputs(), [path, request.association], overwrite=request.overwrite)
     is_tum = is_tum_folder(path)
+    notes: list[str] = []
+    if is_tum:
+        found = tum_rgbd.association_file(path, request.association)
+        notes.append(
+            f"frames paired by {found}" + ("" if request.association else " (found in the folder)")
+            if found is not None
+            else "frames paired by nearest stamps of rgb.txt and depth.txt"
+        )
     checker = FrameChecker()
     seen = _BagCamera()
     frames = _tum_frames(request, checker) if is_tum else _bag_frames(request, checker, seen)
@@ -311,15 +336,21 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
             total = min(total, request.max_frames)
     tracker: FrameToMapTracker | None = None
     results: list[TrackResult] = []
-    for frame in frames:
-        if tracker is None:
-            camera = _camera(request, seen.info, is_tum)
-            tracker = FrameToMapTracker(camera, request.options)
-        results.append(tracker.track(frame))
-        if on_progress is not None:
-            on_progress(len(results), total)
-        if request.max_frames is not None and len(results) >= request.max_frames:
-            break
+    interrupted = False
+    try:
+        for frame in frames:
+            if tracker is None:
+                camera = _camera(request, seen.info, is_tum)
+                tracker = FrameToMapTracker(camera, request.options)
+            results.append(tracker.track(frame))
+            if on_progress is not None:
+                on_progress(len(results), total)
+            if request.max_frames is not None and len(results) >= request.max_frames:
+                break
+    except KeyboardInterrupt:
+        if not results:
+            raise
+        interrupted = True
     if tracker is None:
         raise InputError(
             f"no usable RGB-D frame (input counts: {dict(checker.counts) or 'no images'})",
@@ -338,12 +369,13 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
         name="vo",
         frame_id=request.odom_frame,
     )
-    if request.tum_path is not None:
-        write_tum(trajectory, request.tum_path)
-    if request.out_bag is not None:
-        with raw_bags.BagWriter(request.out_bag, overwrite=True) as writer:
-            for sample in odometry:
-                writer.write(request.topics.odometry, sample)
+    with interrupts.deferred():
+        if request.tum_path is not None:
+            write_tum(trajectory, request.tum_path)
+        if request.out_bag is not None:
+            with raw_bags.BagWriter(request.out_bag, overwrite=request.overwrite) as writer:
+                for sample in odometry:
+                    writer.write(request.topics.odometry, sample)
     stats = summarise(results, checker.counts, time.perf_counter() - start)
     return VoOutcome(
         trajectory,
@@ -355,4 +387,6 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
         warnings,
         request.tum_path,
         request.out_bag,
+        notes,
+        interrupted,
     )

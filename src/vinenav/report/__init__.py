@@ -28,7 +28,6 @@ from vinenav.report.tables import (
     safe_stem,
     stats_rows,
     unique_stems,
-    write_atomic,
     write_error_csvs,
 )
 
@@ -46,7 +45,6 @@ __all__ = [
     "safe_stem",
     "stats_rows",
     "unique_stems",
-    "write_atomic",
     "write_error_csvs",
     "write_figures",
     "write_report",

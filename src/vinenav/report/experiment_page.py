@@ -20,6 +20,7 @@ import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.stats import Statistics
+from vinenav.output_files import write_bytes
 from vinenav.report.conclusion import conclusion_sentences
 from vinenav.report.experiment_data import ExperimentReportData
 from vinenav.report.experiment_figures import (
@@ -34,7 +35,7 @@ from vinenav.report.experiment_figures import (
 )
 from vinenav.report.figures import FigureInfo
 from vinenav.report.html import template_environment
-from vinenav.report.tables import sorted_labels, write_atomic
+from vinenav.report.tables import sorted_labels
 from vinenav.report.thesis_tables import (
     STAT_COLUMNS,
     THESIS_NOTE,
@@ -267,4 +268,4 @@ def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
         "data_files": _data_files(out_dir),
     }
     html = template_environment().get_template(TEMPLATE).render(context)
-    return write_atomic(out_dir / INDEX, html.encode("utf-8"))
+    return write_bytes(out_dir / INDEX, html.encode("utf-8"))

@@ -24,7 +24,8 @@ from numpy.typing import NDArray
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.stats import Statistics
-from vinenav.report.tables import UNIT_NAMES, sorted_labels, write_atomic
+from vinenav.output_files import write_bytes
+from vinenav.report.tables import UNIT_NAMES, sorted_labels
 from vinenav.types import Trajectory
 
 Array = NDArray[np.float64]
@@ -75,7 +76,7 @@ def save_figure(fig: Figure, path: Path) -> Path:
     """Render ``fig`` as PNG and write it atomically to ``path``."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=DPI)
-    return write_atomic(path, buffer.getvalue())
+    return write_bytes(path, buffer.getvalue())
 
 
 def top_view_axes(fig: Figure, title: str) -> Axes:

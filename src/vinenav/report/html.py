@@ -17,6 +17,7 @@ import jinja2
 import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, delta_label
+from vinenav.output_files import write_bytes
 from vinenav.report.figures import FigureInfo, estimate_colours
 from vinenav.report.tables import (
     UNIT_NAMES,
@@ -25,7 +26,6 @@ from vinenav.report.tables import (
     StatsRow,
     csv_files,
     stats_rows,
-    write_atomic,
 )
 
 TEMPLATE = "index.html.j2"
@@ -186,4 +186,4 @@ def write_report(
         "tables": _tables(evaluations, UNIT_NAMES[options.rpe_unit]),
         "figures": list(figures),
     }
-    return write_atomic(out_dir / INDEX, _render(context).encode("utf-8"))
+    return write_bytes(out_dir / INDEX, _render(context).encode("utf-8"))

@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from vinenav.output_files import write_bytes
 from vinenav.report.html import template_environment
-from vinenav.report.tables import write_atomic
 
 TEMPLATE = "sweep.html.j2"
 
@@ -39,4 +39,4 @@ def write_sweep_report(
         .get_template(TEMPLATE)
         .render({"name": name, "seeds": list(runs), "tables": tables})
     )
-    return write_atomic(out_dir / "index.html", html.encode("utf-8"))
+    return write_bytes(out_dir / "index.html", html.encode("utf-8"))

@@ -1,16 +1,14 @@
 """Error tables of a report: per-pose and per-pair CSV files, and summary rows for the HTML page.
 
-Every file of the report is written atomically (:func:`write_atomic`): a reader sees either the
-previous version or the complete new one, never a half-written file.
+Every file of the report is written atomically (:func:`vinenav.output_files.write_bytes`): a
+reader sees either the previous version or the complete new one, never a half-written file.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import os
 import re
-import secrets
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +20,7 @@ from numpy.typing import NDArray
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.pairs import DeltaUnit
 from vinenav.evaluation.stats import Statistics
+from vinenav.output_files import write_bytes
 
 Array = NDArray[np.float64]
 Metric = Literal["ate", "rpe", "re"]
@@ -42,29 +41,6 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 _RESERVED = frozenset(
     ["CON", "PRN", "AUX", "NUL"] + [f"{p}{d}" for p in ("COM", "LPT") for d in range(1, 10)]
 )
-
-
-def write_atomic(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same directory + ``os.replace``.
-
-    The temporary file gets the usual permissions (0o666 minus the umask). On any failure it is
-    removed and an existing ``path`` is left untouched.
-
-    Returns:
-        ``path``.
-    """
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        tmp.replace(path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
 def safe_stem(name: str) -> str:
@@ -222,7 +198,7 @@ def write_error_csvs(evaluations: Sequence[EstimateEvaluation], out_dir: Path) -
                 data = _rpe_csv(ev, file.key)
             else:
                 data = _re_csv(ev, file.key)
-            written.append(write_atomic(out_dir / file.filename, data))
+            written.append(write_bytes(out_dir / file.filename, data))
     return written
 
 

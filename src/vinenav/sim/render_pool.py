@@ -27,8 +27,10 @@ _worker: dict[str, Any] = {}
 
 
 def _init_worker(scenario_data: dict[str, Any]) -> None:
-    """Build this worker's scene; Ctrl-C is the main process' to handle."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """Build this worker's scene; Ctrl-C, SIGTERM and SIGHUP are the main process' to handle
+    (it closes the pool when it stops)."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_IGN)
     scenario = Scenario.model_validate(scenario_data)
     scene = build_scene(scenario, textured=True)
     _worker["scene"] = scene

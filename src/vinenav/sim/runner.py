@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from vinenav.io.raw_bags import BagWriter
+from vinenav.io.raw_bags import STATIC_TF_TOPIC, BagWriter
+from vinenav.output_files import write_text
 from vinenav.sim.plans import PathFollower, plan_path
 from vinenav.sim.render_pool import RenderPool
 from vinenav.sim.scenario import Scenario, scenario_yaml
@@ -105,6 +106,7 @@ def run_scenario(
     source: str = "scenario",
     on_progress: ProgressCallback | None = None,
     jobs: int = 0,
+    overwrite: bool = False,
 ) -> RunSummary:
     """Simulate ``scenario`` and record it to the new rosbag2 directory ``out``.
 
@@ -115,9 +117,11 @@ def run_scenario(
         on_progress: called with (simulated seconds done, planned) as the run goes.
         jobs: camera render worker processes (0: render in this process). The bag is the same
             whatever ``jobs``.
+        overwrite: replace an existing ``out`` once the new recording is complete.
 
     Raises:
-        InputError: a plan that leaves the field (naming the field), or ``out`` exists.
+        InputError: a plan that leaves the field (naming the field), or ``out`` exists (without
+            ``overwrite``).
     """
     start_wall = time.perf_counter()
     path = plan_path(scenario, source)
@@ -134,9 +138,10 @@ def run_scenario(
         )  # fmt: skip
         follower = PathFollower(path, scenario.plan, component_rng(scenario.seed, "driver"))
         streams = sensor_streams(scenario, scene, pool)
-        with BagWriter(out, metadata=_metadata(scenario)) as bag:
+        with BagWriter(out, metadata=_metadata(scenario), overwrite=overwrite) as bag:
             bag.write_static_transforms(mounts.static_transforms(scenario.sensors))
             recorder = _Recorder(bag, FRAMES_IN_FLIGHT_PER_JOB * max(jobs, 1))
+            recorder.counts[STATIC_TF_TOPIC] = 1
             try:
                 prev = vehicle.state
                 for stream in streams:
@@ -195,6 +200,4 @@ def _write_side_files(
     lines += [f"{i},{x!r},{y!r},{radius!r}" for i, (x, y) in enumerate(landmarks_xy.tolist())]
     for name, text in ((LANDMARKS_FILE, "\n".join(lines) + "\n"),
                        (SCENARIO_FILE, scenario_yaml(scenario))):  # fmt: skip
-        tmp = out / f".{name}.tmp"
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(out / name)
+        write_text(out / name, text)

@@ -18,6 +18,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from vinenav.errors import InputError
+from vinenav.io.yaml_files import load_yaml
 from vinenav.sim.checks import check_scenario, input_error
 
 Vec3 = tuple[float, float, float]
@@ -279,17 +280,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
 
 def load_scenario(path: Path) -> Scenario:
     """Read and validate a scenario YAML file."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read the scenario: {exc.strerror}", path=path) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = None if mark is None else mark.line + 1
-        raise InputError(f"not valid YAML: {exc}".splitlines()[0], path=path, line=line) from None
-    return scenario_from_dict(data, str(path))
+    return scenario_from_dict(load_yaml(path, "scenario"), str(path))
 
 
 def scenario_yaml(scenario: Scenario) -> str:
