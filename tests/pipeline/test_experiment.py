@@ -104,7 +104,7 @@ def test_existing_output_folder_is_refused_and_kept(tmp_path, cache_dir):
     out.mkdir()
     (out / "notes.txt").write_text("my own file")
     config = load_experiment(DEFAULT_EXPERIMENT)
-    with pytest.raises(InputError, match="--force"):
+    with pytest.raises(InputError, match="--overwrite"):
         run_experiment(ExperimentRequest(config=config, out_dir=out, cache_dir=cache_dir))
     assert (out / "notes.txt").read_text() == "my own file"
 
