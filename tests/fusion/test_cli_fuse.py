@@ -55,6 +55,13 @@ def test_fuse_command_on_test2_bag(shared_data, tmp_path):
     final = np.array([float(v) for v in last[1:]])
     assert np.linalg.norm(final - [1.0206, 3.4292, 0.7419]) < 0.1383
     assert "odom0" in result.stdout and "imu0" in result.stdout
+    header = next(line for line in result.stdout.splitlines() if "sensor" in line)
+    for column in ("messages", "fused", "gated", "unusable", "behind filter"):
+        assert column in header, header
+    rows = {line.split()[1]: line.split()[2:4] for line in result.stdout.splitlines()
+            if line.strip().startswith(("│ odom0", "│ imu0"))}  # fmt: skip
+    # one IMU message feeds up to three measurements, so fused may exceed messages
+    assert set(rows) == {"odom0", "imu0"}
     tum = read_tum(tmp_path / "f.tum")
     bag = read_pose_topic(tmp_path / "f_bag", "/odometry/filtered")
     assert len(tum) == len(bag) > 3000
@@ -106,3 +113,25 @@ def test_static_tf_words():
         static_transforms_from_words(["a.bag", "--static-tf", "base_link", "imu_link", "0"])
     with pytest.raises(InputError, match="must be numbers"):
         static_transforms_from_words(["--static-tf", "a", "b", "x", "0", "0", "0", "0", "0"])
+
+
+def test_fuse_help_explains_the_columns_and_strict_refuses_typos(shared_data, tmp_path):
+    help_text = vinenav("fuse", "--help", cwd=tmp_path).stdout
+    assert "behind filter: measurements stamped before the filter's time" in " ".join(
+        help_text.replace("│", " ").split()
+    )
+    folder = shared_data / "robot_localization"
+    params = tmp_path / "typo.yaml"
+    text = (folder / "test_ekf_localization_node_bag2.yaml").read_text()
+    params.write_text(
+        text.replace("use_sim_time: true", "use_sim_time: true\n        two_d_mod: true")
+    )
+    loose = vinenav("fuse", folder / "test2.bag", "--params", params, cwd=tmp_path)
+    assert loose.returncode == 0, loose.stderr
+    assert "did you mean two_d_mode?" in loose.stdout
+    strict = vinenav("fuse", folder / "test2.bag", "--params", params, "--strict", cwd=tmp_path)
+    assert strict.returncode == 2
+    assert strict.stderr.strip().splitlines() == [
+        f"vinenav: error: {params}: field 'two_d_mod': unknown parameter 'two_d_mod' "
+        "(did you mean two_d_mode?); --strict refuses it"
+    ]

@@ -265,3 +265,37 @@ def test_leap_seconds():
     assert gps_minus_utc_s(calendar.timegm((1980, 1, 6, 0, 0, 0))) == 0
     assert gps_minus_utc_s(calendar.timegm((2015, 12, 14, 0, 0, 0))) == 17
     assert gps_minus_utc_s(calendar.timegm((2024, 1, 1, 0, 0, 0))) == 18
+
+
+def test_ubx_mixed_into_nmea_lines_every_sentence_is_found(shared_data, tmp_path):
+    """A u-blox style log: binary UBX frames between sentences, often with no line break, the
+    frames holding '$' and '*' bytes; a few sentences corrupted on purpose."""
+    rng = np.random.default_rng(3)
+    sentences = [
+        line.encode()
+        for line in (shared_data / "gnss" / "nmea-rtk.log").read_text().splitlines()
+        if line.startswith("$")
+    ]
+    corrupt = set(rng.choice(len(sentences), size=7, replace=False).tolist())
+    binary = np.r_[0:32, 128:256].astype(np.uint8)  # no printable byte but the two below
+    chunks = []
+    for k, sentence in enumerate(sentences):
+        if k in corrupt:  # flip one body byte: the checksum no longer holds
+            sentence = sentence[:10] + bytes([sentence[10] ^ 0x01]) + sentence[11:]
+        frame = rng.choice(binary, size=int(rng.integers(8, 60))).tobytes()
+        frame = frame.replace(b"\n", b"\x00") + b"$*" + bytes([0xB5, 0x62])
+        chunks.append(frame + sentence + (b"\r\n" if rng.random() < 0.3 else b""))
+    path = tmp_path / "ubx_mixed.nmea"
+    path.write_bytes(b"".join(chunks))
+    # The count made while writing: every sentence not corrupted, by its type.
+    counts: dict[str, int] = {}
+    for k, sentence in enumerate(sentences):
+        if k not in corrupt:
+            kind = sentence[3:6].decode()
+            counts[kind] = counts.get(kind, 0) + 1
+    assert set(counts) == {"GGA", "RMC"} and sum(counts.values()) == len(sentences) - 7
+    log = read_nmea(path)
+    assert dict(log.stats.sentences) == counts
+    assert log.stats.bad_checksum == 7
+    assert log.stats.truncated == 0
+    assert len(log.fixes) == counts["GGA"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -142,3 +143,59 @@ def test_presets_hold_the_thesis_matrices(name, q, topics):
     assert params.warnings == ()
     imu = next(s for s in params.sensors if s.kind == "imu")
     assert imu.config[3:6] == (True, True, True) and not any(imu.config[6:])
+
+
+FLAT = """frequency: 30
+two_d_mod: true
+odom0: /wheel
+odom0_config: [false, false, false, false, false, false, true, true, false,
+               false, false, true, false, false, false]
+odom0_relatve: true
+"""
+
+
+def test_misspelled_keys_warn_with_the_closest_known_key(tmp_path):
+    params = read_rl_params(write(tmp_path, FLAT))
+    assert "unknown parameter 'two_d_mod' ignored (did you mean two_d_mode?)" in params.warnings
+    assert (
+        "unknown or orphan sensor parameter 'odom0_relatve' ignored (did you mean odom0_relative?)"
+        in params.warnings
+    )
+    assert params.two_d_mode is False  # ignored, as robot_localization ignores it
+
+
+def test_strict_makes_an_unknown_key_an_error_naming_it(tmp_path):
+    path = write(tmp_path, FLAT)
+    with pytest.raises(InputError) as info:
+        read_rl_params(path, strict=True)
+    assert str(info.value) == (
+        f"{path}: field 'two_d_mod': unknown parameter 'two_d_mod' (did you mean two_d_mode?); "
+        "--strict refuses it"
+    )
+    read_rl_params(
+        write(tmp_path, FLAT.replace("two_d_mod", "two_d_mode").replace("relatve", "relative")),
+        strict=True,
+    )
+
+
+@pytest.mark.parametrize(
+    ("values", "where"),
+    [
+        ("[1, 1, 1, 1, 1, -0.5, 1, 1, 1, 1, 1, 1, 1, 1, 1]", "value 5 (variance of yaw)"),
+        (str([0.0] * 6 * 16 + [-1e-3] + [0.0] * (225 - 97)), "entry [6][6] (variance of vx)"),
+    ],
+)
+def test_negative_variances_are_refused_naming_the_index(tmp_path, values, where):
+    for key in ("process_noise_covariance", "initial_estimate_covariance"):
+        path = write(tmp_path, FLAT.replace("two_d_mod", "two_d_mode") + f"{key}: {values}\n")
+        with pytest.raises(InputError, match=rf"field '{key}': {re.escape(where)} is negative"):
+            read_rl_params(path)
+
+
+def test_a_yaml_syntax_error_is_one_line_with_line_and_column(tmp_path):
+    path = write(tmp_path, "frequency: 30\nodom0: /wheel\nodom0_config: [true, false\nimu0: x\n")
+    with pytest.raises(InputError) as info:
+        read_rl_params(path)
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith(f"{path}:4: column ") and "not valid YAML" in message

@@ -7,7 +7,8 @@ altitude errors → ENU covariance, type known). Without GST the covariance is a
 HDOP and the fix quality (``HDOP · σ_quality``, vertical twice that). Talker IDs (GP, GN, GL…)
 are ignored, and so are prefixes before ``$`` and suffixes after the checksum (Android GnssLogger
 writes ``NMEA,$GPGGA…*63,<ms>``). Sentences with a bad checksum, truncated sentences, fields out
-of range and bytes that are not NMEA (binary UBX interleaved in the log) are counted and skipped.
+of range and bytes that are not NMEA (binary UBX interleaved in the log, even on the same line as
+sentences) are counted and skipped.
 The hot path is a hand-written field splitter with a vectorised checksum: ``pynmea2.parse``
 costs ~9 µs a sentence (about 115,000 lines/s), below the 200,000 lines/s this reader must reach;
 the tests check every GGA field against pynmea2.
@@ -25,6 +26,7 @@ from datetime import date
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from vinenav.errors import InputError
 from vinenav.io.gnss_fixes import (
@@ -80,49 +82,55 @@ for _i, _c in enumerate(b"abcdef", start=10):
     _HEX[_c] = _i
 
 
-def _sentence_bodies(data: bytes, stats: LogStats) -> list[str]:
-    """The bodies (between ``$`` and ``*``) of the log's sentences whose checksum is right.
+_SENTENCE = re.compile(rb"\$([\x20-\x23\x25-\x29\x2b-\x7e]*)\*([0-9A-Fa-f]{2})")
+"""A sentence: ``$``, a body of printable ASCII without ``$`` or ``*``, ``*`` and two hex digits."""
+_START = re.compile(rb"\$[A-Z][A-Z0-9]{3,5},")
+"""The start of a sentence: ``$`` and its address field (``GPGGA``, ``PUBX``…) before a comma."""
 
-    Vectorised over the whole file: per line, the first ``$``, the first ``*`` after it and the
-    two hex digits after that are found with ``searchsorted``; the XOR of each body is one
-    ``bitwise_xor.reduceat``. Lines without ``$`` that are not blank count as not NMEA, as do
-    bodies with non-ASCII bytes (binary data whose checksum happens to match).
+
+def _sentence_bodies(data: bytes, stats: LogStats) -> list[str]:
+    """The bodies (between ``$`` and ``*``) of every sentence of the log whose checksum is right.
+
+    Every ``$…*hh`` anywhere in the data is a sentence (several on one line, or between binary
+    UBX frames without line breaks, as u-blox receivers log them); its checksum is the XOR of the
+    body, computed for all bodies at once with ``bitwise_xor.reduceat``. A sentence start
+    (``$`` and an address field) that does not begin a whole sentence counts as truncated; a
+    non-blank line holding neither counts as not NMEA. Other ``$`` and ``*`` bytes are binary
+    data and count as nothing.
     """
+    spans = [m.span(1) for m in _SENTENCE.finditer(data)]
+    sentence_dollars = np.asarray([a for a, _ in spans], dtype=np.intp) - 1
+    starts = np.asarray([m.start() for m in _START.finditer(data)], dtype=np.intp)
+    stats.truncated += int(np.count_nonzero(~np.isin(starts, sentence_dollars)))
+    _count_lines(data, np.concatenate((sentence_dollars, starts)), stats)
+    if not spans:
+        return []
     arr = np.frombuffer(data, dtype=np.uint8)
-    n = arr.size
-    if n == 0:
-        return []
-    newlines = np.flatnonzero(arr == 10)
-    starts = np.concatenate(([0], newlines + 1))
-    ends = np.concatenate((newlines, [n]))
-    dollars = np.flatnonzero(arr == 36)
-    dollar = np.append(dollars, n)[np.searchsorted(dollars, starts)]  # n: none
-    has_dollar = dollar < ends
-    for a, b in zip(starts[~has_dollar].tolist(), ends[~has_dollar].tolist(), strict=True):
-        if data[a:b].strip():
-            stats.not_nmea += 1
-    stats.lines += int(np.count_nonzero(has_dollar))
-    stars = np.flatnonzero(arr == 42)
-    star = np.append(stars, n)[np.searchsorted(stars, np.minimum(dollar + 1, n))]
-    ok = has_dollar & (star > dollar + 1) & (star + 3 <= ends)
-    hi = _HEX[arr[np.minimum(star + 1, n - 1)]]
-    lo = _HEX[arr[np.minimum(star + 2, n - 1)]]
-    ok &= (hi >= 0) & (lo >= 0)
-    stats.truncated += int(np.count_nonzero(has_dollar & ~ok))
-    body_start, body_end, claimed = dollar[ok] + 1, star[ok], (16 * hi + lo)[ok]
-    if body_start.size == 0:
-        return []
-    bounds = np.empty(2 * body_start.size, dtype=np.intp)
-    bounds[0::2], bounds[1::2] = body_start, body_end
-    good = np.bitwise_xor.reduceat(arr, bounds)[::2] == claimed
+    bounds = np.asarray(spans, dtype=np.intp).reshape(-1)
+    ends = bounds[1::2]
+    claimed = 16 * _HEX[arr[ends + 1]] + _HEX[arr[ends + 2]]
+    # reduceat of an empty body gives the byte at its start ('*'); such a body has XOR 0.
+    xor = np.where(ends > bounds[0::2], np.bitwise_xor.reduceat(arr, bounds)[::2], 0)
+    good = xor == claimed
     stats.bad_checksum += int(np.count_nonzero(~good))
     text = data.decode("latin-1")  # one character per byte: offsets stay valid
-    bodies = [
-        text[a:b] for a, b in zip(body_start[good].tolist(), body_end[good].tolist(), strict=True)
-    ]
-    ascii_bodies = [b for b in bodies if b.isascii()]
-    stats.not_nmea += len(bodies) - len(ascii_bodies)
-    return ascii_bodies
+    return [text[a:b] for (a, b), ok in zip(spans, good.tolist(), strict=True) if ok]
+
+
+def _count_lines(data: bytes, dollars: NDArray[np.intp], stats: LogStats) -> None:
+    """Non-blank lines in ``stats.lines``; those without a sentence or a start in ``not_nmea``."""
+    arr = np.frombuffer(data, dtype=np.uint8)
+    newlines = np.flatnonzero(arr == 10)
+    line_starts = np.concatenate(([0], newlines + 1))
+    line_ends = np.concatenate((newlines, [arr.size]))
+    nmea = np.zeros(line_starts.size, dtype=bool)
+    nmea[np.searchsorted(line_starts, dollars, side="right") - 1] = True
+    stats.lines += int(np.count_nonzero(nmea))
+    others = np.flatnonzero(~nmea)
+    for a, b in zip(line_starts[others].tolist(), line_ends[others].tolist(), strict=True):
+        if data[a:b].strip():
+            stats.lines += 1
+            stats.not_nmea += 1
 
 
 def read_nmea(path: Path, frame_id: str = "gps_link", day: date | None = None) -> GnssLog:

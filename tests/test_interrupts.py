@@ -1,0 +1,134 @@
+"""Ctrl-C, SIGTERM and SIGHUP on real runs: valid shorter outputs, one message, nothing left.
+
+The commands run as separate processes (``vinenav`` beside this interpreter) and get a real
+signal while they work.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from vinenav import interrupts
+from vinenav.io.raw_bags import read_samples
+from vinenav.io.trajectories import read_tum
+
+VINENAV = str(Path(sys.executable).parent / "vinenav")
+
+
+def start(*args: object) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [VINENAV, *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a shell job is
+    )
+
+
+def wait_for(condition: object, proc: subprocess.Popen[str], timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():  # type: ignore[operator]
+        if proc.poll() is not None:
+            pytest.fail(f"the command ended before the signal:\n{proc.communicate()}")
+        if time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail("the command never reached the point to interrupt")
+        time.sleep(0.05)
+
+
+def group_is_gone(pgid: int, timeout_s: float = 20.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def hidden(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_simulate_interrupted_leaves_a_valid_shorter_bag(tmp_path: Path, sig: signal.Signals):
+    out = tmp_path / "run"
+    proc = start("simulate", "--preset", "row_uturn", "--no-camera", "--out", out)
+    wait_for(lambda: hidden(tmp_path), proc)  # the bag is being written
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig, stderr
+    assert f"interrupted by {sig.name}: the bag holds the run until then" in stdout
+    assert "Traceback" not in stderr
+    stamps = [s.stamp_s for topic, s in read_samples(out) if topic == "/wheel/joint_states"]
+    assert 10 < len(stamps) and stamps[-1] - stamps[0] < 100.0  # shorter than the planned run
+    assert (out / "landmarks.csv").is_file() and (out / "scenario.yaml").is_file()
+    assert hidden(tmp_path) == []
+
+
+def test_simulate_with_render_workers_survives_sigterm_to_its_group(tmp_path: Path):
+    out = tmp_path / "run"
+    proc = start("simulate", "--preset", "thesis_straight", "--camera", "--jobs", 1, "--out", out)
+    wait_for(lambda: hidden(tmp_path), proc, timeout_s=120)
+    time.sleep(2.0)
+    os.killpg(proc.pid, signal.SIGTERM)  # as `kill -TERM -PGID` or a stopping service does
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert "interrupted by SIGTERM" in stdout
+    topics = [topic for topic, _ in read_samples(out)]
+    assert "/scan" in topics and "/camera/color/image_raw" in topics
+    assert group_is_gone(proc.pid), "a render worker outlived the command"
+    assert hidden(tmp_path) == []
+
+
+def test_vo_interrupted_writes_the_frames_tracked(tmp_path: Path, shared_data: Path):
+    tum = tmp_path / "vo.tum"
+    dev = shared_data / "tum_fr1_rpy_dev"
+    proc = start("vo", dev, "--tum", tum)
+    time.sleep(4.0)  # start-up (about 1.5 s) and a few dozen of the 300 frames
+    if proc.poll() is not None:
+        pytest.fail(f"vo ended before the signal:\n{proc.communicate()}")
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    poses = len(read_tum(tum))
+    assert 0 < poses < 300
+    assert f"interrupted by SIGINT: the outputs hold the {poses} frames tracked" in stdout
+    assert "frames paired by" in stdout and "rgbd_assoc.txt" in stdout
+    assert hidden(tmp_path) == []
+
+
+@pytest.fixture
+def installed_handlers() -> Iterator[None]:
+    previous = {sig: signal.getsignal(sig) for sig in interrupts.HANDLED}
+    interrupts.install()
+    yield
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
+
+
+def test_deferred_holds_a_signal_until_the_block_is_done(installed_handlers: None):
+    done = []
+    with pytest.raises(KeyboardInterrupt), interrupts.deferred():
+        os.kill(os.getpid(), signal.SIGTERM)
+        with interrupts.deferred():  # nested: still held by the outer block
+            os.kill(os.getpid(), signal.SIGHUP)
+            done.append("inner")
+        done.append("outer")
+    assert done == ["inner", "outer"]
+    assert interrupts.last_signal() is signal.SIGHUP and interrupts.exit_code() == 129
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(1.0)  # the handler raises here at the latest
+    assert interrupts.exit_code() == 143
