@@ -71,7 +71,7 @@ def test_simulate_interrupted_leaves_a_valid_shorter_bag(tmp_path: Path, sig: si
     assert f"interrupted by {sig.name}: the bag holds the run until then" in stdout
     assert "Traceback" not in stderr
     stamps = [s.stamp_s for topic, s in read_samples(out) if topic == "/wheel/joint_states"]
-    assert 10 < len(stamps) and stamps[-1] - stamps[0] < 100.0  # shorter than the planned run
+    assert len(stamps) > 10 and stamps[-1] - stamps[0] < 100.0  # shorter than the planned run
     assert (out / "landmarks.csv").is_file() and (out / "scenario.yaml").is_file()
     assert hidden(tmp_path) == []
 
