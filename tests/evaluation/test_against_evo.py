@@ -218,21 +218,69 @@ def test_real_tum_matches_evo(shared_data: Path, tmp_path: Path, align):
     assert_same(summary["rpe"]["0.25"], *rpe, "RPE fr1_xyz")
 
 
-def test_real_kitti_matches_evo(shared_data: Path, tmp_path: Path):
+KITTI_RPE_REL = 1e-4
+"""The README's bound for RPE on KITTI files (measured on KITTI 00: at most 5.0e-5)."""
+
+
+@pytest.mark.parametrize("align", [AlignMethod.SE3, AlignMethod.SIM3])
+@pytest.mark.parametrize("delta", [1, 10, 100])
+def test_real_kitti_matches_evo(shared_data: Path, tmp_path: Path, align, delta):
     folder = shared_data / "evo"
     case = Case(folder / "KITTI_00_gt.txt", folder / "KITTI_00_ORB.txt", "kitti")
     options = EvaluationOptions(
-        align=AlignMethod.SIM3, rpe_deltas=(100.0,), rpe_unit=DeltaUnit.FRAMES, re_lengths_m=()
+        align=align, rpe_deltas=(float(delta),), rpe_unit=DeltaUnit.FRAMES, re_lengths_m=()
     )
     summary = ours(case, options)
     common = evo_common(case, options)
-    assert_same(summary["ate"], *run_evo(["evo_ape", *common], tmp_path), "APE KITTI sim3")
+    assert_same(summary["ate"], *run_evo(["evo_ape", *common], tmp_path), f"APE KITTI {align}")
     # KITTI files print rotations with 9 digits, so their matrices are not quite orthonormal
     # (entries like 0.999999940). evo keeps them as they are and inverts them by transposing;
-    # vinenav projects each onto SO(3) when reading. Over 100-frame (~80 m) pairs that moves the
-    # relative translations by ~5e-6 m, hence the looser bound for this one case. (Redoing evo's
-    # arithmetic on the raw matrices reproduces its numbers to 1e-13.)
-    theirs, n = run_evo(["evo_rpe", *common, "-d", "100", "-u", "f"], tmp_path)
-    assert summary["rpe"]["100"]["n"] == n
+    # vinenav projects each onto SO(3) when reading, so that every orientation is a rotation.
+    # The APE is unaffected (1e-9); relative poses move by up to ~1e-6 m, which is 5e-5 of the
+    # smallest 1-frame errors. The README states this bound.
+    theirs, n = run_evo(["evo_rpe", *common, "-d", str(delta), "-u", "f"], tmp_path)
+    ours_rpe = summary["rpe"][str(delta)]
+    assert ours_rpe["n"] == n
     for key in STAT_KEYS:
-        assert summary["rpe"]["100"][key] == pytest.approx(theirs[key], rel=2e-5), key
+        assert ours_rpe[key] == pytest.approx(theirs[key], rel=KITTI_RPE_REL), key
+
+
+@pytest.fixture(scope="module")
+def repeated_stamps_case(tmp_path_factory: pytest.TempPathFactory) -> Case:
+    """TUM files with repeated stamps, as 4-decimal stamps at 100 Hz make them: the reference
+    repeats four stamps (one three times), the estimate two."""
+    rng = np.random.default_rng(23)
+    folder = tmp_path_factory.mktemp("repeated")
+    truth = smooth_trajectory(1500)
+    stamps = truth.stamps_s.copy()
+    for i in (100, 101, 640, 1210):
+        stamps[i] = stamps[i - 1]
+    ref = replace(truth, stamps_s=stamps)
+    est = noisy(truth.select(np.arange(0, 1500, 2)), rng, sigma_m=0.02, sigma_rad=0.01)
+    est_stamps = est.stamps_s + rng.uniform(-0.003, 0.003, len(est))
+    est_stamps.sort()
+    est_stamps[[300, 500]] = est_stamps[[299, 499]]
+    est = replace(est, stamps_s=est_stamps)
+    write_tum_plain(ref, str(folder / "truth_repeats.txt"))
+    write_tum_plain(est, str(folder / "estimate_repeats.txt"))
+    return Case(folder / "truth_repeats.txt", folder / "estimate_repeats.txt", "tum")
+
+
+@pytest.mark.parametrize("swap", [False, True], ids=["dense_ref", "dense_est"])
+@pytest.mark.parametrize("align", [AlignMethod.SE3, AlignMethod.SIM3, AlignMethod.NONE])
+def test_repeated_stamps_match_evo(repeated_stamps_case: Case, tmp_path: Path, align, swap):
+    case = repeated_stamps_case
+    if swap:  # the other association branch: the repeats are then in the walked trajectory
+        case = Case(case.est, case.ref, case.fmt)
+    options = EvaluationOptions(
+        align=align, rpe_deltas=(0.5,), rpe_unit=DeltaUnit.METRES, re_lengths_m=()
+    )
+    outcome = run_evaluate(EvaluateRequest(case.ref, [case.est], fmt="tum", options=options))
+    counts = [w.split(": ", 1)[1].split(",")[0] for w in outcome.warnings]
+    expected = ["4 repeated stamp(s)", "2 repeated stamp(s)"]  # the reader's one line per file
+    assert counts == (expected[::-1] if swap else expected)
+    summary = next(iter(outcome.summary["estimates"].values()))
+    common = evo_common(case, options)
+    assert_same(summary["ate"], *run_evo(["evo_ape", *common], tmp_path), "APE repeats")
+    rpe = run_evo(["evo_rpe", *common, "-d", "0.5", "-u", "m"], tmp_path)
+    assert_same(summary["rpe"]["0.5"], *rpe, "RPE repeats")
