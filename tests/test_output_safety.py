@@ -50,7 +50,7 @@ class Inputs:
 
 
 @pytest.fixture(scope="module")
-def inputs(tmp_path_factory: pytest.TempPathFactory, shared_data: Path) -> Inputs:
+def inputs(tmp_path_factory: pytest.TempPathFactory, shared_data: Path, test_data: Path) -> Inputs:
     root = tmp_path_factory.mktemp("inputs")
     run_simulate(
         SimulateRequest(out=root / "sim", preset="thesis_straight", duration_s=3.0, camera=False)
@@ -71,10 +71,10 @@ def inputs(tmp_path_factory: pytest.TempPathFactory, shared_data: Path) -> Input
     (root / "experiment.yaml").write_text(yaml.safe_dump(experiment))
     for name in ("freiburg1_xyz-groundtruth.txt", "freiburg1_xyz-rgbdslam.txt"):
         shutil.copy(EXAMPLES / name, root / name)
-    rl = shared_data / "robot_localization"
+    rl = test_data / "robot_localization"
     shutil.copy(rl / "test2.bag", root / "test2.bag")
     shutil.copy(rl / "test_ekf_localization_node_bag2.yaml", root / "ekf.yaml")
-    shutil.copy(shared_data / "gnss" / "nmea-rtk.log", root / "rtk.nmea")
+    shutil.copy(test_data / "gnss" / "nmea-rtk.log", root / "rtk.nmea")
     return Inputs(
         sim_bag=root / "sim",
         scenario=root / "scenario.yaml",

@@ -26,8 +26,8 @@ def vinenav(*args, cwd):
     )
 
 
-def test_fuse_command_on_test2_bag(shared_data, tmp_path):
-    folder = shared_data / "robot_localization"
+def test_fuse_command_on_test2_bag(test_data, tmp_path):
+    folder = test_data / "robot_localization"
     result = vinenav(
         "fuse",
         folder / "test2.bag",
@@ -69,8 +69,8 @@ def test_fuse_command_on_test2_bag(shared_data, tmp_path):
 
 
 @pytest.mark.parametrize("problem", ["topic", "params"])
-def test_fuse_command_bad_input_exits_2(shared_data, tmp_path, problem):
-    folder = shared_data / "robot_localization"
+def test_fuse_command_bad_input_exits_2(test_data, tmp_path, problem):
+    folder = test_data / "robot_localization"
     params = folder / "navsat_transform.yaml"
     if problem == "topic":
         params = tmp_path / "p.yaml"
@@ -115,12 +115,12 @@ def test_static_tf_words():
         static_transforms_from_words(["--static-tf", "a", "b", "x", "0", "0", "0", "0", "0"])
 
 
-def test_fuse_help_explains_the_columns_and_strict_refuses_typos(shared_data, tmp_path):
+def test_fuse_help_explains_the_columns_and_strict_refuses_typos(test_data, tmp_path):
     help_text = vinenav("fuse", "--help", cwd=tmp_path).stdout
     assert "behind filter: measurements stamped before the filter's time" in " ".join(
         help_text.replace("│", " ").split()
     )
-    folder = shared_data / "robot_localization"
+    folder = test_data / "robot_localization"
     params = tmp_path / "typo.yaml"
     text = (folder / "test_ekf_localization_node_bag2.yaml").read_text()
     params.write_text(

@@ -29,8 +29,8 @@ def expected(yaml_path):
 
 
 @pytest.mark.parametrize("filter_type", ["ekf", "ukf"])
-def test_test2_bag_final_position(shared_data, filter_type, tmp_path):
-    folder = shared_data / "robot_localization"
+def test_test2_bag_final_position(test_data, filter_type, tmp_path):
+    folder = test_data / "robot_localization"
     params = folder / f"test_{filter_type}_localization_node_bag2.yaml"
     outcome = run_fuse(FuseRequest([folder / "test2.bag"], params, tum_path=tmp_path / "out.tum"))
     assert outcome.filter_type == filter_type

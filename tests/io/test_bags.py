@@ -323,8 +323,8 @@ def test_bag_needs_topic_in_read_trajectory(tmp_path: Path) -> None:
     assert "pose topics in this bag: /odom, /pose" in str(excinfo.value)
 
 
-def test_real_ros1_bag(shared_data: Path) -> None:
-    path = shared_data / "robot_localization" / "test2.bag"
+def test_real_ros1_bag(test_data: Path) -> None:
+    path = test_data / "robot_localization" / "test2.bag"
     assert list_topics(path) == {
         "/imu/data": "sensor_msgs/msg/Imu",
         "/jackal_velocity_controller/odom": ODOMETRY,
@@ -342,8 +342,8 @@ def test_real_ros1_bag(shared_data: Path) -> None:
     )
 
 
-def test_truncated_real_bag(shared_data: Path, tmp_path: Path) -> None:
-    data = (shared_data / "robot_localization" / "test2.bag").read_bytes()
+def test_truncated_real_bag(test_data: Path, tmp_path: Path) -> None:
+    data = (test_data / "robot_localization" / "test2.bag").read_bytes()
     path = tmp_path / "test2.bag"
     path.write_bytes(data[: len(data) * 2 // 3])
     with pytest.raises(InputError) as excinfo:

@@ -35,8 +35,8 @@ def write(tmp_path, *lines, name="log.nmea", binary=b""):
     return path
 
 
-def test_every_gga_of_the_trimble_rtk_log_is_parsed_with_its_quality(shared_data):
-    path = shared_data / "gnss" / "nmea-rtk.log"
+def test_every_gga_of_the_trimble_rtk_log_is_parsed_with_its_quality(test_data):
+    path = test_data / "gnss" / "nmea-rtk.log"
     log = read_gnss_log(path)
     oracle = [
         pynmea2.parse(line)
@@ -65,8 +65,8 @@ def test_every_gga_of_the_trimble_rtk_log_is_parsed_with_its_quality(shared_data
     )
 
 
-def test_trimble_track_extent_in_enu(shared_data):
-    log = read_gnss_log(shared_data / "gnss" / "nmea-rtk.log")
+def test_trimble_track_extent_in_enu(test_data):
+    log = read_gnss_log(test_data / "gnss" / "nmea-rtk.log")
     lat = np.array([f.latitude_deg for f in log.fixes])
     lon = np.array([f.longitude_deg for f in log.fixes])
     alt = np.array([f.altitude_m for f in log.fixes])
@@ -77,8 +77,8 @@ def test_trimble_track_extent_in_enu(shared_data):
     assert log.fixes[-1].stamp_s - log.fixes[0].stamp_s == pytest.approx(641.9)  # ~11 min
 
 
-def test_pixel6_walk_length_agrees_with_an_independent_haversine(shared_data):
-    path = shared_data / "gnss" / "pixel6.nmea"
+def test_pixel6_walk_length_agrees_with_an_independent_haversine(test_data):
+    path = test_data / "gnss" / "pixel6.nmea"
     log = read_gnss_log(path)
     assert len(log.fixes) == 48 and {f.fix_quality for f in log.fixes} == {1}
     lat = np.radians([f.latitude_deg for f in log.fixes])
@@ -103,8 +103,8 @@ def test_pixel6_walk_length_agrees_with_an_independent_haversine(shared_data):
     assert length / duration == pytest.approx(np.mean(speeds), rel=0.15)
 
 
-def test_rtklib_solution_counts_and_baselines(shared_data):
-    path = shared_data / "gnss" / "rtklib_demo1_out.pos"
+def test_rtklib_solution_counts_and_baselines(test_data):
+    path = test_data / "gnss" / "rtklib_demo1_out.pos"
     log = read_rtklib_pos(path)
     assert log.kind == "rtklib-enu"
     qualities = [f.fix_quality for f in log.fixes]
@@ -267,13 +267,13 @@ def test_leap_seconds():
     assert gps_minus_utc_s(calendar.timegm((2024, 1, 1, 0, 0, 0))) == 18
 
 
-def test_ubx_mixed_into_nmea_lines_every_sentence_is_found(shared_data, tmp_path):
+def test_ubx_mixed_into_nmea_lines_every_sentence_is_found(test_data, tmp_path):
     """A u-blox style log: binary UBX frames between sentences, often with no line break, the
     frames holding '$' and '*' bytes; a few sentences corrupted on purpose."""
     rng = np.random.default_rng(3)
     sentences = [
         line.encode()
-        for line in (shared_data / "gnss" / "nmea-rtk.log").read_text().splitlines()
+        for line in (test_data / "gnss" / "nmea-rtk.log").read_text().splitlines()
         if line.startswith("$")
     ]
     corrupt = set(rng.choice(len(sentences), size=7, replace=False).tolist())

@@ -343,8 +343,8 @@ def test_ros1_bag_is_read_with_its_own_definitions(tmp_path: Path):
     assert read_bag_metadata(tmp_path / "old.bag") == {}
 
 
-def test_real_ros1_bag_counts_and_first_imu(shared_data: Path):
-    bag = shared_data / "robot_localization" / "test2.bag"
+def test_real_ros1_bag_counts_and_first_imu(test_data: Path):
+    bag = test_data / "robot_localization" / "test2.bag"
     counts: dict[str, int] = {}
     previous = -np.inf
     first_imu = None

@@ -100,9 +100,9 @@ def test_wrong_values_are_rejected_with_the_key(tmp_path, line, key):
     assert err.value.field == key
 
 
-def test_not_robot_localization(tmp_path, shared_data):
+def test_not_robot_localization(tmp_path, test_data):
     with pytest.raises(InputError, match="not robot_localization filter parameters"):
-        read_rl_params(shared_data / "robot_localization" / "navsat_transform.yaml")
+        read_rl_params(test_data / "robot_localization" / "navsat_transform.yaml")
     with pytest.raises(InputError, match="not robot_localization"):
         read_rl_params(write(tmp_path, "- a list\n- of things\n"))
     with pytest.raises(InputError, match="not valid YAML"):
@@ -111,8 +111,8 @@ def test_not_robot_localization(tmp_path, shared_data):
         read_rl_params(tmp_path / "absent.yaml")
 
 
-def test_reference_files_load(shared_data):
-    folder = shared_data / "robot_localization"
+def test_reference_files_load(test_data):
+    folder = test_data / "robot_localization"
     ekf = read_rl_params(folder / "test_ekf_localization_node_bag2.yaml")
     assert ekf.node == "test_ekf_localization_node_bag2_ekf" and ekf.frequency == 50.0
     assert ekf.initial_estimate_covariance[0, 0] == 1e-9  # written "1e-9": a string to PyYAML

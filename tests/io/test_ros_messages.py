@@ -154,8 +154,8 @@ def test_missing_topic_is_named(tmp_path):
         list(read_sensor_messages([tmp_path / "absent"], ["/x"]))
 
 
-def test_ros1_bag(shared_data):
-    bag = shared_data / "robot_localization" / "test2.bag"
+def test_ros1_bag(test_data):
+    bag = test_data / "robot_localization" / "test2.bag"
     msgs = list(read_sensor_messages([bag], ["/imu/data", "/jackal_velocity_controller/odom"]))
     assert len(msgs) == 6121
     assert read_static_transforms([bag]) == []

@@ -540,8 +540,8 @@ def count_data_lines(path: Path) -> int:
     )
 
 
-def test_real_tum_ground_truth(shared_data: Path) -> None:
-    path = shared_data / "evo" / "freiburg1_xyz-groundtruth.txt"
+def test_real_tum_ground_truth(test_data: Path) -> None:
+    path = test_data / "tum_freiburg1_xyz" / "freiburg1_xyz-groundtruth.txt"
     assert count_data_lines(path) == 3000
     traj = read_trajectory(path)
     assert detect_format(path) == "tum"
@@ -554,8 +554,8 @@ def test_real_tum_ground_truth(shared_data: Path) -> None:
     np.testing.assert_allclose(traj.quats_xyzw[0], q / np.linalg.norm(q), rtol=0, atol=1e-16)
 
 
-def test_real_tum_estimate(shared_data: Path) -> None:
-    path = shared_data / "evo" / "freiburg1_xyz-rgbdslam.txt"
+def test_real_tum_estimate(test_data: Path) -> None:
+    path = test_data / "tum_freiburg1_xyz" / "freiburg1_xyz-rgbdslam.txt"
     traj = read_tum(path)
     assert len(traj) == count_data_lines(path) == 788
     assert traj.stamps_s is not None

@@ -39,8 +39,8 @@ def short_recording(tmp_path_factory):
     return drive, bag
 
 
-def test_gnss_on_the_trimble_log_writes_tum_and_a_replayable_bag(shared_data, tmp_path):
-    log = shared_data / "gnss" / "nmea-rtk.log"
+def test_gnss_on_the_trimble_log_writes_tum_and_a_replayable_bag(test_data, tmp_path):
+    log = test_data / "gnss" / "nmea-rtk.log"
     result = run("gnss", log, "--tum", tmp_path / "g.tum", "--out-bag", tmp_path / "g")
     assert result.exit_code == 0, result.output
     assert "quality 4 (rtk fixed)" in result.output and "104" in result.output
@@ -56,15 +56,15 @@ def test_gnss_on_the_trimble_log_writes_tum_and_a_replayable_bag(shared_data, tm
     assert sum(isinstance(s, OdometrySample) for _, s in samples) == 122
 
 
-def test_gnss_on_rtklib_in_utm_and_rejecting_single(shared_data):
-    result = run("gnss", shared_data / "gnss" / "rtklib_demo1_out.pos", "--cartesian", "utm",
+def test_gnss_on_rtklib_in_utm_and_rejecting_single(test_data):
+    result = run("gnss", test_data / "gnss" / "rtklib_demo1_out.pos", "--cartesian", "utm",
                  "--reject-single")  # fmt: skip
     assert result.exit_code == 0, result.output
     assert "3063" in result.output and "1167" in result.output and "rtklib-enu" in result.output
 
 
-def test_gnss_errors_are_one_line_and_exit_2(shared_data, tmp_path):
-    phone = shared_data / "gnss" / "pixel6.nmea"
+def test_gnss_errors_are_one_line_and_exit_2(test_data, tmp_path):
+    phone = test_data / "gnss" / "pixel6.nmea"
     result = run("gnss", phone, "--reject-single")
     assert result.exit_code == 2
     assert "no usable fix among 48 (48 rejected quality)" in result.output
@@ -75,8 +75,8 @@ def test_gnss_errors_are_one_line_and_exit_2(shared_data, tmp_path):
     assert run("gnss", tmp_path / "missing.nmea").exit_code == 2
 
 
-def test_gnss_warns_about_a_datum_far_from_the_fixes(shared_data):
-    result = run("gnss", shared_data / "gnss" / "pixel6.nmea", "--datum", *DATUM)
+def test_gnss_warns_about_a_datum_far_from_the_fixes(test_data):
+    result = run("gnss", test_data / "gnss" / "pixel6.nmea", "--datum", *DATUM)
     assert result.exit_code == 0, result.output
     assert "warning" in result.output and "km from the datum" in result.output
     assert "--datum" in result.output

@@ -155,8 +155,8 @@ def test_world_to_latitude_longitude_inverts_the_conversion(cartesian):
         NavsatTransform().fix_from_world(navsat.update(fix_at(0, 0, 0, t=10.0)))
 
 
-def test_navsat_transform_yaml_of_robot_localization_is_read(shared_data, tmp_path):
-    config = read_navsat_config(shared_data / "robot_localization" / "navsat_transform.yaml")
+def test_navsat_transform_yaml_of_robot_localization_is_read(test_data, tmp_path):
+    config = read_navsat_config(test_data / "robot_localization" / "navsat_transform.yaml")
     assert config.datum is None  # wait_for_datum is false there
     assert config.magnetic_declination_radians == 0.0 and not config.zero_altitude
     manual = tmp_path / "n.yaml"

@@ -84,10 +84,10 @@ def test_rerun_takes_every_stage_from_the_cache(thesis_run, cache_dir, tmp_path)
     assert statuses["simulate"] == "cached" and statuses["vo"] == "cached"
 
 
-def test_users_recording_skips_stages_whose_topics_are_missing(shared_data, cache_dir, tmp_path):
+def test_users_recording_skips_stages_whose_topics_are_missing(test_data, cache_dir, tmp_path):
     config = apply_settings(
         load_experiment(DEFAULT_EXPERIMENT),
-        {"bag": str(shared_data / "robot_localization" / "test2.bag"), "scenario": None},
+        {"bag": str(test_data / "robot_localization" / "test2.bag"), "scenario": None},
     )
     outcome = run_experiment(
         ExperimentRequest(config=config, out_dir=tmp_path / "user", cache_dir=cache_dir)

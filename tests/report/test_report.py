@@ -90,10 +90,10 @@ def _write(out_dir: Path, ref: Trajectory, ests: list[Trajectory], options: Eval
 
 
 @pytest.fixture(scope="module")
-def tum(shared_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Report:
+def tum(test_data: Path, tmp_path_factory: pytest.TempPathFactory) -> Report:
     """The TUM freiburg1_xyz reference with rgbdslam and a noisy, moved copy of it."""
-    ref = _tum(shared_data / "evo" / "freiburg1_xyz-groundtruth.txt", "groundtruth")
-    est = _tum(shared_data / "evo" / "freiburg1_xyz-rgbdslam.txt", "rgbdslam")
+    ref = _tum(test_data / "tum_freiburg1_xyz" / "freiburg1_xyz-groundtruth.txt", "groundtruth")
+    est = _tum(test_data / "tum_freiburg1_xyz" / "freiburg1_xyz-rgbdslam.txt", "rgbdslam")
     options = EvaluationOptions(rpe_deltas=(0.5, 1.0), rpe_unit=DeltaUnit.METRES)
     out_dir = tmp_path_factory.mktemp("tum_report")
     return _write(out_dir, ref, [est, _noisy_copy(est, NOISY_NAME)], options)
