@@ -9,6 +9,10 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "vinenav"
 
+ALL = {p.stem for p in SRC.iterdir() if p.suffix == ".py" or (p / "__init__.py").exists()} - {
+    "__init__",
+    "__main__",
+}
 # package -> vinenav sub-packages it must never import
 FORBIDDEN = {
     "evaluation": {"sim", "fusion", "io", "odometry", "groundtruth", "pipeline", "report", "cli"},
@@ -18,7 +22,16 @@ FORBIDDEN = {
     "report": {"io", "pipeline", "cli", "sim", "fusion"},
     "types": {"io", "evaluation", "fusion", "sim", "pipeline", "report", "cli"},
     "geometry": {"io", "evaluation", "fusion", "sim", "pipeline", "report", "cli", "types"},
-}
+    "odometry": {"sim", "fusion", "groundtruth", "evaluation", "pipeline", "report", "commands",
+                 "cli"},
+    "groundtruth": {"io", "sim", "fusion", "odometry", "evaluation", "pipeline", "report",
+                    "commands", "cli"},
+    "pipeline": {"commands", "cli"},
+    "commands": {"sim", "fusion", "groundtruth", "evaluation", "report", "cli"},
+    "cli": {"io", "sim", "fusion", "odometry", "groundtruth", "report"},
+    "output_files": ALL - {"errors"},
+    "interrupts": ALL,
+}  # fmt: skip
 
 
 def imported_subpackages(path: Path) -> set[str]:
@@ -57,3 +70,54 @@ def test_no_module_imports_evo():
                 assert all(a.name.split(".")[0] != "evo" for a in node.names), module
             if isinstance(node, ast.ImportFrom) and node.module:
                 assert node.module.split(".")[0] != "evo", module
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(SRC.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the vinenav modules it imports anywhere (functions and TYPE_CHECKING blocks
+    included). ``from package import submodule`` is an edge to the submodule."""
+    modules = {module_name(p): p for p in SRC.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        deps: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                subs = {f"{node.module}.{a.name}" for a in node.names} & set(modules)
+                deps |= subs or {node.module}
+        graph[name] = {d for d in deps if d in modules and d != name}
+    return graph
+
+
+def test_no_import_cycles():
+    graph = import_graph()
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(module: str) -> None:
+        state[module] = 1
+        path.append(module)
+        for dep in sorted(graph[module]):
+            if state.get(dep) == 1:
+                cycle = [*path[path.index(dep) :], dep]
+                pytest.fail("import cycle: " + " -> ".join(cycle))
+            if dep not in state:
+                visit(dep)
+        path.pop()
+        state[module] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module)
+
+
+def test_no_relative_imports():
+    for module in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(module.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                assert node.level == 0, f"{module.relative_to(SRC)}: relative import"

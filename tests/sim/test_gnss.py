@@ -10,7 +10,8 @@ import pytest
 
 from vinenav.io.raw_bags import read_samples
 from vinenav.sim.runner import run_scenario
-from vinenav.sim.scenario import Datum, Gnss, scenario_from_dict
+from vinenav.sim.scenario import Datum, Gnss
+from vinenav.sim.scenario_files import scenario_from_dict
 from vinenav.sim.sensors.gnss import GnssReceiver, Solution
 from vinenav.sim.streams import TOPIC_GNSS, TOPIC_GROUND_TRUTH
 

@@ -11,7 +11,8 @@ import yaml
 from vinenav.io.raw_bags import read_bag_metadata, read_samples, read_static_transforms, topic_types
 from vinenav.sim import runner, streams
 from vinenav.sim.presets import preset
-from vinenav.sim.scenario import Scenario, scenario_from_dict
+from vinenav.sim.scenario import Scenario
+from vinenav.sim.scenario_files import scenario_from_dict
 
 DURATION_S = 3.0
 

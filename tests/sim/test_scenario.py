@@ -9,7 +9,8 @@ import pytest
 from vinenav.errors import InputError
 from vinenav.sim.plans import plan_path
 from vinenav.sim.presets import PRESETS, preset
-from vinenav.sim.scenario import Scenario, load_scenario, scenario_from_dict, scenario_yaml
+from vinenav.sim.scenario import Scenario
+from vinenav.sim.scenario_files import load_scenario, scenario_from_dict, scenario_yaml
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 

@@ -10,8 +10,6 @@ from numpy.typing import NDArray
 
 from vinenav.errors import EvaluationError
 
-STAT_NAMES = ("rmse", "mean", "median", "std", "min", "max", "sse", "n")
-
 
 @dataclass(frozen=True)
 class Statistics:

@@ -36,7 +36,6 @@ STATE_NAMES: tuple[str, ...] = (
 ANGLES = (ROLL, PITCH, YAW)
 POSE = slice(0, 6)
 TWIST = slice(6, 12)
-ACCEL = slice(12, 15)
 TWO_PI = 2.0 * math.pi
 
 

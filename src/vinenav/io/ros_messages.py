@@ -129,18 +129,6 @@ def _open(paths: Sequence[PathLike]) -> AnyReader:
     return reader
 
 
-def bag_topics(paths: Sequence[PathLike]) -> dict[str, str]:
-    """Topic -> message type (ROS 2 spelling) over all the bags."""
-    reader = _open(paths)
-    try:
-        return {
-            t: ", ".join(sorted({c.msgtype for c in i.connections}))
-            for t, i in reader.topics.items()
-        }
-    finally:
-        reader.close()
-
-
 def read_sensor_messages(
     paths: Sequence[PathLike], topics: Iterable[str], allow_missing: bool = False
 ) -> Iterator[BagMessage]:

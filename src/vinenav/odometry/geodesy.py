@@ -234,9 +234,3 @@ def ecef_from_geodetic(
         np.asarray(altitude_m, dtype=np.float64),
     )
     return np.stack([np.asarray(x), np.asarray(y), np.asarray(z)], axis=-1).astype(np.float64)
-
-
-def geodetic_from_ecef(x_m: float, y_m: float, z_m: float) -> tuple[float, float, float]:
-    """Latitude (°), longitude (°) and height (m) of an ECEF point."""
-    lat, lon, alt = pymap3d.ecef2geodetic(x_m, y_m, z_m)
-    return float(lat), float(lon), float(alt)

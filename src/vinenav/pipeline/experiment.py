@@ -40,13 +40,10 @@ from vinenav.output_files import (
 )
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.stage_cache import StageCache, default_cache_dir, file_fingerprint
+from vinenav.pipeline.stage_files import FILTER_COUNTS, FILTERED, REFERENCE, VO_FRAMES
 from vinenav.types import Trajectory
 
 TRUTH_TOPIC = "/ground_truth/odom"
-FILTERED = "filtered.tum"
-REFERENCE = "reference.tum"
-VO_FRAMES = "vo_frames.csv"
-FILTER_COUNTS = "counts.json"
 StageCallback = Callable[[str, str, float], None]
 """``on_stage(stage, status, seconds)``; status is running, done, cached or skipped."""
 
@@ -139,7 +136,7 @@ def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
 def scenario_data(config: ExperimentConfig) -> dict[str, Any]:
     """The full scenario of a simulated experiment, with seed, duration, camera and overrides."""
     from vinenav.sim.presets import preset
-    from vinenav.sim.scenario import load_scenario
+    from vinenav.sim.scenario_files import load_scenario
 
     ref = config.scenario
     if ref is None:
@@ -156,7 +153,7 @@ def scenario_data(config: ExperimentConfig) -> dict[str, Any]:
 
 def _simulate(run: _Run) -> Path:
     from vinenav.pipeline.simulate import SimulateRequest, run_simulate
-    from vinenav.sim.scenario import scenario_from_dict
+    from vinenav.sim.scenario_files import scenario_from_dict
 
     data = scenario_data(run.config)
     scenario_from_dict(data, "experiment scenario")  # validate before anything runs
@@ -513,8 +510,3 @@ def _write_report(
         list(run.notes),
     )
     return write_experiment_report(out_dir, data)
-
-
-def stats_line(stats: dict[str, Any]) -> str:
-    """``rmse 0.0123 m (n 676)`` for a statistics mapping."""
-    return f"rmse {stats['rmse']:.4f} m (n {stats['n']})"

@@ -12,8 +12,8 @@ import numpy as np
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.io.bags import list_topics
 from vinenav.io.raw_bags import read_samples
-from vinenav.pipeline.experiment import FILTER_COUNTS, VO_FRAMES
 from vinenav.pipeline.experiment_config import ExperimentConfig
+from vinenav.pipeline.stage_files import FILTER_COUNTS, VO_FRAMES
 from vinenav.report.experiment_data import ExperimentReportData, Series
 from vinenav.types import NavSatFixSample, Trajectory
 

@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING
 from vinenav.errors import InputError
 from vinenav.output_files import BAG_MARKERS, Output, check_outputs
 from vinenav.sim.presets import preset
-from vinenav.sim.scenario import Scenario, load_scenario, scenario_from_dict
+from vinenav.sim.scenario import Scenario
+from vinenav.sim.scenario_files import load_scenario, scenario_from_dict
 
 if TYPE_CHECKING:
     from vinenav.sim.runner import ProgressCallback, RunSummary

@@ -14,7 +14,8 @@ from __future__ import annotations
 from typing import Any
 
 from vinenav.errors import InputError
-from vinenav.sim.scenario import Scenario, scenario_from_dict
+from vinenav.sim.scenario import Scenario
+from vinenav.sim.scenario_files import scenario_from_dict
 
 PRESETS: dict[str, dict[str, Any]] = {
     "thesis_straight": {

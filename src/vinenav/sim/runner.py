@@ -25,7 +25,8 @@ from vinenav.io.raw_bags import STATIC_TF_TOPIC, BagWriter
 from vinenav.output_files import write_text
 from vinenav.sim.plans import PathFollower, plan_path
 from vinenav.sim.render_pool import RenderPool
-from vinenav.sim.scenario import Scenario, scenario_yaml
+from vinenav.sim.scenario import Scenario
+from vinenav.sim.scenario_files import scenario_yaml
 from vinenav.sim.scene import build_scene, component_rng
 from vinenav.sim.sensors import mounts
 from vinenav.sim.streams import Deferred, Output, sensor_streams

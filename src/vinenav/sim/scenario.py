@@ -4,22 +4,15 @@ World frame ``map``: ENU, origin at the start of the first vine row (its GNSS po
 ``datum``); rows run along +x, row ``r`` stands on the line ``y = r * rows.spacing_m``; the alley
 (gap) ``g`` lies between rows ``g`` and ``g + 1``. Units SI, angles radians. Defaults come from
 the thesis (SPEC.md §2–3, §6–8) and the real devices (Husky A200, UM6, Reach RS2, SICK LMS111,
-RealSense D435i). :func:`load_scenario` turns every validation error into one :class:`InputError`
-naming the field (:mod:`vinenav.sim.checks`).
+RealSense D435i). Reading and writing them as YAML: :mod:`vinenav.sim.scenario_files`.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
-
-from vinenav.errors import InputError
-from vinenav.io.yaml_files import load_yaml
-from vinenav.sim.checks import check_scenario, input_error
+from pydantic import BaseModel, ConfigDict, Field
 
 Vec3 = tuple[float, float, float]
 
@@ -259,30 +252,3 @@ class Scenario(Spec):
     vehicle: Vehicle = Vehicle()
     sensors: Sensors = Sensors()
     plan: Plan = Plan()
-
-
-def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
-    """Validate a mapping (as read from YAML) into a checked :class:`Scenario`.
-
-    Raises:
-        InputError: naming ``source`` and the first offending field, e.g.
-            ``scenario.yaml: field 'vineyard.rows.spacing_m': must be > 0, got -1``.
-    """
-    if not isinstance(data, dict):
-        raise InputError(f"a scenario must be a mapping, got {type(data).__name__}", path=source)
-    try:
-        scenario = Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise input_error(exc, source) from None
-    check_scenario(scenario, source)
-    return scenario
-
-
-def load_scenario(path: Path) -> Scenario:
-    """Read and validate a scenario YAML file."""
-    return scenario_from_dict(load_yaml(path, "scenario"), str(path))
-
-
-def scenario_yaml(scenario: Scenario) -> str:
-    """The scenario as YAML text (every field, defaults included); it loads back equal."""
-    return yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False)

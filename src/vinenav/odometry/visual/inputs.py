@@ -25,7 +25,6 @@ from vinenav.errors import InputError
 from vinenav.types import ImageSample
 
 COLOUR_ENCODINGS = ("rgb8", "bgr8", "mono8")
-DEPTH_ENCODINGS = ("16UC1", "32FC1", "mono16")
 MM_PER_M = 1000.0
 
 

@@ -1,0 +1,10 @@
+"""Names of the files experiment stages leave in their cache folders, read by the report."""
+
+FILTERED = "filtered.tum"
+"""A filter stage's published poses (TUM)."""
+REFERENCE = "reference.tum"
+"""A LiDAR ground-truth stage's trajectory (TUM)."""
+VO_FRAMES = "vo_frames.csv"
+"""The visual odometry stage's per-frame statistics."""
+FILTER_COUNTS = "counts.json"
+"""A filter stage's per-sensor counts, innovations and warnings."""
