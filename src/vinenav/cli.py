@@ -260,6 +260,15 @@ def fuse_command(
             help="Differential velocity covariance as robot_localization computes it (x dt).",
         ),
     ] = False,
+    rl_ukf_correction: Annotated[
+        bool,
+        typer.Option(
+            "--rl-ukf-correction",
+            help="UKF correction as robot_localization 2.7.5 computes it: the predicted sigma "
+            "points before the process noise, P -= K Pzz K^T (its UKF ends ~6 cm from its EKF on "
+            "test2.bag; the default textbook UKF stays with the EKF).",
+        ),
+    ] = False,
     strict: Annotated[
         bool,
         typer.Option(help="Unknown keys in the parameter YAML are errors, not warnings."),
@@ -285,6 +294,7 @@ def fuse_command(
         out_bag=out_bag,
         static_transforms=transforms,
         rl_differential_covariance=rl_differential_covariance,
+        rl_ukf_correction=rl_ukf_correction,
         strict=strict,
         overwrite=overwrite,
     )

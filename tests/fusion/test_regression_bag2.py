@@ -46,3 +46,23 @@ def test_test2_bag_final_position(test_data, filter_type, tmp_path):
     np.testing.assert_allclose(final, pinned["final_position"], rtol=0, atol=PINNED["tolerance_m"])
     assert outcome.final_stamp_s == pinned["final_stamp_s"]
     assert outcome.outputs == pinned["outputs"]
+
+
+RL_LIVE = json.loads((Path(__file__).parent / "data" / "test2_rl_live.json").read_text())
+
+
+def test_rl_ukf_correction_ends_where_robot_localizations_ukf_ends(test_data):
+    """robot_localization's UKF ends 6 cm from its EKF on test2.bag; vinenav's textbook UKF stays
+    with the EKF, its ``rl_ukf_correction`` mode follows robot_localization's UKF."""
+    folder = test_data / "robot_localization"
+    params = folder / "test_ukf_localization_node_bag2.yaml"
+    bag = [folder / "test2.bag"]
+    textbook = np.array(run_fuse(FuseRequest(bag, params)).final_position)
+    rl_mode = np.array(run_fuse(FuseRequest(bag, params, rl_ukf_correction=True)).final_position)
+    live_ukf, live_ekf = np.array(RL_LIVE["ukf"]), np.array(RL_LIVE["ekf"])
+    assert np.linalg.norm(live_ukf - live_ekf) > 0.05  # the quirk, in robot_localization itself
+    assert np.linalg.norm(textbook - live_ukf) > 0.05
+    # within twice robot_localization's own run-to-run spread (measured 0.018 m)
+    assert np.linalg.norm(rl_mode - live_ukf) < 2 * RL_LIVE["run_to_run_m"] + 0.002
+    point, tolerance = expected(params)
+    assert np.linalg.norm(rl_mode - point) < tolerance

@@ -77,6 +77,9 @@ class LocalizerConfig:
         rl_differential_covariance: compatibility: differential velocity covariance as
             robot_localization computes it, ``(Σ_k + Σ_k-1) · dt``, instead of the default
             ``R_k-1ᵀ (Σ_k + Σ_k-1) R_k-1 / dt²`` (variance of a difference quotient).
+        rl_ukf_correction: compatibility: the UKF corrects as robot_localization 2.7.5 does
+            (sigma points of the prediction, before ``Q``; ``P -= K Pzz Kᵀ``), see
+            :mod:`vinenav.fusion.ukf`.
     """
 
     sensors: tuple[SensorConfig, ...] = ()
@@ -103,6 +106,7 @@ class LocalizerConfig:
     map_frame: str = "map"
     permit_corrected_publication: bool = False
     rl_differential_covariance: bool = False
+    rl_ukf_correction: bool = False
 
     def __post_init__(self) -> None:
         if self.filter_type not in ("ekf", "ukf"):

@@ -162,7 +162,13 @@ def make_filter(config: LocalizerConfig) -> FilterBase:
         config.control,
     )
     if config.filter_type == "ukf":
-        return Ukf(*args, alpha=config.alpha, kappa=config.kappa, beta=config.beta)
+        return Ukf(
+            *args,
+            alpha=config.alpha,
+            kappa=config.kappa,
+            beta=config.beta,
+            rl_correction=config.rl_ukf_correction,
+        )
     return Ekf(*args)
 
 

@@ -3,10 +3,18 @@
 Sigma points (scaled unscented transform, parameters ``alpha``, ``kappa``, ``beta`` as
 robot_localization's ``Ukf``) are drawn from ``x`` and ``P``: ``χ₀ = x``, ``χᵢ = x ± columns of
 chol((n + λ) P)`` with ``λ = α²(n + κ) - n``. In the prediction every sigma point goes through
-the full non-linear model (robot_localization multiplies all of them by the transfer matrix of the
-mean instead); the correction redraws them from the current ``x``, ``P`` so that the process
-noise added by the prediction is part of ``Pzz`` (the additive-noise UKF). Only :meth:`predict`
-and :meth:`correct` differ from :class:`~vinenav.fusion.filter.FilterBase`.
+the full non-linear model, as robot_localization's ``projectSigmaPoint`` does. The correction
+redraws them from the current ``x``, ``P`` so that the process noise added by the prediction is
+part of ``Pzz`` and ``Pxz`` (the additive-noise UKF), and updates ``P -= K S Kᵀ``.
+
+robot_localization 2.7.5 (``ukf.cpp``) differs in two ways, which ``rl_correction`` reproduces:
+the first correction after a prediction reuses the propagated sigma points, drawn before ``Q dt``
+was added to ``P`` (they are redrawn from the posterior once a correction is accepted), so
+``Pzz`` and ``Pxz`` leave the process noise out and the gain is smaller; and it updates
+``P -= K Pzz Kᵀ``, without ``R``, so ``P`` shrinks less. On robot_localization's test2.bag this
+moves the final position 6 cm away from the EKF's, as robot_localization's own UKF does (the
+textbook UKF ends 0.3 mm from the EKF). Only :meth:`predict` and :meth:`correct` differ from
+:class:`~vinenav.fusion.filter.FilterBase`.
 """
 
 from __future__ import annotations
@@ -17,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.fusion import model
-from vinenav.fusion.filter import ControlConfig, FilterBase, FilterError
+from vinenav.fusion.filter import ControlConfig, FilterBase, FilterError, FilterSnapshot
 from vinenav.fusion.kalman import small_inverse
 from vinenav.fusion.model import STATE_SIZE, Array
 
@@ -39,6 +47,7 @@ class Ukf(FilterBase):
     Args:
         alpha, kappa, beta: unscented transform parameters (robot_localization's defaults
             0.001, 0, 2).
+        rl_correction: correct as robot_localization 2.7.5 does (see the module docstring).
         Other arguments as :class:`~vinenav.fusion.filter.FilterBase`.
     """
 
@@ -52,6 +61,7 @@ class Ukf(FilterBase):
         alpha: float = 0.001,
         kappa: float = 0.0,
         beta: float = 2.0,
+        rl_correction: bool = False,
     ) -> None:
         super().__init__(
             process_noise, initial_covariance, initial_state, dynamic_process_noise, control
@@ -66,6 +76,9 @@ class Ukf(FilterBase):
         self.covariance_weights = self.mean_weights.copy()
         self.mean_weights[0] = lam / self.scale
         self.covariance_weights[0] = self.mean_weights[0] + (1.0 - alpha * alpha + beta)
+        self.rl_correction = rl_correction
+        self._propagated: Array | None = None
+        """The sigma points of the last prediction, until a correction is accepted."""
 
     def sigma_points(self) -> Array:
         """(31, 15) sigma points of the current ``x``, ``P``."""
@@ -86,6 +99,7 @@ class Ukf(FilterBase):
         self._P = 0.5 * (P + P.T)
         self._x = x_mean
         self._wrap_angles()
+        self._propagated = chi if self.rl_correction else None
 
     @staticmethod
     def _innovation(indices: NDArray[np.intp], z: Array, predicted: Array) -> Array:
@@ -98,13 +112,20 @@ class Ukf(FilterBase):
 
     def correct(self, indices: NDArray[np.intp], z: Array, R: Array, threshold: float) -> bool:
         """UKF correction for measured states ``indices``."""
-        # (1) Sigma points of the current x, P and their measurements Z = H χ.
-        chi = self.sigma_points()
+        # (1) Sigma points of the current x, P (or, robot_localization's way, those of the last
+        # prediction) and their measurements Z = H χ.
+        reused = self._propagated is not None
+        chi = self.sigma_points() if self._propagated is None else self._propagated
         Z = chi[:, indices]
         z_hat = self.mean_weights @ Z
-        # (2) Pzz and the cross-covariance Pxz from the weighted deviations.
+        # (2) Pzz and the cross-covariance Pxz from the weighted deviations (the angles of reused
+        # points are unwrapped, x's were wrapped after the prediction).
         dZ = Z - z_hat
         dX = chi - self._x
+        if reused:
+            dX[:, _ANGLE_COLUMNS] = np.arctan2(
+                np.sin(dX[:, _ANGLE_COLUMNS]), np.cos(dX[:, _ANGLE_COLUMNS])
+            )
         weighted = dZ.T * self.covariance_weights
         Pzz = weighted @ dZ
         Pxz = (weighted @ dX).T
@@ -117,6 +138,13 @@ class Ukf(FilterBase):
         if not self.passes_gate(nu, S_inv, threshold):
             return False
         K = Pxz @ S_inv
-        # (5) x = x + K ν; P = P - K S Kᵀ (bound if finite, angles wrapped, by _commit).
-        P = self._P - K @ S @ K.T
+        # (5) x = x + K ν; P = P - K S Kᵀ (robot_localization: P - K Pzz Kᵀ); bound if finite,
+        # angles wrapped, by _commit.
+        P = self._P - K @ (Pzz if self.rl_correction else S) @ K.T
+        self._propagated = None
         return self._commit(self._x + K @ nu, 0.5 * (P + P.T))
+
+    def restore(self, snap: FilterSnapshot) -> None:
+        """Return to a snapshot; sigma points are redrawn from it at the next correction."""
+        super().restore(snap)
+        self._propagated = None

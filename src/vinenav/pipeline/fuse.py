@@ -47,6 +47,7 @@ class FuseRequest:
         out_bag: write ``/odometry/filtered`` to this new rosbag2 (MCAP) directory.
         static_transforms: ``T_parent_child`` given by the user (they win over ``/tf_static``).
         rl_differential_covariance: robot_localization's differential covariance (× dt).
+        rl_ukf_correction: robot_localization's UKF correction (see :mod:`vinenav.fusion.ukf`).
         strict: unknown keys in the parameter YAML are errors instead of warnings.
         overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
     """
@@ -58,6 +59,7 @@ class FuseRequest:
     out_bag: Path | None = None
     static_transforms: Sequence[StaticTransform] = ()
     rl_differential_covariance: bool = False
+    rl_ukf_correction: bool = False
     strict: bool = False
     overwrite: bool = False
 
@@ -87,7 +89,7 @@ class FuseOutcome:
 
 
 def localizer_config_from_params(
-    params: RlParams, rl_differential_covariance: bool = False
+    params: RlParams, rl_differential_covariance: bool = False, rl_ukf_correction: bool = False
 ) -> LocalizerConfig:
     """The :class:`LocalizerConfig` of robot_localization parameters read from YAML."""
     sensors = tuple(
@@ -154,6 +156,7 @@ def localizer_config_from_params(
         map_frame=params.map_frame,
         permit_corrected_publication=params.permit_corrected_publication,
         rl_differential_covariance=rl_differential_covariance,
+        rl_ukf_correction=rl_ukf_correction,
     )
 
 
@@ -223,7 +226,9 @@ def run_fuse(
         request.outputs(), [*request.bag_paths, request.params_path], overwrite=request.overwrite
     )
     params = read_rl_params(request.params_path, request.node, strict=request.strict)
-    config = localizer_config_from_params(params, request.rl_differential_covariance)
+    config = localizer_config_from_params(
+        params, request.rl_differential_covariance, request.rl_ukf_correction
+    )
     if not config.sensors:
         raise InputError("no sensor inputs configured", path=request.params_path)
     transforms = read_static_transforms(request.bag_paths) + list(request.static_transforms)
