@@ -43,6 +43,7 @@ def vinenav_cmd(fmt: str, ref: Path, est: Path, deltas: tuple[str, ...]) -> list
         "--no-re",
         "--json",
         str(json_out),
+        "--overwrite",
     ]
 
 
