@@ -7,6 +7,19 @@ into a single line on stderr and exit code 2. Anything else is a bug and keeps i
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pydantic import ValidationError
+
+_PYDANTIC_MESSAGES = {
+    "greater_than": "must be > {gt}",
+    "greater_than_equal": "must be >= {ge}",
+    "less_than": "must be < {lt}",
+    "less_than_equal": "must be <= {le}",
+    "extra_forbidden": "unknown key",
+    "missing": "is required",
+}
 
 
 class VinenavError(Exception):
@@ -34,6 +47,26 @@ class InputError(VinenavError, ValueError):
         if field is not None:
             where = f"{where}: field '{field}'" if where else f"field '{field}'"
         super().__init__(f"{where}: {message}" if where else message)
+
+    @classmethod
+    def from_validation(cls, exc: ValidationError, path: str | Path | None) -> InputError:
+        """One line for the first error of a pydantic validation (scenario, experiment, robot
+        YAML): the dotted field, what is wrong, what was given."""
+        err = exc.errors(include_url=False)[0]
+        loc = ".".join(str(part) for part in err["loc"])
+        template = _PYDANTIC_MESSAGES.get(err["type"])
+        if template is not None:
+            ctx = {
+                k: f"{v:g}" if isinstance(v, float) else v
+                for k, v in (err.get("ctx") or {}).items()
+            }
+            message = template.format(**ctx)
+        else:
+            message = str(err["msg"]).removeprefix("Value error, ")
+            message = message[0].lower() + message[1:] if message else message
+        if err["type"] not in ("missing", "extra_forbidden"):
+            message = f"{message}, got {err['input']!r}"
+        return cls(message, path=path, field=loc or "(top level)")
 
 
 class TrajectoryError(VinenavError, ValueError):

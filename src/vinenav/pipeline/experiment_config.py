@@ -89,9 +89,7 @@ def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> Ex
     try:
         config = ExperimentConfig.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(part) for part in first["loc"]) or "(top level)"
-        raise InputError(first["msg"], path=source, field=where) from None
+        raise InputError.from_validation(exc, source) from None
     if (config.scenario is None) == (config.bag is None):
         raise InputError("give exactly one of 'scenario' and 'bag'", path=source, field="scenario")
     base = source.parent if source is not None else Path.cwd()

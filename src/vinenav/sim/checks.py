@@ -1,4 +1,4 @@
-"""Scenario checks pydantic's per-field bounds cannot express, and its errors as one line.
+"""Scenario checks that pydantic's per-field bounds cannot express.
 
 Every error is an :class:`~vinenav.errors.InputError` naming the scenario's source and the dotted
 field, e.g. ``scenario.yaml: field 'vineyard.rows.spacing_m': must be > 0, got -1``.
@@ -7,8 +7,6 @@ field, e.g. ``scenario.yaml: field 'vineyard.rows.spacing_m': must be > 0, got -
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
-
-from pydantic import ValidationError
 
 from vinenav.errors import InputError
 
@@ -102,31 +100,3 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
             path=source,
             field="sensors.camera.depth_max_m",
         )
-
-
-_MESSAGES = {
-    "greater_than": "must be > {gt}",
-    "greater_than_equal": "must be >= {ge}",
-    "less_than": "must be < {lt}",
-    "less_than_equal": "must be <= {le}",
-    "extra_forbidden": "unknown key",
-    "missing": "is required",
-}
-
-
-def input_error(exc: ValidationError, source: str) -> InputError:
-    """One line for the first pydantic error: the dotted field, what is wrong, what was given."""
-    err = exc.errors(include_url=False)[0]
-    loc = ".".join(str(part) for part in err["loc"])
-    template = _MESSAGES.get(err["type"])
-    if template is not None:
-        ctx = {
-            k: f"{v:g}" if isinstance(v, float) else v for k, v in (err.get("ctx") or {}).items()
-        }
-        message = template.format(**ctx)
-    else:
-        message = str(err["msg"]).removeprefix("Value error, ")
-        message = message[0].lower() + message[1:] if message else message
-    if err["type"] not in ("missing", "extra_forbidden"):
-        message = f"{message}, got {err['input']!r}"
-    return InputError(message, path=source, field=loc or None)

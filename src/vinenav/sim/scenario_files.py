@@ -11,7 +11,7 @@ from pydantic import ValidationError
 
 from vinenav.errors import InputError
 from vinenav.io.yaml_files import load_yaml
-from vinenav.sim.checks import check_scenario, input_error
+from vinenav.sim.checks import check_scenario
 from vinenav.sim.scenario import Scenario
 
 
@@ -27,7 +27,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise input_error(exc, source) from None
+        raise InputError.from_validation(exc, source) from None
     check_scenario(scenario, source)
     return scenario
 
