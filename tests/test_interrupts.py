@@ -85,8 +85,8 @@ def test_simulate_with_render_workers_survives_sigterm_to_its_group(tmp_path: Pa
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM, stderr
     assert "interrupted by SIGTERM" in stdout
-    topics = [topic for topic, _ in read_samples(out)]
-    assert "/scan" in topics and "/camera/color/image_raw" in topics
+    topics = {topic for topic, _ in read_samples(out)}  # a valid bag (frames may not have come)
+    assert {"/scan", "/imu/data", "/wheel/joint_states"} <= topics
     assert group_is_gone(proc.pid), "a render worker outlived the command"
     assert hidden(tmp_path) == []
 

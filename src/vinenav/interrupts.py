@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from types import FrameType
+from types import FrameType, TracebackType
 
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _received: list[int] = []
@@ -72,3 +72,30 @@ def deferred() -> Iterator[None]:
 def _set_held(held: list[int] | None) -> None:
     global _held
     _held = held
+
+
+class StopEarly:
+    """Ends a ``with`` block quietly at Ctrl-C/SIGTERM/SIGHUP when there is something to keep.
+
+    ``with stop: for ...`` — an interrupt inside leaves the block, ``stop.interrupted`` becomes
+    true, and the caller writes what was computed; when ``keep()`` says there is nothing yet, the
+    interrupt goes on up as usual.
+    """
+
+    def __init__(self, keep: Callable[[], bool]) -> None:
+        self._keep = keep
+        self.interrupted = False
+
+    def __enter__(self) -> StopEarly:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> bool:
+        if exc_type is not None and issubclass(exc_type, KeyboardInterrupt) and self._keep():
+            self.interrupted = True
+            return True
+        return False

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.io.gnss_fixes import LogStats
 from vinenav.io.gnss_logs import read_gnss_log
@@ -131,29 +132,25 @@ def run_wheel_odometry(
     start_s, total = _progress_range(request.bag)
     published: list[OdometrySample] = []
     messages = 0
-    interrupted = False
-    with _maybe_writer(request.out_bag, request.overwrite, {"source": str(request.bag)}) as writer:
-        try:
-            for _, sample in read_samples(request.bag, [request.joint_topic]):
-                if not isinstance(sample, JointStateSample):
-                    raise InputError(
-                        f"expected sensor_msgs/JointState, got {type(sample).__name__}",
-                        path=request.bag,
-                        field=request.joint_topic,
-                    )
-                messages += 1
-                out = odometry.update(sample)
-                if out is None:
-                    continue
-                published.append(out)
-                if writer is not None:
-                    writer.write(request.out_topic, out)
-                if on_progress is not None and messages % 200 == 0:
-                    on_progress(sample.stamp_s - start_s, total)
-        except KeyboardInterrupt:
-            if not published:
-                raise
-            interrupted = True
+    stop = interrupts.StopEarly(lambda: bool(published))
+    metadata = {"source": str(request.bag)}
+    with _maybe_writer(request.out_bag, request.overwrite, metadata) as writer, stop:
+        for _, sample in read_samples(request.bag, [request.joint_topic]):
+            if not isinstance(sample, JointStateSample):
+                raise InputError(
+                    f"expected sensor_msgs/JointState, got {type(sample).__name__}",
+                    path=request.bag,
+                    field=request.joint_topic,
+                )
+            messages += 1
+            out = odometry.update(sample)
+            if out is None:
+                continue
+            published.append(out)
+            if writer is not None:
+                writer.write(request.out_topic, out)
+            if on_progress is not None and messages % 200 == 0:
+                on_progress(sample.stamp_s - start_s, total)
     if on_progress is not None:
         on_progress(total, total)
     if request.tum_path is not None and published:
@@ -169,7 +166,7 @@ def run_wheel_odometry(
         final_position=None if last is None else _xyz(last.position_xyz),
         out_bag=request.out_bag,
         tum_path=request.tum_path if published else None,
-        interrupted=interrupted,
+        interrupted=stop.interrupted,
     )
 
 
@@ -346,9 +343,9 @@ def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssO
     metadata = {"source": str(request.source)}
     if navsat.datum is not None:
         metadata.update({k: repr(v) for k, v in zip(DATUM_KEYS, navsat.datum, strict=True)})
-    interrupted = False
+    stop = interrupts.StopEarly(lambda: bool(published))
     with _maybe_writer(request.out_bag, request.overwrite, metadata) as writer:
-        try:
+        with stop:  # the check below stays inside the writer's block
             for sample in stream:
                 if isinstance(sample, ImuSample):
                     navsat.feed_imu(sample)
@@ -369,17 +366,13 @@ def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssO
                         writer.write(request.out_topic, out)
                 if on_progress is not None and fixes % 100 == 0:
                     on_progress(sample.stamp_s - start_s, total)
-        except KeyboardInterrupt:
-            if not published:
-                raise
-            interrupted = True
         if not published:  # raised inside the writer's block: no bag is left behind
             counts = sorted(navsat.counts.items())
             reasons = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in counts)
             topic = request.fix_topic if kind == "bag" else None
             message = f"no usable fix among {fixes} ({reasons or 'none read'})"
             raise InputError(message, path=request.source, field=topic)
-        filtered = 0 if interrupted else _write_filtered(request, navsat, writer)
+        filtered = 0 if stop.interrupted else _write_filtered(request, navsat, writer)
     if on_progress is not None:
         on_progress(total, total)
     if request.tum_path is not None and published:
@@ -399,7 +392,7 @@ def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssO
         out_bag=request.out_bag,
         tum_path=request.tum_path if published else None,
         filtered_fixes=filtered,
-        interrupted=interrupted,
+        interrupted=stop.interrupted,
     )
 
 

@@ -240,18 +240,16 @@ def run_fuse(
     total = max(end_s - start_s, 0.0)
     last_report = -math.inf
     topics = [s.topic for s in config.sensors]
-    interrupted = False
-    try:
+    stop = interrupts.StopEarly(lambda: True)  # the states so far are always worth writing
+    with stop:
         for message in read_sensor_messages(request.bag_paths, topics):
             localizer.feed_topic(message.topic, message.sample, message.receive_s)
             if on_progress is not None and message.receive_s - last_report >= 0.5:
                 last_report = message.receive_s
                 on_progress(message.receive_s - start_s, total)
-    except KeyboardInterrupt:
-        interrupted = True
     with interrupts.deferred():
         final = localizer.finish()
-        if on_progress is not None and not interrupted:
+        if on_progress is not None and not stop.interrupted:
             on_progress(total, total)
         if request.tum_path is not None and collector.stamps:
             write_tum(collector.trajectory(Path(request.tum_path).stem), request.tum_path)
@@ -271,7 +269,7 @@ def run_fuse(
         warnings=list(localizer.warnings),
         tum_path=request.tum_path if collector.stamps else None,
         out_bag=request.out_bag,
-        interrupted=interrupted,
+        interrupted=stop.interrupted,
     )
 
 

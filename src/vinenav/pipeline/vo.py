@@ -336,8 +336,8 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
             total = min(total, request.max_frames)
     tracker: FrameToMapTracker | None = None
     results: list[TrackResult] = []
-    interrupted = False
-    try:
+    stop = interrupts.StopEarly(lambda: bool(results))
+    with stop:
         for frame in frames:
             if tracker is None:
                 camera = _camera(request, seen.info, is_tum)
@@ -347,10 +347,6 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
                 on_progress(len(results), total)
             if request.max_frames is not None and len(results) >= request.max_frames:
                 break
-    except KeyboardInterrupt:
-        if not results:
-            raise
-        interrupted = True
     if tracker is None:
         raise InputError(
             f"no usable RGB-D frame (input counts: {dict(checker.counts) or 'no images'})",
@@ -388,5 +384,5 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
         request.tum_path,
         request.out_bag,
         notes,
-        interrupted,
+        stop.interrupted,
     )
