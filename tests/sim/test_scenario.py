@@ -12,13 +12,16 @@ from vinenav.sim.presets import PRESETS, preset
 from vinenav.sim.scenario import Scenario
 from vinenav.sim.scenario_files import load_scenario, scenario_from_dict, scenario_yaml
 
-CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "scenarios"
+
+def test_the_shipped_presets():
+    assert PRESETS == ("gnss_outage", "row_uturn", "row_uturn_short", "serpentine",
+                       "thesis_straight")  # fmt: skip
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
-def test_shipped_yaml_equals_preset_and_round_trips(name, tmp_path):
-    from_file = load_scenario(CONFIGS / f"{name}.yaml")
-    assert from_file == preset(name)
+def test_shipped_yaml_round_trips(name, tmp_path):
+    from_file = preset(name)
+    assert from_file.name == name
     dumped = tmp_path / "dump.yaml"
     dumped.write_text(scenario_yaml(from_file), encoding="utf-8")
     assert load_scenario(dumped) == from_file

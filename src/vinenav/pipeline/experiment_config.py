@@ -18,6 +18,7 @@ Relative paths are relative to the YAML file. Unknown keys are errors (a typo is
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,8 @@ from vinenav.errors import InputError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.io.yaml_files import load_yaml
 
-CONFIGS_DIR = Path(__file__).resolve().parents[3] / "configs"
+CONFIGS_DIR = Path(str(resources.files("vinenav") / "configs"))
+"""The shipped configurations (package data; ``configs/`` in a checkout links here)."""
 """The repository's shipped presets (present in a source checkout, as ``make demo`` uses)."""
 DEFAULT_EXPERIMENT = CONFIGS_DIR / "experiments" / "thesis_replica.yaml"
 

@@ -1,4 +1,4 @@
-"""The shipped scenarios (also in ``configs/scenarios/<name>.yaml``), as overrides of the defaults.
+"""The shipped scenarios, ``configs/scenarios/<name>.yaml`` (overrides of the defaults):
 
 - ``thesis_straight``: the thesis' field test (SPEC §8): start 3 m before the first of three
   landmarks 3 m apart, 9 m straight at 0.4 m/s (22.5 s).
@@ -11,47 +11,27 @@
 
 from __future__ import annotations
 
-from typing import Any
+import functools
+from importlib import resources
+from pathlib import Path
 
 from vinenav.errors import InputError
 from vinenav.sim.scenario import Scenario
-from vinenav.sim.scenario_files import scenario_from_dict
+from vinenav.sim.scenario_files import load_scenario
 
-PRESETS: dict[str, dict[str, Any]] = {
-    "thesis_straight": {
-        "name": "thesis_straight",
-        "duration_s": 22.5,
-        "plan": {"kind": "straight", "speed_m_s": 0.4, "distance_m": 9.0},
-    },
-    "row_uturn": {
-        "name": "row_uturn",
-        "vineyard": {"rows": {"count": 3, "length_m": 20.0}},
-        "plan": {"kind": "serpentine", "passes": 2, "speed_m_s": 0.5},
-    },
-    "row_uturn_short": {
-        "name": "row_uturn_short",
-        "vineyard": {"rows": {"count": 3, "length_m": 6.0}},
-        "plan": {"kind": "serpentine", "passes": 2, "speed_m_s": 0.5},
-    },
-    "serpentine": {
-        "name": "serpentine",
-        "vineyard": {"rows": {"count": 5, "length_m": 20.0}},
-        "plan": {"kind": "serpentine", "passes": 4, "speed_m_s": 0.6},
-    },
-    "gnss_outage": {
-        "name": "gnss_outage",
-        "vineyard": {"canopy_cover": [{"gap": 0, "x_start_m": 6.0, "x_end_m": 18.0}]},
-        "plan": {"kind": "straight", "start_x_m": -4.0, "distance_m": 38.0, "speed_m_s": 0.4},
-    },
-}
+SCENARIOS_DIR = Path(str(resources.files("vinenav") / "configs" / "scenarios"))
+"""The shipped scenario files, one per preset (package data)."""
+PRESETS: tuple[str, ...] = tuple(sorted(p.stem for p in SCENARIOS_DIR.glob("*.yaml")))
+"""The names of the shipped scenarios."""
 
 
+@functools.cache
 def preset(name: str) -> Scenario:
-    """The shipped scenario ``name``.
+    """The shipped scenario ``name`` (read once; scenarios are immutable).
 
     Raises:
         InputError: unknown name (the known ones are listed).
     """
     if name not in PRESETS:
         raise InputError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}", field="preset")
-    return scenario_from_dict(PRESETS[name], f"preset {name}")
+    return load_scenario(SCENARIOS_DIR / f"{name}.yaml")
