@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -61,9 +62,21 @@ def test_demo_equivalent_run_writes_json_csv_figures_and_report(tmp_path: Path):
     assert set(stats["rpe"]) == {"0.5", "1"}
     assert set(stats["re"]) == {"0.5", "1", "1.5"}
     assert stats["n"] == 785
-    assert (out / "index.html").stat().st_size > 1000
-    assert len(list(out.glob("*.png"))) >= 4
-    assert len(list(out.glob("*.csv"))) >= 3
+    # The per-pose CSV holds the errors the statistics were computed from.
+    rows = np.loadtxt(out / "freiburg1_xyz-rgbdslam_ate.csv", delimiter=",", skiprows=1)
+    assert rows.shape == (785, 4)
+    assert np.sqrt(np.mean(rows[:, 2] ** 2)) == pytest.approx(stats["ate"]["rmse"], rel=1e-9)
+    assert np.all(np.diff(rows[:, 1]) >= 0.0)  # distance along the path
+    names = {p.name for p in out.iterdir()}
+    assert {f"freiburg1_xyz-rgbdslam_rpe_{d}.csv" for d in ("0.5", "1")} <= names
+    assert {f"freiburg1_xyz-rgbdslam_re_{k}m.csv" for k in ("0.5", "1", "1.5")} <= names
+    # Every figure the page shows is a PNG in the folder, and the page prints the ATE.
+    html = (out / "index.html").read_text()
+    shown = set(re.findall(r'src="([^"]+\.png)"', html))
+    assert shown and shown <= names
+    for png in shown:
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert f"{stats['ate']['rmse']:.4f}" in html or f"{stats['ate']['rmse']:.6f}" in html
 
 
 def test_two_estimates_with_the_same_stem_get_distinct_names(tmp_path: Path):

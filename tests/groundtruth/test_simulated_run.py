@@ -52,7 +52,7 @@ def test_least_squares_ground_truth_is_within_3_cm(thesis_run, tmp_path):
           f"yaw RMSE {np.degrees(np.sqrt(np.mean(yaw**2))):.3f} deg")  # fmt: skip
     assert rmse <= 0.03
     assert rmse < 0.015  # measured 8.3 mm
-    # The per-pose covariances are not overconfident (NEES of x, y, yaw at most that of χ²(3)).
+    # The per-pose covariances against the errors (NEES of x, y, yaw; χ²(3) has mean 3).
     poses = [s for _, s in read_samples(tmp_path / "gt", ["/groundtruth/pose"])]
     truth = read_pose_topic(thesis_run, "/ground_truth/odom")
     index = np.searchsorted(truth.stamps_s, [p.stamp_s for p in poses])
@@ -61,7 +61,10 @@ def test_least_squares_ground_truth_is_within_3_cm(thesis_run, tmp_path):
         err = np.append(pose.position_xyz[:2] - truth.positions_xyz[pos_err_index, :2], yaw_err)
         cov = pose.pose_cov[np.ix_([0, 1, 5], [0, 1, 5])]
         nees.append(err @ np.linalg.solve(cov, err))
-    assert np.mean(nees) < 3.5
+    # Measured: mean 1.39 over 408 poses, i.e. the covariance is about twice the error's spread
+    # (conservative; a consistent one would give 3). Both sides are held: never overconfident,
+    # and no more pessimistic than it is now (a covariance blown up 3x more would fail).
+    assert 1.0 < np.mean(nees) < 3.5
 
 
 def test_thesis_method_error_beside_it(thesis_run):

@@ -131,4 +131,10 @@ def test_thesis_method_is_worse_than_least_squares_on_the_same_scans():
     # (Where the nearest post's equations have no real root — |b_x| > |a| when its nearest beam
     # jumps across it — the next post serves: three are in view, every scan gets a position.)
     assert ok.all()
-    assert np.sqrt(np.mean(thesis_err**2)) > 100 * np.sqrt(np.mean(lsq_err**2))
+    # The nearest beam meets a 5 cm post up to a radius away from its centre, so the thesis'
+    # positions are off by the order of the radius (measured: rmse 0.042 m, max 0.088 m) where
+    # least squares on the same scans is exact.
+    radius = 0.05
+    thesis_rmse = float(np.sqrt(np.mean(thesis_err**2)))
+    assert 0.2 * radius < thesis_rmse < 3 * radius
+    assert thesis_err.max() < 4 * radius

@@ -84,8 +84,10 @@ def test_wheel_and_gnss_front_ends_feed_the_thesis_gps_filter(recording, capsys)
             f"{np.sqrt(np.mean(gnss_err**2)):.4f} m; wheel odometry alone "
             f"{wheel.distance_m:.1f} m travelled, end error {wheel_end:.2f} m"
         )
-    assert np.sqrt(np.mean(err**2)) < 0.15
-    assert err.max() < 0.5
+    # Fusing wheels and IMU with RTK GNSS must do at least as well as GNSS alone (measured: 0.0295
+    # vs 0.0300 m rmse, max 0.066 m).
+    assert np.sqrt(np.mean(err**2)) <= np.sqrt(np.mean(gnss_err**2))
+    assert err.max() < 0.1
 
     # The fused poses written back as latitude/longitude (/gps/filtered) land on the truth too.
     back = run_gnss(GnssRequest(bag, out_bag=folder / "filtered", filtered_bag=folder / "fused"))

@@ -74,14 +74,25 @@ def test_rerun_takes_every_stage_from_the_cache(thesis_run, cache_dir, tmp_path)
     stages = {k: v for k, v in statuses.items() if k not in ("evaluate", "report")}
     assert set(stages.values()) == {"cached"}, statuses
     assert again.summary["estimates"] == first.summary["estimates"]
-    # A changed filter parameter reruns that filter only.
-    changed = apply_settings(config, {"re_lengths_m": [1.0]})
+    # A changed filter parameter reruns that filter, and only it.
+    original = config.filters["ekf_gps"]
+    params = tmp_path / "ekf_gps_changed.yaml"
+    text = original.read_text(encoding="utf-8")
+    params.write_text(text.replace("frequency: 30.0", "frequency: 25.0"), encoding="utf-8")
+    assert params.read_text(encoding="utf-8") != text
+    changed = config.model_copy(update={"filters": {**config.filters, "ekf_gps": params}})
     statuses.clear()
-    run_experiment(
+    third = run_experiment(
         ExperimentRequest(config=changed, out_dir=tmp_path / "third", cache_dir=cache_dir),
         on_stage=lambda stage, status, _s: statuses.__setitem__(stage, status),
     )
-    assert statuses["simulate"] == "cached" and statuses["vo"] == "cached"
+    rerun = {k for k, v in statuses.items() if v != "cached"} - {"evaluate", "report"}
+    assert rerun == {"ekf_gps"}, statuses
+    new, old = third.summary["estimates"], first.summary["estimates"]
+    assert new["ekf_gps"] != old["ekf_gps"]
+    assert {k: v for k, v in new.items() if k != "ekf_gps"} == {
+        k: v for k, v in old.items() if k != "ekf_gps"
+    }
 
 
 def test_users_recording_skips_stages_whose_topics_are_missing(test_data, cache_dir, tmp_path):
