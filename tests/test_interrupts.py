@@ -44,6 +44,12 @@ def wait_for(condition: object, proc: subprocess.Popen[str], timeout_s: float = 
         time.sleep(0.05)
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a running process, seconds (from /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def group_is_gone(pgid: int, timeout_s: float = 20.0) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -95,9 +101,9 @@ def test_vo_interrupted_writes_the_frames_tracked(tmp_path: Path, shared_data: P
     tum = tmp_path / "vo.tum"
     dev = shared_data / "tum_fr1_rpy_dev"
     proc = start("vo", dev, "--tum", tum)
-    time.sleep(4.0)  # start-up (about 1.5 s) and a few dozen of the 300 frames
-    if proc.poll() is not None:
-        pytest.fail(f"vo ended before the signal:\n{proc.communicate()}")
+    # Start-up takes about 1.5 s of CPU, the 300 frames about 6 s more: wait for 3 s of the
+    # process' own CPU time (not wall time, which a loaded machine stretches).
+    wait_for(lambda: cpu_seconds(proc.pid) > 3.0, proc)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr

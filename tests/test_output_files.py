@@ -10,7 +10,7 @@ import pytest
 
 from vinenav.errors import InputError
 from vinenav.output_files import (
-    BAG_MARKERS,
+    MARKER,
     Output,
     check_outputs,
     replace_path,
@@ -44,7 +44,7 @@ def test_failed_replace_leaves_the_file_and_no_temporary(tmp_path: Path, monkeyp
     def broken(self: Path, other: Path) -> Path:
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(Path, "replace", broken)
+    monkeypatch.setattr(Path, "rename", broken)
     with pytest.raises(InputError, match="No space left"):
         write_bytes(target, b"new")
     assert target.read_bytes() == b"old"
@@ -58,14 +58,14 @@ def test_interrupt_while_writing_leaves_the_old_file(tmp_path: Path, monkeypatch
     def interrupted(self: Path, other: Path) -> Path:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(Path, "replace", interrupted)
+    monkeypatch.setattr(Path, "rename", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_json(target, {"a": 1})
     assert target.read_text() == "{}" and names(tmp_path) == ["s.json"]
 
 
 def test_json_refuses_nan(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="JSON"):
+    with pytest.raises(InputError, match="NaN or infinite"):
         write_json(tmp_path / "a.json", {"x": float("nan")})
     assert names(tmp_path) == []
 
@@ -120,7 +120,7 @@ class TestCheckOutputs:
         for out in (bag, tmp_path):  # the input itself, or a folder holding it
             with pytest.raises(InputError, match="input of this command"):
                 check_outputs(
-                    [Output("--out-bag", out, folder=True)], [bag / "run.mcap"], overwrite=True
+                    [Output("--out-bag", out, kind="bag")], [bag / "run.mcap"], overwrite=True
                 )
         with pytest.raises(InputError, match="is an input"):
             check_outputs([Output("--tum", tmp_path / "log")], [tmp_path / "log"], overwrite=True)
@@ -129,15 +129,20 @@ class TestCheckOutputs:
         photos = tmp_path / "photos"
         photos.mkdir()
         (photos / "a.jpg").write_text("x")
-        bag = Output("--out-bag", photos, folder=True, markers=BAG_MARKERS)
-        with pytest.raises(InputError, match="did not write"):
+        bag = Output("--out-bag", photos, kind="vinenav gnss bag")
+        with pytest.raises(InputError, match="written by no vinenav command, not a vinenav gnss"):
             check_outputs([bag], [], overwrite=True)
+        (photos / MARKER).write_text('{"written_by": "vinenav simulate bag"}')
+        with pytest.raises(InputError, match="written by vinenav simulate bag, not a vinenav gnss"):
+            check_outputs([bag], [], overwrite=True)
+        (photos / MARKER).write_text('{"written_by": "vinenav gnss bag"}')
+        check_outputs([bag], [], overwrite=True)  # the same kind of output: may be replaced
         with pytest.raises(InputError, match="is a folder"):
             check_outputs([Output("--tum", photos)], [], overwrite=True)
         plain = tmp_path / "file"
         plain.write_text("x")
         with pytest.raises(InputError, match="not a folder"):
-            check_outputs([Output("--out", plain, folder=True)], [], overwrite=True)
+            check_outputs([Output("--out", plain, kind="report")], [], overwrite=True)
 
     def test_two_outputs_on_one_path(self, tmp_path: Path) -> None:
         path = tmp_path / "x"
@@ -153,3 +158,70 @@ class TestCheckOutputs:
 
     def test_streams_are_written_not_refused(self) -> None:
         check_outputs([Output("--json", Path("/dev/null"))], [], overwrite=False)
+
+    def test_inside_an_input_folder_nested_outputs_and_the_current_folder(
+        self, tmp_path: Path, monkeypatch
+    ) -> None:
+        bag = tmp_path / "run"
+        bag.mkdir()
+        (bag / "metadata.yaml").write_text("x")
+        for name in ("metadata.yaml", "new.tum"):  # a file of the recording, or a new one in it
+            with pytest.raises(InputError, match="inside an input folder"):
+                check_outputs([Output("--tum", bag / name)], [bag], overwrite=True)
+        assert (bag / "metadata.yaml").read_text() == "x"
+        outs = [
+            Output("--tum", tmp_path / "nb" / "f.tum"),
+            Output("--out-bag", tmp_path / "nb", kind="b"),
+        ]
+        with pytest.raises(InputError, match="one inside the other"):
+            check_outputs(outs, [], overwrite=True)
+        monkeypatch.chdir(bag)
+        with pytest.raises(InputError, match="current folder"):
+            check_outputs([Output("--out", Path(), kind="r")], [], overwrite=True)
+
+    def test_loops_and_long_names_are_one_line(self, tmp_path: Path) -> None:
+        (tmp_path / "a").symlink_to(tmp_path / "b")
+        (tmp_path / "b").symlink_to(tmp_path / "a")
+        with pytest.raises(InputError, match="loop of symbolic links"):
+            check_outputs([Output("--tum", tmp_path / "a")], [], overwrite=False)
+        with pytest.raises(InputError, match="loop of symbolic links"):
+            check_outputs([Output("--tum", tmp_path / "x.tum")], [tmp_path / "a"], overwrite=False)
+        for length in (245, 256):  # the temporary name is longer than the name itself
+            with pytest.raises(InputError, match="cannot write into"):
+                check_outputs([Output("--tum", tmp_path / ("n" * length))], [], overwrite=False)
+
+    def test_a_dangling_link_as_folder_or_output(self, tmp_path: Path) -> None:
+        (tmp_path / "gone").symlink_to(tmp_path / "nowhere")
+        with pytest.raises(InputError, match="a link to nothing"):
+            check_outputs([Output("--tum", tmp_path / "gone" / "x.tum")], [], overwrite=False)
+        with pytest.raises(InputError, match="is a link to nothing; pass --overwrite"):
+            check_outputs([Output("--tum", tmp_path / "gone")], [], overwrite=False)
+
+
+def test_without_replace_nothing_that_appeared_meanwhile_is_replaced(tmp_path: Path) -> None:
+    target = tmp_path / "race.tum"
+    target.write_text("the user's")
+    with pytest.raises(InputError, match="appeared while this command ran"):
+        write_bytes(target, b"ours", replace=False)
+    assert target.read_text() == "the user's" and names(tmp_path) == ["race.tum"]
+    folder = tmp_path / "report"
+    with pytest.raises(InputError, match="appeared"), staged_folder(folder, replace=False) as work:
+        (work / "index.html").write_text("ours")
+        folder.mkdir()
+        (folder / "thesis.tex").write_text("precious")
+    assert names(folder) == ["thesis.tex"]
+    assert names(tmp_path) == ["race.tum", "report"]
+
+
+def test_a_marked_folder_says_its_kind(tmp_path: Path) -> None:
+    with staged_folder(tmp_path / "r", kind="vinenav evaluate report") as work:
+        (work / "index.html").write_text("page")
+    check_outputs(
+        [Output("--out", tmp_path / "r", kind="vinenav evaluate report")], [], overwrite=True
+    )
+
+
+def test_dev_stdout_is_a_stream(capfd) -> None:
+    check_outputs([Output("--json", Path("/dev/stdout"))], [], overwrite=False)
+    write_bytes(Path("/dev/stdout"), b"{}\n")
+    assert capfd.readouterr().out == "{}\n"

@@ -253,7 +253,7 @@ def test_an_existing_folder_is_kept(inputs: Inputs, tmp_path: Path, command: str
     code, _, err = run(argv_with(inputs, command, flag, folder))
     one_error_line(code, err, "already exists")
     code, _, err = run(argv_with(inputs, command, flag, folder, "--overwrite"))
-    expected = "did not write" if OUTPUTS[(command, flag)] else "is a folder"
+    expected = "written by no vinenav command" if OUTPUTS[(command, flag)] else "is a folder"
     one_error_line(code, err, expected)
     assert tree_digest(folder) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["photos"]
@@ -319,5 +319,40 @@ def test_a_read_only_folder_is_one_line_before_any_work(
 ):
     target = read_only_folder / "out"
     code, _, err = run(argv_with(inputs, command, flag, target))
-    one_error_line(code, err, f"cannot write {flag} into {read_only_folder}")
+    one_error_line(code, err, f"field '{flag}': cannot write into {read_only_folder}")
     assert list(read_only_folder.iterdir()) == []
+
+
+FOLDER_INPUTS = {
+    "wheel-odom": (lambda i: i.sim_bag, "metadata.yaml"),
+    "groundtruth": (lambda i: i.sim_bag, "landmarks.csv"),
+    "vo": (lambda i: i.tum_rgbd, "rgbd_assoc.txt"),
+}
+"""Commands that read a folder, and a file of it a careless output could replace."""
+
+
+@pytest.mark.parametrize("command", sorted(FOLDER_INPUTS))
+def test_nothing_is_written_into_an_input_folder(inputs: Inputs, command: str):
+    folder_of, name = FOLDER_INPUTS[command]
+    folder = folder_of(inputs)
+    before = tree_digest(folder)
+    for target in (folder / name, folder / "new.tum"):
+        code, _, err = run(argv_with(inputs, command, "--tum", target, "--overwrite"))
+        one_error_line(code, err, "inside an input folder")
+    assert tree_digest(folder) == before
+
+
+def test_overwrite_replaces_only_a_bag_of_the_same_kind(inputs: Inputs, tmp_path: Path):
+    gnss_bag = tmp_path / "gnss_bag"
+    assert run(argv_with(inputs, "gnss", "--out-bag", gnss_bag))[0] == 0
+    before = tree_digest(gnss_bag)
+    code, _, err = run(argv_with(inputs, "wheel-odom", "--out-bag", gnss_bag, "--overwrite"))
+    one_error_line(code, err, "written by vinenav gnss bag, not a vinenav wheel-odom bag")
+    assert tree_digest(gnss_bag) == before
+
+
+def test_two_outputs_one_inside_the_other(inputs: Inputs, tmp_path: Path):
+    argv = [*COMMANDS["fuse"].argv(inputs), "--out-bag", str(tmp_path / "nb"),
+            "--tum", str(tmp_path / "nb" / "f.tum")]  # fmt: skip
+    one_error_line(*run(argv)[::2], "lie one inside the other")
+    assert list(tmp_path.iterdir()) == []

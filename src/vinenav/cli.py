@@ -28,6 +28,7 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    rich_markup_mode="markdown",  # docstring lines join into paragraphs; a blank line ends one
 )
 MULTI_VALUE_OPTIONS = ("--delta", "--re-lengths")
 

@@ -28,11 +28,15 @@ def _raise_interrupt(signum: int, _frame: FrameType | None) -> None:
 
 
 def install() -> None:
-    """Make every signal of :data:`HANDLED` raise ``KeyboardInterrupt`` (main thread only)."""
+    """Make every signal of :data:`HANDLED` raise ``KeyboardInterrupt`` (main thread only).
+
+    A signal that was ignored when the program started stays ignored: ``nohup`` ignores SIGHUP
+    so that a run outlives its terminal, and a background job may ignore SIGINT."""
     if threading.current_thread() is not threading.main_thread():
         return
     for sig in HANDLED:
-        signal.signal(sig, _raise_interrupt)
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            signal.signal(sig, _raise_interrupt)
 
 
 def last_signal() -> signal.Signals:

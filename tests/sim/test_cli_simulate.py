@@ -40,5 +40,9 @@ def test_bad_scenario_is_one_line_naming_the_field(tmp_path: Path):
         f"vinenav: error: {scenario}: field 'vineyard.rows.spacing_m': must be > 0, got -1"
     ]
     proc = vinenav("simulate", "--preset", "nope", "--out", tmp_path / "RUN")
-    assert proc.returncode == 2 and "known: thesis_straight" in proc.stderr
+    assert (
+        proc.returncode == 2
+        and "known: gnss_outage, row_uturn, row_uturn_short, serpentine, thesis_straight"
+        in proc.stderr
+    )
     assert not (tmp_path / "RUN").exists()

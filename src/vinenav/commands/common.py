@@ -44,8 +44,8 @@ def reports_errors(func: F) -> F:
             raise typer.Exit(EXIT_BAD_INPUT) from None
         except KeyboardInterrupt:
             typer.echo(
-                f"vinenav: interrupted by {interrupts.last_signal().name}: outputs that were not "
-                "finished were not written",
+                f"vinenav: interrupted by {interrupts.last_signal().name} before the command "
+                "finished; only complete outputs were kept",
                 err=True,
             )
             raise typer.Exit(interrupts.exit_code()) from None

@@ -21,7 +21,13 @@ def parse_settings(words: list[str] | None) -> dict[str, Any]:
         key, sep, value = word.partition("=")
         if not sep or not key:
             raise InputError(f"expected KEY=VALUE, got {word!r}", field="--set")
-        out[key.strip()] = yaml.safe_load(value)
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise InputError(
+                f"{word!r}: the value is not a YAML scalar or list ({problem})", field="--set"
+            ) from None
     return out
 
 

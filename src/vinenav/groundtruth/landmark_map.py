@@ -110,15 +110,19 @@ def read_landmark_map(path: str | os.PathLike[str], frame_id: str = "map") -> La
     )
 
 
-def write_landmark_map(landmarks: LandmarkMap, path: str | os.PathLike[str]) -> None:
-    """Write the map as ``id,x_m,y_m,radius_m`` (shortest round-trip floats), atomically."""
-    target = Path(path)
+def landmark_map_text(landmarks: LandmarkMap) -> str:
+    """The map as CSV text ``id,x_m,y_m,radius_m`` (shortest round-trip floats)."""
     lines = [",".join(CSV_COLUMNS)]
     for ident, (x, y), radius in zip(
         landmarks.ids, landmarks.positions_xy, landmarks.radii_m, strict=True
     ):
         lines.append(f"{ident},{float(x)!r},{float(y)!r},{float(radius)!r}")
-    write_text(target, "\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
+
+
+def write_landmark_map(landmarks: LandmarkMap, path: str | os.PathLike[str]) -> None:
+    """Write the map as :func:`landmark_map_text`, atomically."""
+    write_text(Path(path), landmark_map_text(landmarks))
 
 
 @dataclass

@@ -22,7 +22,6 @@ from pathlib import Path
 from types import TracebackType
 from typing import Literal
 
-import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import (
     Connection,
@@ -49,7 +48,14 @@ from vinenav.io.ros_convert import (
     static_transforms_from_message,
     tf_message_from_static_transforms,
 )
-from vinenav.output_files import replace_path, temp_sibling
+from vinenav.io.yaml_files import load_yaml
+from vinenav.output_files import (
+    mark_folder,
+    new_folder_mode,
+    replace_path,
+    temp_sibling,
+    write_text,
+)
 from vinenav.types import StaticTransform
 
 PathLike = str | os.PathLike[str]
@@ -86,7 +92,14 @@ class BagWriter:
         path: the bag directory to create; its storage file is ``path/<name>.mcap``.
         metadata: string key/value pairs stored as ``custom_data`` in ``metadata.yaml``.
         compress: zstd-compress the MCAP chunks (read natively by ``ros2 bag`` and Foxglove).
-        overwrite: replace an existing ``path`` (only once the new bag is complete).
+        overwrite: replace an existing ``path`` (only once the new bag is complete); without
+            it, a ``path`` that exists, or appears while the bag is written, is kept.
+        kind: which vinenav output the bag is (``vinenav gnss bag``), recorded in the folder so
+            that ``--overwrite`` replaces only a bag of the same kind
+            (:func:`vinenav.output_files.check_outputs`).
+
+    Side files (:meth:`add_file`) go into the bag folder before it is moved into place, so the
+    folder appears complete with them.
 
     Raises:
         InputError: ``path`` exists (and not ``overwrite``), or ``metadata`` is not str -> str.
@@ -99,8 +112,11 @@ class BagWriter:
         metadata: Mapping[str, str] | None = None,
         compress: bool = False,
         overwrite: bool = False,
+        kind: str | None = None,
     ) -> None:
         self.path = Path(path)
+        self._kind = kind
+        self._side_files: dict[str, str] = {}
         self._metadata = dict(metadata or {})
         for key, value in self._metadata.items():
             if not isinstance(key, str) or not isinstance(value, str):
@@ -121,7 +137,7 @@ class BagWriter:
         if self._staging is not None:
             raise InputError("a BagWriter writes one bag; it was opened before", path=self.path)
         if self.path.exists() and not self._overwrite:
-            raise InputError("already exists; refusing to overwrite it", path=self.path)
+            raise InputError("already exists; pass --overwrite to replace it", path=self.path)
         # The storage file is named after its directory, so stage under a hidden parent.
         self._staging = temp_sibling(self.path)
         try:
@@ -155,6 +171,11 @@ class BagWriter:
                 self._finish()
         else:
             self._abort()
+
+    def add_file(self, name: str, text: str) -> None:
+        """Put the text file ``name`` into the bag folder when it is finished (``landmarks.csv``,
+        ``scenario.yaml``); the last text given for a name wins."""
+        self._side_files[name] = text
 
     def _abort(self) -> None:
         """Remove the unfinished bag: an error leaves no output behind."""
@@ -272,8 +293,17 @@ class BagWriter:
         try:
             self._flush_static(0.0)
             writer.close()
-            replace_path(staging / self.path.name, self.path)
+            folder = staging / self.path.name
+            folder.chmod(new_folder_mode())
+            for name, text in self._side_files.items():
+                write_text(folder / name, text)
+            if self._kind is not None:
+                mark_folder(folder, self._kind)
+            replace_path(folder, self.path, replace=self._overwrite)
             staging.rmdir()
+        except InputError:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
         except Exception as exc:
             shutil.rmtree(staging, ignore_errors=True)
             raise InputError(
@@ -400,10 +430,7 @@ def read_bag_metadata(path: PathLike) -> dict[str, str]:
     meta = bag / "metadata.yaml"
     if not meta.is_file():
         return {}
-    try:
-        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise InputError(f"unreadable metadata ({exc})", path=meta) from exc
+    doc = load_yaml(meta, "bag metadata file")
     info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
     custom = info.get("custom_data") if isinstance(info, dict) else None
     if not isinstance(custom, dict):

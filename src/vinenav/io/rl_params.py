@@ -217,7 +217,7 @@ class _Reader:
             where = f"value {i}" if flat.size == STATE_SIZE else f"entry [{i}][{i}]"
             raise self.error(
                 key,
-                f"{where} (variance of {STATE_NAMES[i]}) is negative ({mat[i, i]!r}); "
+                f"{where} (variance of {STATE_NAMES[i]}) is negative ({float(mat[i, i])!r}); "
                 "variances must be >= 0",
             )
         return mat
@@ -336,8 +336,11 @@ _KNOWN = (
 )  # fmt: skip
 
 
-def _unknown_keys(params: dict[str, Any], sensors: tuple[RlSensor, ...]) -> list[tuple[str, str]]:
-    """``(key, message)`` for every key robot_localization would not read, with a suggestion."""
+def _unknown_keys(
+    params: dict[str, Any], sensors: tuple[RlSensor, ...]
+) -> list[tuple[str, str, str]]:
+    """``(key, what, hint)`` for every key robot_localization would not read: what it is taken
+    for, and the closest known key (``" (did you mean two_d_mode?)"`` or empty)."""
     names = {s.name for s in sensors}
     known = sorted(_KNOWN | names | {f"{n}_{x}" for n in names for x in _SENSOR_SUFFIXES})
     out = []
@@ -355,7 +358,7 @@ def _unknown_keys(params: dict[str, Any], sensors: tuple[RlSensor, ...]) -> list
             what = "unknown parameter"
         close = difflib.get_close_matches(key, known, n=1, cutoff=0.75)
         hint = f" (did you mean {close[0]}?)" if close else ""
-        out.append((key, f"{what} '{key}' ignored{hint}"))
+        out.append((key, what, hint))
     return out
 
 
@@ -380,9 +383,9 @@ def read_rl_params(path: str | Path, node: str | None = None, *, strict: bool = 
     sensors = _sensors(reader, warnings)
     unknown = _unknown_keys(params, sensors)
     if strict and unknown:
-        key, message = unknown[0]
-        raise reader.error(key, f"{message.replace(' ignored', '')}; --strict refuses it")
-    warnings += [message for _, message in unknown]
+        key, what, hint = unknown[0]
+        raise reader.error(key, f"{what} '{key}'{hint}; --strict refuses it")
+    warnings += [f"{what} '{key}' ignored{hint}" for key, what, hint in unknown]
     if not sensors:
         warnings.append("no odomN, poseN, twistN or imuN inputs configured")
     values: dict[str, Any] = {k: reader.floating(k, d) for k, d in _FLOATS.items()}

@@ -201,12 +201,12 @@ def _require_poses(traj: Trajectory, path: Path) -> None:
         raise InputError(f"trajectory '{traj.name}' has no poses to write", path=path)
 
 
-def write_tum(traj: Trajectory, path: PathLike) -> None:
+def write_tum(traj: Trajectory, path: PathLike, *, replace: bool = True) -> None:
     """Write ``traj`` as a TUM file (a ``#`` header line, then ``timestamp tx ty tz qx qy qz qw``).
 
     Numbers are space-separated shortest round-trip floats: reading the file back gives the same
     float64 stamps and positions (quaternions are renormalised on reading, which may move them by
-    an ulp). The target is replaced atomically.
+    an ulp). The target is written atomically; without ``replace`` a file already there is kept.
 
     Args:
         traj: the trajectory; it must have stamps (seconds) and at least one pose.
@@ -223,14 +223,14 @@ def write_tum(traj: Trajectory, path: PathLike) -> None:
         )
     _require_poses(traj, path)
     table = np.column_stack((traj.stamps_s, traj.positions_xyz, traj.quats_xyzw))
-    write_text(path, _TUM_HEADER + _format_rows(table))
+    write_text(path, _TUM_HEADER + _format_rows(table), replace=replace)
 
 
-def write_kitti(traj: Trajectory, path: PathLike) -> None:
+def write_kitti(traj: Trajectory, path: PathLike, *, replace: bool = True) -> None:
     """Write ``traj`` as a KITTI pose file: per line the row-major 3x4 ``[R|t]``, no header.
 
     Stamps are not written (KITTI pose files have none). Numbers are space-separated shortest
-    round-trip floats; the target is replaced atomically.
+    round-trip floats; the target is written as by :func:`write_tum`.
 
     Args:
         traj: the trajectory, at least one pose.
@@ -241,7 +241,7 @@ def write_kitti(traj: Trajectory, path: PathLike) -> None:
     """
     path = Path(path)
     _require_poses(traj, path)
-    write_text(path, _format_rows(traj.poses[:, :3, :].reshape(-1, 12)))
+    write_text(path, _format_rows(traj.poses[:, :3, :].reshape(-1, 12)), replace=replace)
 
 
 def _first_data_line(path: Path) -> tuple[int, list[str]] | None:

@@ -11,7 +11,14 @@ from typing import Any
 from vinenav.errors import InputError, RepeatedStampsWarning
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
 from vinenav.io.trajectories import read_trajectory
-from vinenav.output_files import REPORT_MARKERS, Output, check_outputs, staged_folder, write_json
+from vinenav.output_files import (
+    Output,
+    check_outputs,
+    json_text,
+    report_kind,
+    staged_folder,
+    write_text,
+)
 from vinenav.types import Trajectory
 
 
@@ -46,7 +53,7 @@ class EvaluateRequest:
     def outputs(self) -> list[Output]:
         """The files and folders this request writes."""
         return [
-            Output("--out", self.out_dir, folder=True, markers=REPORT_MARKERS),
+            Output("--out", self.out_dir, kind=report_kind("evaluate")),
             Output("--json", self.json_path),
         ]
 
@@ -140,6 +147,7 @@ def run_evaluate(
         "options": options_summary(request.options),
         "estimates": {ev.name: ev.summary() for ev in evaluations},
     }
+    summary_json = json_text(summary)  # refuse non-finite statistics before writing anything
     report_path = None
     if request.out_dir is not None:
         # Imported here: matplotlib costs start-up time that a JSON-only run need not pay.
@@ -147,7 +155,8 @@ def run_evaluate(
         from vinenav.report.html import write_report
         from vinenav.report.tables import write_error_csvs
 
-        with staged_folder(request.out_dir) as out_dir:
+        kind = report_kind("evaluate")
+        with staged_folder(request.out_dir, kind=kind, replace=request.overwrite) as out_dir:
             step("writing per-pose errors (CSV)")
             write_error_csvs(evaluations, out_dir)
             step("drawing figures")
@@ -164,5 +173,5 @@ def run_evaluate(
             )
         report_path = request.out_dir / page.name
     if request.json_path is not None:
-        write_json(request.json_path, summary)
+        write_text(request.json_path, summary_json, replace=request.overwrite)
     return EvaluateOutcome(ref, estimates, evaluations, summary, report_path, notes)

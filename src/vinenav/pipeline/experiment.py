@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 import yaml
@@ -31,9 +31,9 @@ from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, e
 from vinenav.io.bags import list_topics, read_pose_topic
 from vinenav.io.trajectories import read_tum, write_tum
 from vinenav.output_files import (
-    REPORT_MARKERS,
     Output,
     check_outputs,
+    report_kind,
     staged_folder,
     write_json,
     write_text,
@@ -45,6 +45,25 @@ from vinenav.types import Trajectory
 
 TRUTH_TOPIC = "/ground_truth/odom"
 StageCallback = Callable[[str, str, float], None]
+Outcome = TypeVar("Outcome", bound="Interruptible")
+
+
+class Interruptible(Protocol):
+    """An outcome that says whether the run was cut short by Ctrl-C or SIGTERM."""
+
+    @property
+    def interrupted(self) -> bool:
+        """True when the outputs hold only what was computed before the interrupt."""
+
+
+def completed(outcome: Outcome) -> Outcome:
+    """``outcome``, unless its stage was interrupted: then the interrupt goes on, so that the
+    stage cache keeps nothing (a shortened stage must never pass for the whole one)."""
+    if outcome.interrupted:
+        raise KeyboardInterrupt
+    return outcome
+
+
 """``on_stage(stage, status, seconds)``; status is running, done, cached or skipped."""
 
 
@@ -70,7 +89,7 @@ class ExperimentRequest:
 
     def outputs(self) -> list[Output]:
         """The folder this request writes."""
-        return [Output("--out", self.out_dir, folder=True, markers=REPORT_MARKERS)]
+        return [Output("--out", self.out_dir, kind=report_kind("experiment"))]
 
     def input_paths(self) -> list[Path | None]:
         """Every file the run reads: the given inputs, the recording and the parameter files."""
@@ -161,7 +180,7 @@ def _simulate(run: _Run) -> Path:
     def produce(folder: Path) -> None:
         path = folder / "scenario.yaml"
         write_text(path, yaml.safe_dump(data, sort_keys=False))
-        run_simulate(SimulateRequest(out=folder / "run", scenario_path=path))
+        completed(run_simulate(SimulateRequest(out=folder / "run", scenario_path=path)))
 
     return run.stage("simulate", {"scenario": data}, [], produce) / "run"
 
@@ -177,25 +196,29 @@ def _front_ends(run: _Run, bag: Path, topics: dict[str, str]) -> dict[str, Path]
     from vinenav.pipeline.vo import VoRequest, run_vo
 
     def produce_wheel(folder: Path) -> None:
-        run_wheel_odometry(
-            WheelOdomRequest(bag=bag, out_bag=folder / "bag", tum_path=folder / "wheel.tum")
+        completed(
+            run_wheel_odometry(
+                WheelOdomRequest(bag=bag, out_bag=folder / "bag", tum_path=folder / "wheel.tum")
+            )
         )
 
     gnss_params = run.config.gnss_params
 
     def produce_gnss(folder: Path) -> None:
-        run_gnss(
-            GnssRequest(
-                source=bag,
-                params_path=gnss_params,
-                out_bag=folder / "bag",
-                tum_path=folder / "gnss.tum",
+        completed(
+            run_gnss(
+                GnssRequest(
+                    source=bag,
+                    params_path=gnss_params,
+                    out_bag=folder / "bag",
+                    tum_path=folder / "gnss.tum",
+                )
             )
         )
 
     def produce_vo(folder: Path) -> None:
-        outcome = run_vo(
-            VoRequest(input_path=bag, out_bag=folder / "bag", tum_path=folder / "vo.tum")
+        outcome = completed(
+            run_vo(VoRequest(input_path=bag, out_bag=folder / "bag", tum_path=folder / "vo.tum"))
         )
         frames = np.array(
             [[r.stamp_s, r.n_inliers, r.status.value == "lost"] for r in outcome.results],
@@ -250,9 +273,8 @@ def _fuse_producer(bags: list[Path], params_path: Path) -> Callable[[Path], None
     from vinenav.pipeline.fuse import FuseRequest, run_fuse
 
     def produce(folder: Path) -> None:
-        outcome = run_fuse(
-            FuseRequest(bag_paths=bags, params_path=params_path, tum_path=folder / FILTERED)
-        )
+        request = FuseRequest(bag_paths=bags, params_path=params_path, tum_path=folder / FILTERED)
+        outcome = completed(run_fuse(request))
         write_json(
             folder / FILTER_COUNTS,
             {
@@ -440,8 +462,7 @@ def run_experiment(
 
     Raises:
         VinenavError: a bad experiment, recording or parameter file; an ``out_dir`` that exists
-            (without ``overwrite``), holds an input or cannot be written (checked first)
-            without ``force``.
+            (without ``overwrite``), holds an input or cannot be written (checked first).
     """
     check_outputs(request.outputs(), request.input_paths(), overwrite=request.overwrite)
     run = _Run(request, on_stage)
@@ -473,7 +494,9 @@ def run_experiment(
             summary["gnss_degraded"] = degraded
         summary["experiment"] = config.name
         summary["notes"] = run.notes
-    with _timed(run, "report"), staged_folder(request.out_dir) as out_dir:
+    kind = report_kind("experiment")
+    staged = staged_folder(request.out_dir, kind=kind, replace=request.overwrite)
+    with _timed(run, "report"), staged as out_dir:
         for traj in (*references.values(), *estimates.values()):
             write_tum(traj, out_dir / f"{traj.name}.tum")
         write_json(out_dir / "summary.json", summary)

@@ -40,7 +40,7 @@ from vinenav.io.trajectories import write_tum
 from vinenav.odometry.config_files import read_navsat_config, read_wheel_config
 from vinenav.odometry.gnss import NavsatConfig, NavsatTransform
 from vinenav.odometry.wheel import WheelOdometry, WheelOdometryConfig
-from vinenav.output_files import BAG_MARKERS, Output, check_outputs
+from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.types import (
     ImuSample,
     JointStateSample,
@@ -69,14 +69,11 @@ class WheelOdomRequest:
 
     def outputs(self) -> list[Output]:
         """The files this request writes."""
-        return _outputs(self.tum_path, self.out_bag)
+        return _outputs(self.tum_path, self.out_bag, "wheel-odom")
 
 
-def _outputs(tum_path: Path | None, out_bag: Path | None) -> list[Output]:
-    return [
-        Output("--tum", tum_path),
-        Output("--out-bag", out_bag, folder=True, markers=BAG_MARKERS),
-    ]
+def _outputs(tum_path: Path | None, out_bag: Path | None, command: str) -> list[Output]:
+    return [Output("--tum", tum_path), Output("--out-bag", out_bag, kind=bag_kind(command))]
 
 
 @dataclass(frozen=True)
@@ -134,7 +131,8 @@ def run_wheel_odometry(
     messages = 0
     stop = interrupts.StopEarly(lambda: bool(published))
     metadata = {"source": str(request.bag)}
-    with _maybe_writer(request.out_bag, request.overwrite, metadata) as writer, stop:
+    writer_of = _maybe_writer(request.out_bag, request.overwrite, metadata, "wheel-odom")
+    with writer_of as writer, stop:
         for _, sample in read_samples(request.bag, [request.joint_topic]):
             if not isinstance(sample, JointStateSample):
                 raise InputError(
@@ -154,7 +152,8 @@ def run_wheel_odometry(
     if on_progress is not None:
         on_progress(total, total)
     if request.tum_path is not None and published:
-        write_tum(_trajectory(published, "wheel_odometry", config.frame_id), request.tum_path)
+        traj = _trajectory(published, "wheel_odometry", config.frame_id)
+        write_tum(traj, request.tum_path, replace=request.overwrite)
     last = published[-1] if published else None
     return WheelOdomOutcome(
         messages=messages,
@@ -185,11 +184,11 @@ class _NoWriter:
 
 
 def _maybe_writer(
-    path: Path | None, overwrite: bool, metadata: dict[str, str]
+    path: Path | None, overwrite: bool, metadata: dict[str, str], command: str
 ) -> BagWriter | _NoWriter:
     if path is None:
         return _NoWriter()
-    return BagWriter(path, metadata=metadata, overwrite=overwrite)
+    return BagWriter(path, metadata=metadata, overwrite=overwrite, kind=bag_kind(command))
 
 
 @dataclass(frozen=True)
@@ -233,7 +232,7 @@ class GnssRequest:
 
     def outputs(self) -> list[Output]:
         """The files this request writes."""
-        return _outputs(self.tum_path, self.out_bag)
+        return _outputs(self.tum_path, self.out_bag, "gnss")
 
 
 @dataclass(frozen=True)
@@ -344,7 +343,7 @@ def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssO
     if navsat.datum is not None:
         metadata.update({k: repr(v) for k, v in zip(DATUM_KEYS, navsat.datum, strict=True)})
     stop = interrupts.StopEarly(lambda: bool(published))
-    with _maybe_writer(request.out_bag, request.overwrite, metadata) as writer:
+    with _maybe_writer(request.out_bag, request.overwrite, metadata, "gnss") as writer:
         with stop:  # the check below stays inside the writer's block
             for sample in stream:
                 if isinstance(sample, ImuSample):
@@ -376,7 +375,8 @@ def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssO
     if on_progress is not None:
         on_progress(total, total)
     if request.tum_path is not None and published:
-        write_tum(_trajectory(published, "gnss_odometry", config.world_frame), request.tum_path)
+        traj = _trajectory(published, "gnss_odometry", config.world_frame)
+        write_tum(traj, request.tum_path, replace=request.overwrite)
     rejected = Counter({k: n for k, n in navsat.counts.items() if k != "used"})
     return GnssOutcome(
         kind=kind,

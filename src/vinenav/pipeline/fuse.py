@@ -29,7 +29,7 @@ from vinenav.io.ros_messages import (
     read_static_transforms,
 )
 from vinenav.io.trajectories import write_tum
-from vinenav.output_files import BAG_MARKERS, Output, check_outputs
+from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.types import OdometrySample, StaticTransform, Trajectory
 
 FILTERED_TOPIC = "/odometry/filtered"
@@ -67,7 +67,7 @@ class FuseRequest:
         """The files this request writes."""
         return [
             Output("--tum", self.tum_path),
-            Output("--out-bag", self.out_bag, folder=True, markers=BAG_MARKERS),
+            Output("--out-bag", self.out_bag, kind=bag_kind("fuse")),
         ]
 
 
@@ -235,7 +235,7 @@ def run_fuse(
     collector = _Collector()
     localizer = Localizer(config, transforms, on_output=collector)
     for warning in params.warnings:
-        localizer.warnings.append(f"{Path(request.params_path).name}: {warning}")
+        localizer.warnings.append(f"{request.params_path}: {warning}")
     start_s, end_s = bag_time_range(request.bag_paths)
     total = max(end_s - start_s, 0.0)
     last_report = -math.inf
@@ -252,9 +252,15 @@ def run_fuse(
         if on_progress is not None and not stop.interrupted:
             on_progress(total, total)
         if request.tum_path is not None and collector.stamps:
-            write_tum(collector.trajectory(Path(request.tum_path).stem), request.tum_path)
+            write_tum(
+                collector.trajectory(Path(request.tum_path).stem),
+                request.tum_path,
+                replace=request.overwrite,
+            )
         if request.out_bag is not None:
-            with BagWriter(Path(request.out_bag), overwrite=request.overwrite) as writer:
+            with BagWriter(
+                Path(request.out_bag), overwrite=request.overwrite, kind=bag_kind("fuse")
+            ) as writer:
                 for sample in collector.records():
                     writer.write(FILTERED_TOPIC, sample)
     position = None if final is None else tuple(float(v) for v in final.state[0:3])

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from vinenav import interrupts
 from vinenav.errors import InputError
-from vinenav.groundtruth.landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
+from vinenav.groundtruth.landmark_map import LandmarkMap, landmark_map_text, read_landmark_map
 from vinenav.groundtruth.map_check import MapFit, check_map_fit
 from vinenav.groundtruth.mount import scanner_mount
 from vinenav.groundtruth.planar_poses import PlanarPoses, gaps
@@ -46,7 +46,7 @@ from vinenav.io.raw_bags import (
     topic_types,
 )
 from vinenav.io.trajectories import write_tum
-from vinenav.output_files import BAG_MARKERS, Output, check_outputs
+from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.types import (
     JointStateSample,
     LaserScanSample,
@@ -127,7 +127,7 @@ class GroundTruthRequest:
         """The files this request writes."""
         return [
             Output("--tum", self.tum_path),
-            Output("--out-bag", self.out_bag, folder=True, markers=BAG_MARKERS),
+            Output("--out-bag", self.out_bag, kind=bag_kind("groundtruth")),
         ]
 
 
@@ -445,12 +445,15 @@ def _write_files(
     mapped: ScanPoses | None,
 ) -> None:
     if request.tum_path is not None:
-        write_tum(trajectory, request.tum_path)
+        write_tum(trajectory, request.tum_path, replace=request.overwrite)
     if request.out_bag is None:
         return
     covs = poses.covariances_6d()
     meta = {"source_bag": str(request.bag), "groundtruth_method": str(request.method)}
-    with BagWriter(request.out_bag, metadata=meta, overwrite=request.overwrite) as writer:
+    bag = BagWriter(
+        request.out_bag, metadata=meta, overwrite=request.overwrite, kind=bag_kind("groundtruth")
+    )
+    with bag as writer:
         for k in range(len(trajectory)):
             writer.write(
                 request.out_topic,
@@ -462,5 +465,5 @@ def _write_files(
                     pose_cov=covs[k],
                 ),
             )
-    if mapped is not None and mapped.mapped_on_the_fly:
-        write_landmark_map(mapped.landmarks, request.out_bag / MAP_FILE)
+        if mapped is not None and mapped.mapped_on_the_fly:
+            writer.add_file(MAP_FILE, landmark_map_text(mapped.landmarks))

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from vinenav.errors import InputError
-from vinenav.output_files import BAG_MARKERS, Output, check_outputs
+from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.sim.presets import preset
 from vinenav.sim.scenario import Scenario
 from vinenav.sim.scenario_files import load_scenario, scenario_from_dict
@@ -79,7 +79,7 @@ def run_simulate(
     """
     scenario, source = resolve_scenario(request)
     check_outputs(
-        [Output("--out", request.out, folder=True, markers=BAG_MARKERS)],
+        [Output("--out", request.out, kind=bag_kind("simulate"))],
         [request.scenario_path],
         overwrite=request.overwrite,
     )

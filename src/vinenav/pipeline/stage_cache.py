@@ -12,8 +12,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -21,6 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import vinenav
+from vinenav.errors import InputError
+from vinenav.output_files import staged_folder
 
 CACHE_ENV = "VINENAV_CACHE"
 
@@ -97,17 +97,11 @@ class StageCache:
         if final.is_dir():
             return StageResult(final, key, cached=True)
         self.root.mkdir(parents=True, exist_ok=True)
-        work = Path(tempfile.mkdtemp(prefix=f".{stage}-{key}.", dir=self.root))
         try:
-            produce(work)
-        except BaseException:
-            shutil.rmtree(work, ignore_errors=True)
-            raise
-        try:
-            work.rename(final)
-        except OSError:
+            with staged_folder(final, replace=False) as work:
+                produce(work)
+        except InputError:
             # Another process (a sweep worker) finished the same stage first: use its result.
-            shutil.rmtree(work, ignore_errors=True)
             if not final.is_dir():
                 raise
             return StageResult(final, key, cached=True)

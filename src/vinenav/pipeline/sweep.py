@@ -18,7 +18,7 @@ import numpy as np
 from scipy import stats as scipy_stats
 
 from vinenav.errors import InputError
-from vinenav.output_files import REPORT_MARKERS, Output, check_outputs, staged_folder, write_json
+from vinenav.output_files import Output, check_outputs, report_kind, staged_folder, write_json
 from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import ExperimentConfig, experiment_from_dict
 from vinenav.pipeline.stage_cache import default_cache_dir
@@ -123,15 +123,17 @@ def run_sweep(
     """
     if not request.seeds:
         raise InputError("no seeds to run", field="--seeds")
-    probe = ExperimentRequest(config=request.config, out_dir=request.out_dir)
+    config = request.config
+    scenario = config.scenario.path if config.scenario is not None else None
     check_outputs(
-        [Output("--out", request.out_dir, folder=True, markers=REPORT_MARKERS)],
-        [*request.inputs, *probe.input_paths()],
+        [Output("--out", request.out_dir, kind=report_kind("sweep"))],
+        [*request.inputs, config.gnss_params, scenario, *config.filters.values()],
         overwrite=request.overwrite,
     )
     from vinenav.report.sweep_page import write_sweep_report
 
-    with staged_folder(request.out_dir) as work:
+    staged = staged_folder(request.out_dir, kind=report_kind("sweep"), replace=request.overwrite)
+    with staged as work:
         runs = _run_seeds(request, work, on_done)
         summary: dict[str, Any] = {
             "experiment": request.config.name,

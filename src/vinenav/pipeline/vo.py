@@ -37,7 +37,7 @@ from vinenav.odometry.visual.inputs import (
 )
 from vinenav.odometry.visual.options import VoOptions
 from vinenav.odometry.visual.tracker import FrameToMapTracker, TrackResult, TrackStatus
-from vinenav.output_files import BAG_MARKERS, Output, check_outputs
+from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.types import CameraInfoSample, ImageSample, OdometrySample, Trajectory
 
 Array = NDArray[np.float64]
@@ -97,7 +97,7 @@ class VoRequest:
         """The files this request writes."""
         return [
             Output("--tum", self.tum_path),
-            Output("--out-bag", self.out_bag, folder=True, markers=BAG_MARKERS),
+            Output("--out-bag", self.out_bag, kind=bag_kind("vo")),
         ]
 
 
@@ -367,9 +367,11 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
     )
     with interrupts.deferred():
         if request.tum_path is not None:
-            write_tum(trajectory, request.tum_path)
+            write_tum(trajectory, request.tum_path, replace=request.overwrite)
         if request.out_bag is not None:
-            with raw_bags.BagWriter(request.out_bag, overwrite=request.overwrite) as writer:
+            with raw_bags.BagWriter(
+                request.out_bag, overwrite=request.overwrite, kind=bag_kind("vo")
+            ) as writer:
                 for sample in odometry:
                     writer.write(request.topics.odometry, sample)
     stats = summarise(results, checker.counts, time.perf_counter() - start)

@@ -5,9 +5,9 @@ The vehicle advances in fixed steps of :data:`STEP_S`; every sensor has its own 
 true state interpolated at its exact stamp, so every topic keeps its rate and messages are written
 in stamp order. Messages go to a :class:`~vinenav.io.raw_bags.BagWriter` as they are made; only
 the few camera frames in flight in render workers (:mod:`vinenav.sim.render_pool`) hold back what
-follows them. After the bag is
-closed, ``landmarks.csv`` and ``scenario.yaml`` are written into it (atomically). A
-``KeyboardInterrupt`` ends the run early with a valid, shorter bag.
+follows them. ``landmarks.csv`` and ``scenario.yaml`` go into the bag folder before it is moved
+into place, so it appears complete. A ``KeyboardInterrupt`` (Ctrl-C, SIGTERM, SIGHUP) ends the
+run early with a valid, shorter bag.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.io.raw_bags import STATIC_TF_TOPIC, BagWriter
-from vinenav.output_files import write_text
+from vinenav.output_files import bag_kind
 from vinenav.sim.plans import PathFollower, plan_path
 from vinenav.sim.render_pool import RenderPool
 from vinenav.sim.scenario import Scenario
@@ -139,7 +139,10 @@ def run_scenario(
         )  # fmt: skip
         follower = PathFollower(path, scenario.plan, component_rng(scenario.seed, "driver"))
         streams = sensor_streams(scenario, scene, pool)
-        with BagWriter(out, metadata=_metadata(scenario), overwrite=overwrite) as bag:
+        bag_writer = BagWriter(
+            out, metadata=_metadata(scenario), overwrite=overwrite, kind=bag_kind("simulate")
+        )
+        with bag_writer as bag:
             bag.write_static_transforms(mounts.static_transforms(scenario.sensors))
             recorder = _Recorder(bag, FRAMES_IN_FLIGHT_PER_JOB * max(jobs, 1))
             recorder.counts[STATIC_TF_TOPIC] = 1
@@ -170,7 +173,9 @@ def run_scenario(
                     on_progress(done_s, planned)
             except KeyboardInterrupt:
                 interrupted = True  # nothing more is written: the bag ends where it was cut
-        _write_side_files(out, scenario, scene.layout.landmarks_xy, scene.layout.landmark_radius_m)
+            layout = scene.layout
+            for name, text in _side_files(scenario, layout.landmarks_xy, layout.landmark_radius_m):
+                bag.add_file(name, text)
     finally:
         scene.world.close()
         if pool is not None:
@@ -193,12 +198,10 @@ def _metadata(scenario: Scenario) -> dict[str, str]:
     }
 
 
-def _write_side_files(
-    out: Path, scenario: Scenario, landmarks_xy: NDArray[np.float64], radius: float
-) -> None:
-    """``landmarks.csv`` (map frame) and ``scenario.yaml`` inside the bag directory, atomically."""
+def _side_files(
+    scenario: Scenario, landmarks_xy: NDArray[np.float64], radius: float
+) -> list[tuple[str, str]]:
+    """``landmarks.csv`` (map frame) and ``scenario.yaml``, which go inside the bag folder."""
     lines = ["id,x_m,y_m,radius_m"]
     lines += [f"{i},{x!r},{y!r},{radius!r}" for i, (x, y) in enumerate(landmarks_xy.tolist())]
-    for name, text in ((LANDMARKS_FILE, "\n".join(lines) + "\n"),
-                       (SCENARIO_FILE, scenario_yaml(scenario))):  # fmt: skip
-        write_text(out / name, text)
+    return [(LANDMARKS_FILE, "\n".join(lines) + "\n"), (SCENARIO_FILE, scenario_yaml(scenario))]
