@@ -1,7 +1,8 @@
 """Wall time and memory of ``vinenav evaluate`` against evo on the same inputs, in the same run.
 
-Cases: KITTI 00 (4541 poses, ORB-SLAM estimate; from ../shared/data/evo) and a synthetic
-1,000,000-pose TUM pair. Work: ATE plus RPE at three deltas (metres along the path), SE(3)
+Cases: two small real TUM files (freiburg1_xyz ground truth and an RGBD-SLAM estimate, ATE only:
+start-up dominates), KITTI 00 (4541 poses, ORB-SLAM estimate; from ../shared/data/evo) and a
+synthetic 1,000,000-pose TUM pair. Work: ATE plus RPE at three deltas (metres along the path), SE(3)
 alignment, no RE and no report, which is what evo_ape + three evo_rpe runs compute. Both tools are
 timed as the programs a user runs (interpreter start-up included), median of several runs.
 
@@ -75,7 +76,21 @@ def write_big_pair(folder: Path) -> tuple[Path, Path]:
     return ref, est
 
 
+def small_case() -> tuple[float, float]:
+    """Median seconds of ``vinenav evaluate`` and of ``evo_ape`` on the two fr1_xyz files."""
+    folder = Path(__file__).resolve().parents[1] / "examples" / "tum_freiburg1_xyz"
+    ref, est = folder / "freiburg1_xyz-groundtruth.txt", folder / "freiburg1_xyz-rgbdslam.txt"
+    ours = [str(BIN / "vinenav"), "evaluate", str(ref), str(est), "--align", "se3", "--no-re"]
+    evo = [str(BIN / "evo_ape"), "tum", str(ref), str(est), "-a", "--no_warnings", "--silent"]
+    return median_of([ours], repeats=7)[0], median_of([evo], repeats=7)[0]
+
+
 def main() -> None:
+    ours_s, evo_s = small_case()
+    print(
+        f"fr1_xyz (two small TUM files, ATE): vinenav {ours_s:.3f} s, evo_ape {evo_s:.3f} s, "
+        f"ratio {ours_s / evo_s:.3f} (goal <= 0.3)"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         kitti = (SHARED / "KITTI_00_gt.txt", SHARED / "KITTI_00_ORB.txt")
@@ -92,6 +107,7 @@ def main() -> None:
             f"synthetic {BIG_N} poses: vinenav {ours_b:.3f} s (peak {mem_b:.0f} MiB), "
             f"evo {evo_b:.3f} s (peak {mem_evo:.0f} MiB), ratio {ours_b / evo_b:.3f}"
         )
+        print(f"evaluate_small_vs_evo_ratio {ours_s / evo_s:.3f} x")
         print(f"evaluate_vs_evo_kitti_ratio {ours_k / evo_k:.3f} x")
         print(f"evaluate_1m_peak_rss_mib {mem_b:.0f} MiB")
         print(f"evaluate_1m_poses_s {ours_b:.3f} s")
