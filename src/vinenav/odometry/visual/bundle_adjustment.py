@@ -64,6 +64,38 @@ class BundleResult:
     iterations: int
 
 
+@dataclass(frozen=True, eq=False)
+class MotionPrior:
+    """A Gaussian prior on one pose: the predicted ``T_cam_odom`` (4, 4) with isotropic
+    standard deviations of the rotation (rad) and of the translation (m) about it.
+
+    Its residual is the left error ``T · T̂⁻¹ = [exp(e_θ), e_t]`` divided by the deviations, so
+    one standard deviation weighs as much as one pixel of reprojection residual.
+    """
+
+    T_cam_odom: Array
+    sigma_rad: float
+    sigma_m: float
+
+    @property
+    def scale(self) -> Array:
+        """(6,) inverse standard deviations of ``(e_θ, e_t)``."""
+        return np.array([1.0 / self.sigma_rad] * 3 + [1.0 / self.sigma_m] * 3)
+
+    def residual(self, R: Array, t: Array) -> Array:
+        """(6,) scaled residual of the pose ``(R, t)`` (odometry to camera)."""
+        dR = R @ self.T_cam_odom[:3, :3].T
+        e_theta = Rotation.from_matrix(dR).as_rotvec()
+        e_t = t - dR @ self.T_cam_odom[:3, 3]
+        return np.asarray(np.concatenate((e_theta, e_t)) * self.scale, dtype=np.float64)
+
+    def normal_terms(self, R: Array, t: Array) -> tuple[Array, Array, float]:
+        """Gauss-Newton terms ``(JᵀJ, Jᵀr)`` in the left perturbation of the pose and the cost
+        ``rᵀr``; the Jacobian is taken as ``diag(scale)``, exact at the prediction."""
+        r = self.residual(R, t)
+        return np.diag(self.scale**2), self.scale * r, float(r @ r)
+
+
 class _Model:
     """Residuals and per-observation Jacobians of one :class:`BundleProblem`."""
 
@@ -152,9 +184,11 @@ def _step(
     n_poses: int,
     n_fixed: int,
     lam: float,
+    prior_terms: tuple[Array, Array] | None = None,
 ) -> tuple[Array, Array]:
     """Solve the damped normal equations by the Schur complement; returns (pose, point) steps
-    for the free poses (those after the first ``n_fixed``) and every point."""
+    for the free poses (those after the first ``n_fixed``) and every point. ``prior_terms``
+    (``JᵀJ`` (6, 6), ``Jᵀr`` (6,)) of a prior on the newest pose are added to its block."""
     pi, qi = model.p.pose_index, model.p.point_index
     n_points = model.p.points_xyz.shape[0]
     k = n_poses - n_fixed
@@ -168,6 +202,9 @@ def _step(
     np.add.at(H_pp, fk, Jw_pose_t[free] @ J_pose[free])
     g_p = np.zeros((k, 6))
     np.add.at(g_p, fk, (Jw_pose_t[free] @ res[free][:, :, None])[:, :, 0])
+    if prior_terms is not None and k > 0:
+        H_pp[-1] += prior_terms[0]
+        g_p[-1] += prior_terms[1]
     H_px = np.zeros((k, n_points, 6, 3))
     H_px[fk, qi[free]] = Jw_pose_t[free] @ J_point[free]  # one observation per (pose, point)
     # Levenberg-Marquardt damping on the diagonals, then invert the 3x3 point blocks.
@@ -242,12 +279,14 @@ def bundle_adjust(
     huber_px: float,
     max_iterations: int,
     n_fixed: int = 1,
+    prior: MotionPrior | None = None,
 ) -> BundleResult:
     """Minimise the Huber-robust reprojection and disparity residuals of ``problem``.
 
     The first ``n_fixed`` poses (at least one) are held; ``n_fixed = K - 1`` adjusts only the
-    newest pose with the points, as RTAB-Map's odometry does. Returns new poses and points; the
-    inputs are left untouched. With nothing free the problem comes back unchanged.
+    newest pose with the points, as RTAB-Map's odometry does. ``prior`` adds a Gaussian prior
+    on the newest pose. Returns new poses and points; the inputs are left untouched. With
+    nothing free the problem comes back unchanged.
     """
     model = _Model(problem, focal_px, baseline_m)
     n_poses = problem.T_cam_odom.shape[0]
@@ -255,12 +294,19 @@ def bundle_adjust(
 
     def evaluate(state: tuple[Array, ...]) -> _Evaluation:
         R, t, points = state
-        return _evaluation(model, model.camera_points(R, t, points), huber_px)
+        ev = _evaluation(model, model.camera_points(R, t, points), huber_px)
+        if prior is None:
+            return ev
+        prior_cost = prior.normal_terms(R[-1], t[-1])[2]
+        return _Evaluation(ev.pc, ev.res, ev.cost + prior_cost, ev.weights)
 
     def propose(state: tuple[Array, ...], ev: _Evaluation, lam: float) -> tuple[Array, ...]:
         R, t, points = state
         J_pose, J_point = model.jacobians(ev.pc, R)
-        d_pose, d_point = _step(model, J_pose, J_point, ev.res, ev.weights, n_poses, n_fixed, lam)
+        terms = None if prior is None else prior.normal_terms(R[-1], t[-1])[:2]
+        d_pose, d_point = _step(
+            model, J_pose, J_point, ev.res, ev.weights, n_poses, n_fixed, lam, terms
+        )
         return _apply(R, t, points, d_pose, d_point, n_fixed)
 
     start = (
@@ -278,6 +324,30 @@ def bundle_adjust(
     return BundleResult(poses, points, initial, cost, iterations)
 
 
+def pose_linearisation(
+    T_cam_odom: Array,
+    points_xyz: Array,
+    xy_norm: Array,
+    inv_depth: Array,
+    focal_px: float,
+    *,
+    baseline_m: float,
+    huber_px: float,
+) -> tuple[Array, Array, Array]:
+    """The motion-only problem of :func:`refine_pose` linearised at ``T_cam_odom`` (4, 4): per
+    observation the Jacobian of its three residuals in the pose perturbation (N, 3, 6), the
+    residuals in pixels (N, 3) and their Huber IRLS weights (N, 3)."""
+    n = points_xyz.shape[0]
+    problem = BundleProblem(
+        T_cam_odom[None], points_xyz, np.zeros(n, np.intp), np.arange(n), xy_norm, inv_depth
+    )
+    model = _Model(problem, focal_px, baseline_m)
+    R = T_cam_odom[:3, :3]
+    ev = _evaluation(model, points_xyz @ R.T + T_cam_odom[:3, 3], huber_px)
+    J, _unused = model.jacobians(ev.pc, R[None])
+    return J, ev.res, ev.weights
+
+
 def refine_pose(
     T_cam_odom: Array,
     points_xyz: Array,
@@ -288,10 +358,12 @@ def refine_pose(
     baseline_m: float,
     huber_px: float,
     max_iterations: int,
+    prior: MotionPrior | None = None,
 ) -> Array:
     """Motion-only adjustment: the pose ``T_cam_odom`` (4, 4) that minimises the robust
     reprojection and disparity residuals of fixed points (N, 3) observed at ``xy_norm`` (N, 2)
-    with measured inverse depths ``inv_depth`` (N,) (NaN where unknown). Returns a new pose."""
+    with measured inverse depths ``inv_depth`` (N,) (NaN where unknown), plus the ``prior``'s
+    residual when one is given. Returns a new pose."""
     n = points_xyz.shape[0]
     problem = BundleProblem(
         T_cam_odom[None], points_xyz, np.zeros(n, np.intp), np.arange(n), xy_norm, inv_depth
@@ -300,7 +372,10 @@ def refine_pose(
 
     def evaluate(state: tuple[Array, ...]) -> _Evaluation:
         R, t = state
-        return _evaluation(model, points_xyz @ R.T + t, huber_px)
+        ev = _evaluation(model, points_xyz @ R.T + t, huber_px)
+        if prior is None:
+            return ev
+        return _Evaluation(ev.pc, ev.res, ev.cost + prior.normal_terms(R, t)[2], ev.weights)
 
     def propose(state: tuple[Array, ...], ev: _Evaluation, lam: float) -> tuple[Array, ...]:
         R, t = state
@@ -309,6 +384,9 @@ def refine_pose(
         Jw_rows = J_rows * ev.weights.reshape(-1, 1)
         H = Jw_rows.T @ J_rows
         g = Jw_rows.T @ ev.res.reshape(-1)
+        if prior is not None:
+            H_prior, g_prior, _cost = prior.normal_terms(R, t)
+            H, g = H + H_prior, g + g_prior
         step = np.linalg.solve(H + np.diag(lam * np.diag(H) + 1e-9), -g)
         dR = Rotation.from_rotvec(step[:3]).as_matrix()
         return dR @ R, dR @ t + step[3:]

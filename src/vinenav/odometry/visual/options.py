@@ -61,12 +61,19 @@ class VoOptions:
             adjustment); 0.5 m makes 1 cm of depth error at 1.5 m weigh about 1.2 px, which
             trusts depth more than the 7.5 cm of a Kinect would because blurred corners are
             located to a few pixels only. 0 disables the depth residual of the refinement.
+        motion_prior_accel_m_s2, motion_prior_angular_accel_rad_s2: standard deviations of the
+            acceleration and angular acceleration that the constant-velocity prediction ignores;
+            each frame's pose gets a Gaussian prior about the prediction with deviations
+            ``a · dt²`` (metres, radians), weighed against reprojection residuals counted in
+            pixels (0: no prior on that part).
         max_jump_m, max_jump_rad: largest distance of the registered pose from the predicted
             one; a farther registration is rejected (the frame is lost, never a silent jump).
         lost_variance: variance (m², rad²) put on every axis of a lost frame's covariance.
         min_variance: floor of the estimated variances (m², rad²).
         rolling_shutter_readout: time from the first to the last image row as a fraction of the
-            frame interval (0: global shutter).
+            frame interval (0: global shutter); with ``estimate_readout`` the starting value.
+        estimate_readout: estimate the readout online from the tracked frames
+            (:mod:`.rolling_shutter`), for a camera whose readout is not known.
     """
 
     features: FeatureType = FeatureType.GFTT_BRIEF
@@ -90,11 +97,14 @@ class VoOptions:
     ba_fix_past: bool = True
     ba_huber_px: float = 2.0
     ba_baseline_m: float = 0.5
+    motion_prior_accel_m_s2: float = 0.0
+    motion_prior_angular_accel_rad_s2: float = 0.0
     max_jump_m: float = 0.5
     max_jump_rad: float = 0.5
     lost_variance: float = 9999.0
     min_variance: float = 1e-6
     rolling_shutter_readout: float = 0.0
+    estimate_readout: bool = False
 
     def __post_init__(self) -> None:
         checks = {
@@ -108,6 +118,7 @@ class VoOptions:
             "ba_window": self.ba_window >= 0,
             "depth range": 0.0 <= self.min_depth_m < self.max_depth_m,
             "depth_noise_per_m2": self.depth_noise_per_m2 >= 0.0,
+            "rolling_shutter_readout": -1.0 <= self.rolling_shutter_readout <= 1.0,
         }
         for name, ok in checks.items():
             if not ok:

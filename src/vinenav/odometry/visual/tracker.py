@@ -12,7 +12,9 @@ Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first c
    adds the current depth as disparity residuals (:func:`.bundle_adjustment.refine_pose`).
    With a rolling shutter
    (``rolling_shutter_readout``) the keypoints are first moved to the middle row's time with the
-   predicted rotation, then again with the estimated one, and the pose refined once more.
+   predicted rotation, then again with the estimated one, and the pose refined once more; with
+   ``estimate_readout`` the frame then adds its evidence on the readout to the pooled estimate
+   the next frame uses (:mod:`.rolling_shutter`).
 5. When inliers / keypoints fall below the keyframe ratio, the frame becomes a keyframe: its
    unmatched keypoints with depth join the map and the window of keyframes is bundle-adjusted
    (by default, as in RTAB-Map's odometry, only the newest keyframe's pose moves, with the
@@ -39,7 +41,12 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from vinenav.geometry import inverse_poses
-from vinenav.odometry.visual.bundle_adjustment import BundleProblem, bundle_adjust, refine_pose
+from vinenav.odometry.visual.bundle_adjustment import (
+    BundleProblem,
+    MotionPrior,
+    bundle_adjust,
+    refine_pose,
+)
 from vinenav.odometry.visual.camera import PinholeCamera
 from vinenav.odometry.visual.covariance import registration_covariance
 from vinenav.odometry.visual.features import FeatureExtractor
@@ -48,6 +55,11 @@ from vinenav.odometry.visual.inputs import RgbdFrame
 from vinenav.odometry.visual.local_map import Keyframe, LocalMap
 from vinenav.odometry.visual.matching import Matches, guided_matches
 from vinenav.odometry.visual.options import VoOptions
+from vinenav.odometry.visual.rolling_shutter import (
+    ReadoutEstimator,
+    readout_derivative,
+    readout_evidence,
+)
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -79,6 +91,7 @@ class TrackResult:
         n_matches: map points matched to them.
         n_inliers: PnP inliers.
         map_size: map points after the frame.
+        readout: rolling-shutter readout used for the frame (fraction of the frame interval).
         timings_ms: milliseconds per stage (features, matching, pnp, ba, total).
     """
 
@@ -94,6 +107,7 @@ class TrackResult:
     n_matches: int = 0
     n_inliers: int = 0
     map_size: int = 0
+    readout: float = 0.0
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
@@ -115,7 +129,11 @@ class FrameToMapTracker:
         self.map = LocalMap(self.options.max_map_points, self.options.ba_window)
         self._pose = np.eye(4)
         self._velocity = np.eye(4)
+        self._velocity_known = False
+        self._stamp_s = 0.0
+        self._prior: MotionPrior | None = None
         self._index = -1
+        self.readout = ReadoutEstimator(initial=self.options.rolling_shutter_readout)
 
     def track(self, frame: RgbdFrame) -> TrackResult:
         """Register ``frame`` against the local map and return its pose (a new result object)."""
@@ -124,7 +142,7 @@ class FrameToMapTracker:
         clock = time.perf_counter()
         timings: dict[str, float] = {}
         detected = frame_points(frame, self.extractor, self.camera, self.options)
-        readout = opts.rolling_shutter_readout
+        readout = self.readout.readout
         data = unrolled(detected, self.camera, readout, self._velocity[:3, :3])
         timings["features"] = _lap(clock)
         n_feat = len(data.features)
@@ -134,6 +152,7 @@ class FrameToMapTracker:
         start = time.perf_counter()
         T_pred = self._pose @ self._velocity
         T_cam_odom = inverse_poses(T_pred)
+        self._prior = self._motion_prior(T_cam_odom, frame.stamp_s - self._stamp_s)
         matches = self._match(data, T_cam_odom, opts.window_px, frame.gray.shape[:2])
         timings["matching"] = _lap(start)
         if len(matches) < opts.min_inliers:
@@ -180,9 +199,9 @@ class FrameToMapTracker:
         map_rows = matches.map_rows[inl]
         inlier_ids = self.map.ids[map_rows]
         T_new = self._refine_with_depth(_pose_from_rvec(rvec, tvec), data, feat_rows, map_rows)
-        if opts.rolling_shutter_readout:
+        R_step = (inverse_poses(self._pose) @ T_new)[:3, :3]
+        if readout or opts.estimate_readout:
             # Unroll again with this frame's own rotation, then refine once more.
-            R_step = (inverse_poses(self._pose) @ T_new)[:3, :3]
             data = unrolled(detected, self.camera, readout, R_step)
             T_new = self._refine_with_depth(T_new, data, feat_rows, map_rows)
         timings["pnp"] = _lap(start)
@@ -192,6 +211,8 @@ class FrameToMapTracker:
             return self._lose(
                 frame, data, timings, clock, "implausible motion", len(matches), n_inl
             )
+        if opts.estimate_readout:
+            self._add_readout_evidence(T_new, data, R_step, feat_rows, map_rows, readout)
         # 5. Keyframe: new points and local bundle adjustment.
         start = time.perf_counter()
         keyframe = n_inl < opts.keyframe_ratio * max(n_feat, 1)
@@ -211,7 +232,9 @@ class FrameToMapTracker:
             predicted_cam, data.points_cam[feat_rows[still]], opts.min_variance, opts.lost_variance
         )
         self._velocity = inverse_poses(self._pose) @ T_new
+        self._velocity_known = True
         self._pose = T_new
+        self._stamp_s = frame.stamp_s
         timings["total"] = _lap(clock)
         return TrackResult(
             self._index,
@@ -224,6 +247,7 @@ class FrameToMapTracker:
             n_matches=len(matches),
             n_inliers=n_inl,
             map_size=len(self.map),
+            readout=readout,
             timings_ms=timings,
         )
 
@@ -284,8 +308,43 @@ class FrameToMapTracker:
             baseline_m=self.options.ba_baseline_m,
             huber_px=self.options.ba_huber_px,
             max_iterations=self.options.ba_iterations,
+            prior=self._prior,
         )
         return np.asarray(inverse_poses(T_cam_odom), dtype=np.float64)
+
+    def _motion_prior(self, T_cam_odom_pred: Array, dt_s: float) -> MotionPrior | None:
+        """The constant-velocity prior on this frame's pose (``None`` when it is switched off or
+        the velocity is unknown, right after an initialisation)."""
+        opts = self.options
+        accel, angular = opts.motion_prior_accel_m_s2, opts.motion_prior_angular_accel_rad_s2
+        if not self._velocity_known or dt_s <= 0.0 or (accel <= 0.0 and angular <= 0.0):
+            return None
+        loose = 1e6  # a part without a prior: a deviation that weighs nothing
+        sigma_m = accel * dt_s * dt_s if accel > 0.0 else loose
+        sigma_rad = angular * dt_s * dt_s if angular > 0.0 else loose
+        return MotionPrior(T_cam_odom_pred, sigma_rad, sigma_m)
+
+    def _add_readout_evidence(
+        self,
+        T_odom_cam: Array,
+        data: FramePoints,
+        R_step: Array,
+        feat_rows: IntArray,
+        map_rows: IntArray,
+        readout_used: float,
+    ) -> None:
+        """Pool this frame's evidence on the rolling-shutter readout (:mod:`.rolling_shutter`)."""
+        step, information = readout_evidence(
+            inverse_poses(T_odom_cam),
+            self.map.points_xyz[map_rows],
+            data.xy_norm[feat_rows],
+            1.0 / data.depth_m[feat_rows],
+            readout_derivative(data, R_step)[feat_rows],
+            self.camera.focal_px,
+            baseline_m=self.options.ba_baseline_m,
+            huber_px=self.options.ba_huber_px,
+        )
+        self.readout.add(readout_used, step, information)
 
     def _initialise(
         self,
@@ -310,6 +369,8 @@ class FrameToMapTracker:
                 Keyframe(self._index, self._pose.copy(), ids, data.xy_norm, data.depth_m)
             )
         self._velocity = np.eye(4)
+        self._velocity_known = False
+        self._stamp_s = frame.stamp_s
         timings["total"] = _lap(clock)
         if lost or not enough:
             status, variance = TrackStatus.LOST, opts.lost_variance
@@ -416,6 +477,7 @@ class FrameToMapTracker:
             huber_px=self.options.ba_huber_px,
             max_iterations=self.options.ba_iterations,
             n_fixed=len(keyframes) - 1 if self.options.ba_fix_past else 1,
+            prior=self._prior,
         )
         self.map.set_points(sel_ids, result.points_xyz)
         poses = list(inverse_poses(result.T_cam_odom))
