@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -49,14 +50,13 @@ def register(app: typer.Typer) -> None:
             typer.Option("--out-bag", help="Write nav_msgs/Odometry to this rosbag2 folder."),
         ] = None,
         rolling_shutter: Annotated[
-            float,
+            str,
             typer.Option(
-                help="Rolling-shutter readout as a fraction of the frame interval (0: global "
-                "shutter; about 0.4 for the Kinect v1 of the TUM RGB-D sequences).",
-                min=-1.0,
-                max=1.0,
+                help="Rolling-shutter readout, first to last row, as a fraction of the frame "
+                "interval: a number in [0, 1] (0: global shutter) when it is known, or 'auto' to "
+                "estimate it online from the tracked frames.",
             ),
-        ] = 0.0,
+        ] = "0",
         depth_noise: Annotated[
             float,
             typer.Option(
@@ -113,11 +113,22 @@ def register(app: typer.Typer) -> None:
             )
         if distortion is not None and camera is None:
             raise InputError("--distortion needs --camera", field="--distortion")
+        estimate_readout = rolling_shutter == "auto"
+        try:
+            readout = 0.0 if estimate_readout else float(rolling_shutter)
+        except ValueError:
+            readout = math.nan
+        if not 0.0 <= readout <= 1.0:
+            raise InputError(
+                f"--rolling-shutter must be 'auto' or a number in [0, 1], not '{rolling_shutter}'",
+                field="--rolling-shutter",
+            )
         request = VoRequest(
             input_path=input_path,
             options=VoOptions(
                 features=FeatureType(features),
-                rolling_shutter_readout=rolling_shutter,
+                rolling_shutter_readout=readout,
+                estimate_readout=estimate_readout,
                 depth_noise_per_m2=depth_noise,
             ),
             camera=camera,

@@ -7,6 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from vinenav.odometry.visual.bundle_adjustment import (
     BundleProblem,
+    MotionPrior,
     _Model,
     bundle_adjust,
     refine_pose,
@@ -105,3 +106,63 @@ def test_analytic_jacobians_equal_finite_differences():
         moved[:, j] += h
         numeric = (model.residuals(model.camera_points(R, t, moved)) - base) / h
         np.testing.assert_allclose(J_point[:, :, j], numeric, rtol=1e-4, atol=1e-3)
+
+
+def _weak_problem(rng: np.random.Generator):
+    """A pose seen through 30 points with 3 px of noise: weakly determined."""
+    points = rng.uniform([-2, -1, 1.5], [2, 1, 4], (30, 3))
+    true = np.eye(4)
+    true[:3, :3] = Rotation.from_rotvec([0.01, -0.03, 0.005]).as_matrix()
+    true[:3, 3] = [0.02, -0.01, 0.03]
+    pc = points @ true[:3, :3].T + true[:3, 3]
+    xy = pc[:, :2] / pc[:, 2:] + rng.normal(0, 3.0 / F, (30, 2))
+    return true, points, xy, np.full(30, np.nan)
+
+
+def test_motion_prior_at_the_truth_pulls_a_weak_pose_towards_it():
+    errors = {"free": [], "prior": []}
+    for seed in range(5):
+        true, points, xy, inv_depth = _weak_problem(np.random.default_rng(seed))
+        kwargs = {"baseline_m": 0.5, "huber_px": 2.0, "max_iterations": 10}
+        free = refine_pose(true, points, xy, inv_depth, F, **kwargs)
+        prior = MotionPrior(true, 1e-3, 1e-3)
+        held = refine_pose(true, points, xy, inv_depth, F, prior=prior, **kwargs)
+        errors["free"].append(np.linalg.norm(free[:3, 3] - true[:3, 3]))
+        errors["prior"].append(np.linalg.norm(held[:3, 3] - true[:3, 3]))
+    assert np.mean(errors["prior"]) < 0.3 * np.mean(errors["free"])
+
+
+def test_a_loose_motion_prior_leaves_a_well_observed_pose_alone():
+    rng = np.random.default_rng(2)
+    points = rng.uniform([-2, -1, 1.5], [2, 1, 4], (250, 3))
+    true = np.eye(4)
+    true[:3, 3] = [0.05, -0.02, 0.1]
+    pc = points @ true[:3, :3].T + true[:3, 3]
+    xy = pc[:, :2] / pc[:, 2:] + rng.normal(0, 0.5 / F, (250, 2))
+    wrong = true.copy()
+    wrong[:3, 3] += [0.05, 0.0, 0.0]
+    kwargs = {"baseline_m": 0.5, "huber_px": 2.0, "max_iterations": 15}
+    free = refine_pose(true, points, xy, 1.0 / pc[:, 2], F, **kwargs)
+    loose = MotionPrior(wrong, 1.0, 1.0)
+    held = refine_pose(true, points, xy, 1.0 / pc[:, 2], F, prior=loose, **kwargs)
+    assert np.linalg.norm(held[:3, 3] - free[:3, 3]) < 1e-4
+    # A tight prior 5 cm away wins over the data, as it must.
+    tight = refine_pose(
+        true, points, xy, 1.0 / pc[:, 2], F, prior=MotionPrior(wrong, 1e-5, 1e-5), **kwargs
+    )
+    assert np.linalg.norm(tight[:3, 3] - wrong[:3, 3]) < 2e-3
+
+
+def test_bundle_adjustment_prior_holds_the_newest_pose():
+    rng = np.random.default_rng(5)
+    poses, points, pi, qi, xy, inv_depth = _problem(rng, k=3, p=40, pixel_noise=2.0)
+    start = poses.copy()
+    start[-1, :3, 3] += [0.02, -0.02, 0.01]
+    problem = BundleProblem(start, points, pi, qi, xy, inv_depth)
+    kwargs = {"baseline_m": 0.5, "huber_px": 2.0, "max_iterations": 10, "n_fixed": 2}
+    held = bundle_adjust(problem, F, prior=MotionPrior(start[-1], 1e-6, 1e-6), **kwargs)
+    assert np.linalg.norm(held.T_cam_odom[-1, :3, 3] - start[-1, :3, 3]) < 1e-4
+    # Without the prior the same data move it most of the way back to the truth.
+    free = bundle_adjust(problem, F, **kwargs)
+    offset = np.linalg.norm(start[-1, :3, 3] - poses[-1, :3, 3])
+    assert np.linalg.norm(free.T_cam_odom[-1, :3, 3] - poses[-1, :3, 3]) < 0.5 * offset

@@ -65,7 +65,10 @@ class VoOptions:
             acceleration and angular acceleration that the constant-velocity prediction ignores;
             each frame's pose gets a Gaussian prior about the prediction with deviations
             ``a · dt²`` (metres, radians), weighed against reprojection residuals counted in
-            pixels (0: no prior on that part).
+            pixels (0: no prior on that part). The translational 0.35 m/s² was tuned on TUM
+            fr1_rpy dev frames 0-149 (0.1-4 tried: RPE(1 frame) 8.4 mm without the prior, 3.7 mm
+            at 0.25-0.35, 4.0 mm at 0.5, 7.4 mm at 4); the rotation stays free, as the images
+            fix it well (an angular prior of 10-20 rad/s² changed nothing there).
         max_jump_m, max_jump_rad: largest distance of the registered pose from the predicted
             one; a farther registration is rejected (the frame is lost, never a silent jump).
         lost_variance: variance (m², rad²) put on every axis of a lost frame's covariance.
@@ -97,7 +100,7 @@ class VoOptions:
     ba_fix_past: bool = True
     ba_huber_px: float = 2.0
     ba_baseline_m: float = 0.5
-    motion_prior_accel_m_s2: float = 0.0
+    motion_prior_accel_m_s2: float = 0.35  # tuned on TUM fr1_rpy dev frames 0-149
     motion_prior_angular_accel_rad_s2: float = 0.0
     max_jump_m: float = 0.5
     max_jump_rad: float = 0.5
