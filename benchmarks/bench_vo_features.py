@@ -1,8 +1,8 @@
 """Every feature type of the visual odometry on accuracy and speed, as one table.
 
-Data: the 60 real TUM RGB-D freiburg1_rpy frames in ../shared/data (fast hand-held rotation,
-motion-capture truth; calibrated camera, with the Kinect rolling-shutter correction and depth
-noise of the acceptance test) and a simulated row U-turn (preset ``row_uturn_short``: two 6 m
+Data: the 300 real frames of the TUM RGB-D freiburg1_rpy development set in ../shared/data (fast
+hand-held rotation, motion-capture truth; the published calibration and the Kinect's published
+depth noise) and a simulated row U-turn (preset ``row_uturn_short``: two 6 m
 passes joined by a headland turn, recorded by ``vinenav simulate`` into a temporary folder; the
 simulator's true pose as reference).
 Measured per feature type: ATE (RMSE after SE(3) alignment) on TUM; RMS of the relative error
@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from benchmarks.bench_vo import CAMERA, KINECT_DEPTH_NOISE, load_frames
+from benchmarks.bench_vo import CAMERA, FOLDER, KINECT_DEPTH_NOISE, load_frames
 
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EvaluationOptions, evaluate
@@ -38,15 +38,12 @@ from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 from vinenav.pipeline.vo import VoRequest, run_vo
 from vinenav.types import Trajectory
 
-TUM_TRUTH = Path(__file__).resolve().parents[2] / "shared/data/tum_fr1_rpy_head/groundtruth.txt"
-KINECT_READOUT = 0.4
+TUM_TRUTH = FOLDER / "groundtruth.txt"
 
 
 def tum_row(frames: list[RgbdFrame], kind: FeatureType) -> tuple[float, float, int]:
     """ATE (m), median ms per frame and lost frames on the TUM frames."""
-    options = VoOptions(
-        features=kind, rolling_shutter_readout=KINECT_READOUT, depth_noise_per_m2=KINECT_DEPTH_NOISE
-    )
+    options = VoOptions(features=kind, depth_noise_per_m2=KINECT_DEPTH_NOISE)
     tracker = FrameToMapTracker(CAMERA, options)
     times, results = [], []
     for frame in frames:
