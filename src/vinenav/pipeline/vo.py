@@ -224,9 +224,10 @@ def odometry_samples(
     unknown_variance: float = VoOptions().lost_variance,
 ) -> list[OdometrySample]:
     """``nav_msgs/Odometry`` of base_link per result: pose and its covariance (base frame), and
-    the twist between consecutive frames (m/s, rad/s in base_link) with the covariance of a
-    difference of two poses, ``2 Σ / dt²``. The first frame has no twist: zero with
-    ``unknown_variance`` on every axis."""
+    the twist between consecutive frames (m/s, rad/s in base_link) with the covariance of the
+    frame's registration to the map it shares with the previous frame, ``Σ_motion / dt²``
+    (the map's own error is common to both frames and cancels in their difference). The first
+    frame has no twist: zero with ``unknown_variance`` on every axis."""
     T_cam_base = geometry.inverse_poses(T_base_cam)
     R_base_cam = T_base_cam[:3, :3]
     out: list[OdometrySample] = []
@@ -241,7 +242,7 @@ def odometry_samples(
             rel = geometry.inverse_poses(previous[1]) @ T
             lin = rel[:3, 3] / dt
             ang = Rotation.from_matrix(rel[:3, :3]).as_rotvec() / dt
-            twist_cov = cov * (2.0 / (dt * dt))
+            twist_cov = covariance_in_body(res.motion_covariance, R_base_cam) / (dt * dt)
         quat = geometry.quats_xyzw_from_matrices(T[None, :3, :3])[0]
         position = T[:3, 3].copy()
         out.append(

@@ -46,3 +46,34 @@ def covariance_in_body(cov_cam: Array, R_body_cam: Array) -> Array:
     block[:3, :3] = R_body_cam
     block[3:, 3:] = R_body_cam
     return np.asarray(block @ cov_cam @ block.T, dtype=np.float64)
+
+
+def motion_covariance(J_pose: Array, res: Array, weights: Array, fallback_variance: float) -> Array:
+    """Covariance (6, 6) of ``x y z roll pitch yaw`` (m², rad²) of a frame's motion relative to
+    the map, in its optical frame, from the linearised motion-only problem at its solution.
+
+    ``J_pose`` (N, 3, 6), ``res`` (N, 3) pixels and ``weights`` (N, 3) are those of
+    :func:`.bundle_adjustment.pose_linearisation` (Jacobian columns: rotation, then
+    translation, of the left perturbation of ``T_cam_odom``). This is ``σ̂² (JᵀWJ)⁻¹`` with
+    ``σ̂²`` the weighted mean square residual over the degrees of freedom (the residuals' own
+    scale, not an assumed pixel noise). The left perturbation ``(δθ, δt)`` of ``T_cam_odom`` moves
+    the camera by ``(−δθ, −δt)`` in its own frame, so the covariance is the same up to the order
+    of its blocks. Rows without a measured depth carry zero Jacobian and residual in their third
+    component and count for nothing. With fewer than 4 observations, or a singular system,
+    ``fallback_variance`` is returned on every axis.
+    """
+    used = np.any(J_pose != 0.0, axis=2)
+    n_rows = int(np.count_nonzero(used))
+    if J_pose.shape[0] < 4 or n_rows <= 6:
+        return np.eye(6) * fallback_variance
+    J = J_pose.reshape(-1, 6)
+    w = weights.reshape(-1)
+    r = res.reshape(-1)
+    H = (J * w[:, None]).T @ J
+    sigma_sq = float(np.sum(w * r * r)) / (n_rows - 6)
+    try:
+        cov_rot_first = sigma_sq * np.linalg.inv(H)
+    except np.linalg.LinAlgError:
+        return np.eye(6) * fallback_variance
+    order = [3, 4, 5, 0, 1, 2]
+    return np.asarray(cov_rot_first[np.ix_(order, order)], dtype=np.float64)

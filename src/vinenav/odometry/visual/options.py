@@ -64,11 +64,11 @@ class VoOptions:
         motion_prior_accel_m_s2, motion_prior_angular_accel_rad_s2: standard deviations of the
             acceleration and angular acceleration that the constant-velocity prediction ignores;
             each frame's pose gets a Gaussian prior about the prediction with deviations
-            ``a · dt²`` (metres, radians), weighed against reprojection residuals counted in
-            pixels (0: no prior on that part). The translational 0.35 m/s² was tuned on TUM
-            fr1_rpy dev frames 0-149 (0.1-4 tried: RPE(1 frame) 8.4 mm without the prior, 3.7 mm
-            at 0.25-0.35, 4.0 mm at 0.5, 7.4 mm at 4); the rotation stays free, as the images
-            fix it well (an angular prior of 10-20 rad/s² changed nothing there).
+            ``a · dt²`` (metres, radians) that weigh as much as one-sigma reprojection residuals
+            (the frame's own robust pixel noise), 0: no prior on that part. The translational
+            0.35 m/s² was tuned on TUM fr1_rpy dev frames 0-149 (0.15-1.5 tried; RPE(1 frame)
+            8.4 mm without the prior, 3.9-4.2 mm for 0.15-0.7, 5.4 mm at 1.5); the rotation
+            stays free, as the images fix it well (an angular prior changed nothing there).
         max_jump_m, max_jump_rad: largest distance of the registered pose from the predicted
             one; a farther registration is rejected (the frame is lost, never a silent jump).
         lost_variance: variance (m², rad²) put on every axis of a lost frame's covariance.

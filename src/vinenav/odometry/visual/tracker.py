@@ -45,10 +45,11 @@ from vinenav.odometry.visual.bundle_adjustment import (
     BundleProblem,
     MotionPrior,
     bundle_adjust,
+    pose_linearisation,
     refine_pose,
 )
 from vinenav.odometry.visual.camera import PinholeCamera
-from vinenav.odometry.visual.covariance import registration_covariance
+from vinenav.odometry.visual.covariance import motion_covariance, registration_covariance
 from vinenav.odometry.visual.features import FeatureExtractor
 from vinenav.odometry.visual.frame_points import FramePoints, frame_points, unrolled
 from vinenav.odometry.visual.inputs import RgbdFrame
@@ -64,6 +65,8 @@ from vinenav.odometry.visual.rolling_shutter import (
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 _IDENTITY_K = np.eye(3)
+MAD_TO_SIGMA = 1.4826
+MIN_PIXEL_SIGMA = 0.05
 
 
 class TrackStatus(StrEnum):
@@ -83,6 +86,9 @@ class TrackResult:
         stamp_s: the frame's stamp, seconds.
         T_odom_cam: (4, 4) camera (optical frame) pose in the odometry frame.
         covariance: (6, 6) covariance of x y z (m²) and roll pitch yaw (rad²), camera frame.
+        motion_covariance: (6, 6) covariance of the frame's registration to the map (same
+            axes): the uncertainty of its motion since the previous frame, whose map it
+            shares, from the motion-only problem at its solution (:func:`.motion_covariance`).
         status: initialised, tracked or lost.
         reason: why a frame was lost (empty otherwise).
         reinitialised: the map was rebuilt from this frame.
@@ -99,6 +105,7 @@ class TrackResult:
     stamp_s: float
     T_odom_cam: Array
     covariance: Array
+    motion_covariance: Array
     status: TrackStatus
     reason: str = ""
     reinitialised: bool = False
@@ -152,7 +159,7 @@ class FrameToMapTracker:
         start = time.perf_counter()
         T_pred = self._pose @ self._velocity
         T_cam_odom = inverse_poses(T_pred)
-        self._prior = self._motion_prior(T_cam_odom, frame.stamp_s - self._stamp_s)
+        self._prior = None
         matches = self._match(data, T_cam_odom, opts.window_px, frame.gray.shape[:2])
         timings["matching"] = _lap(start)
         if len(matches) < opts.min_inliers:
@@ -195,6 +202,8 @@ class FrameToMapTracker:
         rvec, tvec = cv2.solvePnPRefineLM(
             object_pts[inl], image_pts[inl], _IDENTITY_K, None, rvec, tvec
         )
+        pixel_sigma = self._pixel_sigma(object_pts[inl], image_pts[inl], rvec, tvec)
+        self._prior = self._motion_prior(T_cam_odom, frame.stamp_s - self._stamp_s, pixel_sigma)
         feat_rows = matches.feature_rows[inl]
         map_rows = matches.map_rows[inl]
         inlier_ids = self.map.ids[map_rows]
@@ -213,6 +222,7 @@ class FrameToMapTracker:
             )
         if opts.estimate_readout:
             self._add_readout_evidence(T_new, data, R_step, feat_rows, map_rows, readout)
+        motion_cov = self._motion_covariance(T_new, data, feat_rows, map_rows)
         # 5. Keyframe: new points and local bundle adjustment.
         start = time.perf_counter()
         keyframe = n_inl < opts.keyframe_ratio * max(n_feat, 1)
@@ -241,6 +251,7 @@ class FrameToMapTracker:
             frame.stamp_s,
             T_new.copy(),
             cov,
+            motion_cov,
             TrackStatus.TRACKED,
             keyframe=keyframe,
             n_features=n_feat,
@@ -312,9 +323,25 @@ class FrameToMapTracker:
         )
         return np.asarray(inverse_poses(T_cam_odom), dtype=np.float64)
 
-    def _motion_prior(self, T_cam_odom_pred: Array, dt_s: float) -> MotionPrior | None:
+    def _pixel_sigma(
+        self, object_pts: Array, image_pts: Array, rvec: NDArray[Any], tvec: NDArray[Any]
+    ) -> float:
+        """Robust standard deviation (pixels, per image axis) of the inliers' reprojection
+        residuals: 1.4826 · their median absolute value, floored at 0.05 px."""
+        R = cv2.Rodrigues(rvec)[0]
+        pc = object_pts @ R.T + tvec.ravel()
+        err = pc[:, :2] / np.maximum(pc[:, 2:3], 1e-6) - image_pts
+        mad = float(np.median(np.abs(err))) * self.camera.focal_px
+        return max(MAD_TO_SIGMA * mad, MIN_PIXEL_SIGMA)
+
+    def _motion_prior(
+        self, T_cam_odom_pred: Array, dt_s: float, pixel_sigma: float
+    ) -> MotionPrior | None:
         """The constant-velocity prior on this frame's pose (``None`` when it is switched off or
-        the velocity is unknown, right after an initialisation)."""
+        the velocity is unknown, right after an initialisation). Its deviations are divided by
+        the frame's pixel noise ``pixel_sigma``: the residuals it is weighed against are in
+        pixels, so the prior keeps its meaning (a deviation of ``a · dt²`` weighs as much as a
+        one-sigma reprojection residual) on sharp and on blurred images alike."""
         opts = self.options
         accel, angular = opts.motion_prior_accel_m_s2, opts.motion_prior_angular_accel_rad_s2
         if not self._velocity_known or dt_s <= 0.0 or (accel <= 0.0 and angular <= 0.0):
@@ -322,7 +349,22 @@ class FrameToMapTracker:
         loose = 1e6  # a part without a prior: a deviation that weighs nothing
         sigma_m = accel * dt_s * dt_s if accel > 0.0 else loose
         sigma_rad = angular * dt_s * dt_s if angular > 0.0 else loose
-        return MotionPrior(T_cam_odom_pred, sigma_rad, sigma_m)
+        return MotionPrior(T_cam_odom_pred, sigma_rad / pixel_sigma, sigma_m / pixel_sigma)
+
+    def _motion_covariance(
+        self, T_odom_cam: Array, data: FramePoints, feat_rows: IntArray, map_rows: IntArray
+    ) -> Array:
+        """Covariance of the frame's registration from its inliers (no motion prior in it)."""
+        J, res, weights = pose_linearisation(
+            inverse_poses(T_odom_cam),
+            self.map.points_xyz[map_rows],
+            data.xy_norm[feat_rows],
+            1.0 / data.depth_m[feat_rows],
+            self.camera.focal_px,
+            baseline_m=self.options.ba_baseline_m,
+            huber_px=self.options.ba_huber_px,
+        )
+        return motion_covariance(J, res, weights, self.options.lost_variance)
 
     def _add_readout_evidence(
         self,
@@ -382,6 +424,7 @@ class FrameToMapTracker:
             frame.stamp_s,
             self._pose.copy(),
             np.eye(6) * variance,
+            np.eye(6) * opts.lost_variance,
             status,
             reason=reason,
             reinitialised=enough,
