@@ -55,6 +55,7 @@ def register(app: typer.Typer) -> None:
                 help="Rolling-shutter readout, first to last row, as a fraction of the frame "
                 "interval: a number in [0, 1] (0: global shutter) when it is known, or 'auto' to "
                 "estimate it online from the tracked frames.",
+                metavar="READOUT|auto",
             ),
         ] = "0",
         depth_noise: Annotated[
@@ -204,6 +205,10 @@ def print_outcome(outcome: VoOutcome, stats: bool) -> None:
             highlight=False,
         )
         console.print(f"lost frames by reason: {s.lost_reasons or 'none'}", highlight=False)
+        console.print(
+            f"rolling-shutter readout of the last frame: {outcome.results[-1].readout:.3f}",
+            highlight=False,
+        )
         console.print(f"input: {s.input_counts}", highlight=False)
     for label, path in (("tum", outcome.tum_path), ("bag", outcome.out_bag)):
         if path is not None:
