@@ -9,7 +9,10 @@ Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first c
 4. ``solvePnPRansac`` (EPnP hypotheses) on the 3-D map points ↔ undistorted keypoints,
    ``solvePnPRefineLM`` on its inliers, every match the refined pose reprojects within the
    threshold taken as an inlier, ``solvePnPRefineLM`` again and a motion-only refinement that
-   adds the current depth as disparity residuals (:func:`.bundle_adjustment.refine_pose`).
+   adds the current depth as disparity residuals and a Gaussian prior about the
+   constant-velocity prediction (:func:`.bundle_adjustment.refine_pose`; the prior's deviations,
+   ``a · dt²``, are scaled by the frame's robust pixel noise so that they keep their weight
+   against the reprojection residuals).
    With a rolling shutter
    (``rolling_shutter_readout``) the keypoints are first moved to the middle row's time with the
    predicted rotation, then again with the estimated one, and the pose refined once more; with
@@ -19,7 +22,8 @@ Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first c
    unmatched keypoints with depth join the map and the window of keyframes is bundle-adjusted
    (by default, as in RTAB-Map's odometry, only the newest keyframe's pose moves, with the
    points it observes).
-6. The covariance comes from the inliers' 3-D residuals (:mod:`.covariance`).
+6. The pose covariance comes from the inliers' 3-D residuals, the covariance of the motion
+   since the previous frame from the refinement's Gauss-Newton system (:mod:`.covariance`).
 
 A frame that cannot be registered (too few keypoints, matches or inliers, or a pose implausibly
 far from the prediction) is reported ``lost``:
