@@ -7,6 +7,8 @@ vinenav, the Kinect's published depth noise. OpenCV's odometry has no distortion
 colour and depth images are undistorted first (bilinear / nearest remap, outside the timing)
 and it gets the same intrinsics; it runs ``cv2.Odometry`` (OpenCV 5.x; ``cv2.rgbd`` in 4.x),
 RGB_DEPTH, COMMON, default settings, each frame prepared once and registered to the previous.
+vinenav runs twice: with its defaults (global shutter) and with the rolling-shutter readout
+estimated online ("vinenav rs").
 
 Scored: ATE (RMSE after SE(3) alignment), RPE over 1 frame (RMSE of the translation) and the
 path length over the true one, on the frames the VO's constants were tuned on (0-149), on the
@@ -29,11 +31,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from benchmarks.bench_vo import CAMERA, FOLDER, OPTIONS, load_frames
+from benchmarks.bench_vo import CAMERA, ESTIMATED_READOUT, FOLDER, OPTIONS, load_frames
 
 from vinenav.evaluation.evaluate import EvaluationOptions, evaluate
 from vinenav.io.trajectories import read_tum
 from vinenav.odometry.visual.inputs import RgbdFrame
+from vinenav.odometry.visual.options import VoOptions
 from vinenav.odometry.visual.tracker import FrameToMapTracker
 from vinenav.types import Trajectory
 
@@ -60,9 +63,11 @@ def score(truth: Trajectory, est: Trajectory) -> Scores:
     )
 
 
-def vinenav_run(frames: list[RgbdFrame]) -> tuple[NDArray[np.float64], list[float]]:
+def vinenav_run(
+    frames: list[RgbdFrame], options: VoOptions = OPTIONS
+) -> tuple[NDArray[np.float64], list[float]]:
     """Camera poses (N, 4, 4) and milliseconds per frame."""
-    tracker = FrameToMapTracker(CAMERA, OPTIONS)
+    tracker = FrameToMapTracker(CAMERA, options)
     poses, times = [], []
     for frame in frames:
         start = time.perf_counter()
@@ -104,7 +109,11 @@ def main() -> None:
     frames = load_frames()
     truth = read_tum(FOLDER / "groundtruth.txt")
     stamps = np.array([f.stamp_s for f in frames])
-    runs = {"vinenav": vinenav_run(frames), "opencv rgbd": opencv_run(frames)}
+    runs = {
+        "vinenav": vinenav_run(frames),
+        "vinenav rs": vinenav_run(frames, ESTIMATED_READOUT),
+        "opencv rgbd": opencv_run(frames),
+    }
     scores: dict[str, dict[str, Scores]] = {}
     for name, (poses, _times) in runs.items():
         scores[name] = {}
@@ -113,7 +122,7 @@ def main() -> None:
             scores[name][part] = score(truth, est)
     ms = {name: statistics.median(times) for name, (_poses, times) in runs.items()}
     print(f"{len(frames)} frames of {FOLDER.name}, one OpenCV thread, OpenCV {cv2.__version__}")
-    print(f"{'method':<12} {'part':<17} {'ATE m':>8} {'RPE1 m':>8} {'length':>7}")
+    print(f"{"method":<12} {"part":<17} {'ATE m':>8} {'RPE1 m':>8} {'length':>7}")
     for name, by_part in scores.items():
         for part, s in by_part.items():
             print(f"{name:<12} {part:<17} {s.ate_m:8.4f} {s.rpe_m:8.4f} {s.length_ratio:7.2f}")
