@@ -122,7 +122,7 @@ def main() -> None:
             scores[name][part] = score(truth, est)
     ms = {name: statistics.median(times) for name, (_poses, times) in runs.items()}
     print(f"{len(frames)} frames of {FOLDER.name}, one OpenCV thread, OpenCV {cv2.__version__}")
-    print(f"{"method":<12} {"part":<17} {'ATE m':>8} {'RPE1 m':>8} {'length':>7}")
+    print(f"{'method':<12} {'part':<17} {'ATE m':>8} {'RPE1 m':>8} {'length':>7}")
     for name, by_part in scores.items():
         for part, s in by_part.items():
             print(f"{name:<12} {part:<17} {s.ate_m:8.4f} {s.rpe_m:8.4f} {s.length_ratio:7.2f}")
