@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
@@ -85,7 +86,9 @@ class MotionPrior:
     def residual(self, R: Array, t: Array) -> Array:
         """(6,) scaled residual of the pose ``(R, t)`` (odometry to camera)."""
         dR = R @ self.T_cam_odom[:3, :3].T
-        e_theta = Rotation.from_matrix(dR).as_rotvec()
+        # OpenCV's Rodrigues: the same rotation vector as scipy's, two orders of magnitude faster
+        # for one matrix (this runs several times per frame).
+        e_theta = cv2.Rodrigues(dR)[0].ravel()
         e_t = t - dR @ self.T_cam_odom[:3, 3]
         return np.asarray(np.concatenate((e_theta, e_t)) * self.scale, dtype=np.float64)
 

@@ -116,8 +116,10 @@ def unrolled(
     ``exp(s ω) · ray`` in the middle row's camera; rotation dominates the effect, translation is
     neglected. With a global shutter (``readout`` 0) ``data`` itself is returned.
     """
+    if readout == 0.0 or len(data) == 0:
+        return data
     omega = Rotation.from_matrix(R_step).as_rotvec()
-    if readout == 0.0 or len(data) == 0 or not np.any(omega):
+    if not np.any(omega):
         return data
     s = (data.detected_uv[:, 1] / data.height - 0.5) * readout
     rays = np.column_stack((data.xy_norm, np.ones(data.xy_norm.shape[0])))
