@@ -76,11 +76,10 @@ def test_a_frame_that_does_not_turn_says_nothing():
 
 def test_pooling_weighs_by_information_and_clips():
     estimator = ReadoutEstimator(initial=0.2)
-    assert estimator.readout == 0.2 and estimator.std == np.inf
+    assert estimator.readout == 0.2
     estimator.add(0.0, 0.3, information=3.0)
     estimator.add(0.1, 0.5, information=1.0)  # its estimate is 0.6
     assert estimator.readout == pytest.approx((3.0 * 0.3 + 1.0 * 0.6) / 4.0)
-    assert estimator.std == pytest.approx(0.5)
     estimator.add(0.0, 0.0, information=0.0)  # no evidence: ignored
     assert estimator.readout == pytest.approx(0.375)
     estimator.add(5.0, 0.0, information=100.0)

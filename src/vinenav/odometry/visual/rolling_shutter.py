@@ -106,12 +106,6 @@ class ReadoutEstimator:
             return self.initial
         return float(np.clip(self.weighted_sum / self.information_sum, 0.0, 1.0))
 
-    @property
-    def std(self) -> float:
-        """Standard deviation of the estimate if the frames' errors were independent (a lower
-        bound: they are not), in fractions of the frame interval; inf before any evidence."""
-        return float(1.0 / np.sqrt(self.information_sum)) if self.information_sum > 0 else np.inf
-
     def add(self, readout_used: float, step: float, information: float) -> None:
         """Pool one frame's evidence: its estimate ``readout_used + step`` with ``information``."""
         if information <= 0.0 or not np.isfinite(step):
