@@ -103,3 +103,13 @@ def test_results_are_new_objects(corridor):
     for f in frames[1:6]:
         tracker.track(f)
     np.testing.assert_array_equal(first.T_odom_cam, frozen)
+
+
+def test_readout_estimated_on_a_global_shutter_stays_near_zero(corridor):
+    frames, truth = corridor
+    tracker = FrameToMapTracker(CAMERA, VoOptions(estimate_readout=True))
+    results = [tracker.track(f) for f in frames]
+    assert all(r.status is TrackStatus.TRACKED for r in results[1:])
+    assert results[-1].readout < 0.1
+    trans, _rot = _errors(results, truth)
+    assert trans[-1] < 0.01

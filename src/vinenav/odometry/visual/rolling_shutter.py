@@ -15,8 +15,9 @@ sensor and rarely published, so it is estimated here, on any sequence, without g
 3. The frames' estimates are pooled by information (a frame that barely turns says almost
    nothing), ``ρ̂ = Σ I_k ρ_k / Σ I_k``, clipped to [0, 1]; the next frame unrolls with ``ρ̂``.
 
-The estimate starts at the global-shutter value 0 and carries no tuned constant: on a camera with
-a global shutter (the simulator's) it stays near 0.
+The estimate starts from the configured readout (0 by default) and carries no tuned constant. On
+the tests' rendered corridor (a global shutter) it ends at about 0.04, which is its resolution
+there; on TUM fr1_rpy's Kinect it comes out at 0.01-0.05, indistinguishable from a global shutter.
 """
 
 from __future__ import annotations
