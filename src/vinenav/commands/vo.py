@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -49,14 +50,14 @@ def register(app: typer.Typer) -> None:
             typer.Option("--out-bag", help="Write nav_msgs/Odometry to this rosbag2 folder."),
         ] = None,
         rolling_shutter: Annotated[
-            float,
+            str,
             typer.Option(
-                help="Rolling-shutter readout as a fraction of the frame interval (0: global "
-                "shutter; about 0.4 for the Kinect v1 of the TUM RGB-D sequences).",
-                min=-1.0,
-                max=1.0,
+                help="Rolling-shutter readout, first to last row, as a fraction of the frame "
+                "interval: a number in [0, 1] (0: global shutter) when it is known, or 'auto' to "
+                "estimate it online from the tracked frames.",
+                metavar="READOUT|auto",
             ),
-        ] = 0.0,
+        ] = "0",
         depth_noise: Annotated[
             float,
             typer.Option(
@@ -114,11 +115,22 @@ def register(app: typer.Typer) -> None:
             )
         if distortion is not None and camera is None:
             raise InputError("--distortion needs --camera", field="--distortion")
+        estimate_readout = rolling_shutter == "auto"
+        try:
+            readout = 0.0 if estimate_readout else float(rolling_shutter)
+        except ValueError:
+            readout = math.nan
+        if not 0.0 <= readout <= 1.0:
+            raise InputError(
+                f"--rolling-shutter must be 'auto' or a number in [0, 1], not '{rolling_shutter}'",
+                field="--rolling-shutter",
+            )
         request = VoRequest(
             input_path=input_path,
             options=VoOptions(
                 features=FeatureType(features),
-                rolling_shutter_readout=rolling_shutter,
+                rolling_shutter_readout=readout,
+                estimate_readout=estimate_readout,
                 depth_noise_per_m2=depth_noise,
             ),
             camera=camera,
@@ -199,6 +211,10 @@ def print_outcome(outcome: VoOutcome, stats: bool) -> None:
             highlight=False,
         )
         console.print(f"lost frames by reason: {s.lost_reasons or 'none'}", highlight=False)
+        console.print(
+            f"rolling-shutter readout of the last frame: {outcome.results[-1].readout:.3f}",
+            highlight=False,
+        )
         console.print(f"input: {s.input_counts}", highlight=False)
     for label, path in (("tum", outcome.tum_path), ("bag", outcome.out_bag)):
         if path is not None:

@@ -9,15 +9,21 @@ Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first c
 4. ``solvePnPRansac`` (EPnP hypotheses) on the 3-D map points ↔ undistorted keypoints,
    ``solvePnPRefineLM`` on its inliers, every match the refined pose reprojects within the
    threshold taken as an inlier, ``solvePnPRefineLM`` again and a motion-only refinement that
-   adds the current depth as disparity residuals (:func:`.bundle_adjustment.refine_pose`).
+   adds the current depth as disparity residuals and a Gaussian prior about the
+   constant-velocity prediction (:func:`.bundle_adjustment.refine_pose`; the prior's deviations,
+   ``a · dt²``, are scaled by the frame's robust pixel noise so that they keep their weight
+   against the reprojection residuals).
    With a rolling shutter
    (``rolling_shutter_readout``) the keypoints are first moved to the middle row's time with the
-   predicted rotation, then again with the estimated one, and the pose refined once more.
+   predicted rotation, then again with the estimated one, and the pose refined once more; with
+   ``estimate_readout`` the frame then adds its evidence on the readout to the pooled estimate
+   the next frame uses (:mod:`.rolling_shutter`).
 5. When inliers / keypoints fall below the keyframe ratio, the frame becomes a keyframe: its
    unmatched keypoints with depth join the map and the window of keyframes is bundle-adjusted
    (by default, as in RTAB-Map's odometry, only the newest keyframe's pose moves, with the
    points it observes).
-6. The covariance comes from the inliers' 3-D residuals (:mod:`.covariance`).
+6. The pose covariance comes from the inliers' 3-D residuals, the covariance of the motion
+   since the previous frame from the refinement's Gauss-Newton system (:mod:`.covariance`).
 
 A frame that cannot be registered (too few keypoints, matches or inliers, or a pose implausibly
 far from the prediction) is reported ``lost``:
@@ -39,19 +45,32 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from vinenav.geometry import inverse_poses
-from vinenav.odometry.visual.bundle_adjustment import BundleProblem, bundle_adjust, refine_pose
+from vinenav.odometry.visual.bundle_adjustment import (
+    BundleProblem,
+    MotionPrior,
+    bundle_adjust,
+    pose_linearisation,
+    refine_pose,
+)
 from vinenav.odometry.visual.camera import PinholeCamera
-from vinenav.odometry.visual.covariance import registration_covariance
+from vinenav.odometry.visual.covariance import motion_covariance, registration_covariance
 from vinenav.odometry.visual.features import FeatureExtractor
 from vinenav.odometry.visual.frame_points import FramePoints, frame_points, unrolled
 from vinenav.odometry.visual.inputs import RgbdFrame
 from vinenav.odometry.visual.local_map import Keyframe, LocalMap
 from vinenav.odometry.visual.matching import Matches, guided_matches
 from vinenav.odometry.visual.options import VoOptions
+from vinenav.odometry.visual.rolling_shutter import (
+    ReadoutEstimator,
+    readout_derivative,
+    readout_evidence,
+)
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 _IDENTITY_K = np.eye(3)
+MAD_TO_SIGMA = 1.4826
+MIN_PIXEL_SIGMA = 0.05
 
 
 class TrackStatus(StrEnum):
@@ -71,6 +90,9 @@ class TrackResult:
         stamp_s: the frame's stamp, seconds.
         T_odom_cam: (4, 4) camera (optical frame) pose in the odometry frame.
         covariance: (6, 6) covariance of x y z (m²) and roll pitch yaw (rad²), camera frame.
+        motion_covariance: (6, 6) covariance of the frame's registration to the map (same
+            axes): the uncertainty of its motion since the previous frame, whose map it
+            shares, from the motion-only problem at its solution (:func:`.motion_covariance`).
         status: initialised, tracked or lost.
         reason: why a frame was lost (empty otherwise).
         reinitialised: the map was rebuilt from this frame.
@@ -79,6 +101,7 @@ class TrackResult:
         n_matches: map points matched to them.
         n_inliers: PnP inliers.
         map_size: map points after the frame.
+        readout: rolling-shutter readout used for the frame (fraction of the frame interval).
         timings_ms: milliseconds per stage (features, matching, pnp, ba, total).
     """
 
@@ -86,6 +109,7 @@ class TrackResult:
     stamp_s: float
     T_odom_cam: Array
     covariance: Array
+    motion_covariance: Array
     status: TrackStatus
     reason: str = ""
     reinitialised: bool = False
@@ -94,6 +118,7 @@ class TrackResult:
     n_matches: int = 0
     n_inliers: int = 0
     map_size: int = 0
+    readout: float = 0.0
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
@@ -115,7 +140,11 @@ class FrameToMapTracker:
         self.map = LocalMap(self.options.max_map_points, self.options.ba_window)
         self._pose = np.eye(4)
         self._velocity = np.eye(4)
+        self._velocity_known = False
+        self._stamp_s = 0.0
+        self._prior: MotionPrior | None = None
         self._index = -1
+        self.readout = ReadoutEstimator(initial=self.options.rolling_shutter_readout)
 
     def track(self, frame: RgbdFrame) -> TrackResult:
         """Register ``frame`` against the local map and return its pose (a new result object)."""
@@ -124,7 +153,7 @@ class FrameToMapTracker:
         clock = time.perf_counter()
         timings: dict[str, float] = {}
         detected = frame_points(frame, self.extractor, self.camera, self.options)
-        readout = opts.rolling_shutter_readout
+        readout = self.readout.readout
         data = unrolled(detected, self.camera, readout, self._velocity[:3, :3])
         timings["features"] = _lap(clock)
         n_feat = len(data.features)
@@ -134,6 +163,7 @@ class FrameToMapTracker:
         start = time.perf_counter()
         T_pred = self._pose @ self._velocity
         T_cam_odom = inverse_poses(T_pred)
+        self._prior = None
         matches = self._match(data, T_cam_odom, opts.window_px, frame.gray.shape[:2])
         timings["matching"] = _lap(start)
         if len(matches) < opts.min_inliers:
@@ -176,13 +206,15 @@ class FrameToMapTracker:
         rvec, tvec = cv2.solvePnPRefineLM(
             object_pts[inl], image_pts[inl], _IDENTITY_K, None, rvec, tvec
         )
+        pixel_sigma = self._pixel_sigma(object_pts[inl], image_pts[inl], rvec, tvec)
+        self._prior = self._motion_prior(T_cam_odom, frame.stamp_s - self._stamp_s, pixel_sigma)
         feat_rows = matches.feature_rows[inl]
         map_rows = matches.map_rows[inl]
         inlier_ids = self.map.ids[map_rows]
         T_new = self._refine_with_depth(_pose_from_rvec(rvec, tvec), data, feat_rows, map_rows)
-        if opts.rolling_shutter_readout:
+        R_step = (inverse_poses(self._pose) @ T_new)[:3, :3]
+        if readout or opts.estimate_readout:
             # Unroll again with this frame's own rotation, then refine once more.
-            R_step = (inverse_poses(self._pose) @ T_new)[:3, :3]
             data = unrolled(detected, self.camera, readout, R_step)
             T_new = self._refine_with_depth(T_new, data, feat_rows, map_rows)
         timings["pnp"] = _lap(start)
@@ -192,6 +224,9 @@ class FrameToMapTracker:
             return self._lose(
                 frame, data, timings, clock, "implausible motion", len(matches), n_inl
             )
+        if opts.estimate_readout:
+            self._add_readout_evidence(T_new, data, R_step, feat_rows, map_rows, readout)
+        motion_cov = self._motion_covariance(T_new, data, feat_rows, map_rows)
         # 5. Keyframe: new points and local bundle adjustment.
         start = time.perf_counter()
         keyframe = n_inl < opts.keyframe_ratio * max(n_feat, 1)
@@ -211,19 +246,23 @@ class FrameToMapTracker:
             predicted_cam, data.points_cam[feat_rows[still]], opts.min_variance, opts.lost_variance
         )
         self._velocity = inverse_poses(self._pose) @ T_new
+        self._velocity_known = True
         self._pose = T_new
+        self._stamp_s = frame.stamp_s
         timings["total"] = _lap(clock)
         return TrackResult(
             self._index,
             frame.stamp_s,
             T_new.copy(),
             cov,
+            motion_cov,
             TrackStatus.TRACKED,
             keyframe=keyframe,
             n_features=n_feat,
             n_matches=len(matches),
             n_inliers=n_inl,
             map_size=len(self.map),
+            readout=readout,
             timings_ms=timings,
         )
 
@@ -284,8 +323,74 @@ class FrameToMapTracker:
             baseline_m=self.options.ba_baseline_m,
             huber_px=self.options.ba_huber_px,
             max_iterations=self.options.ba_iterations,
+            prior=self._prior,
         )
         return np.asarray(inverse_poses(T_cam_odom), dtype=np.float64)
+
+    def _pixel_sigma(
+        self, object_pts: Array, image_pts: Array, rvec: NDArray[Any], tvec: NDArray[Any]
+    ) -> float:
+        """Robust standard deviation (pixels, per image axis) of the inliers' reprojection
+        residuals: 1.4826 · their median absolute value, floored at 0.05 px."""
+        R = cv2.Rodrigues(rvec)[0]
+        pc = object_pts @ R.T + tvec.ravel()
+        err = pc[:, :2] / np.maximum(pc[:, 2:3], 1e-6) - image_pts
+        mad = float(np.median(np.abs(err))) * self.camera.focal_px
+        return max(MAD_TO_SIGMA * mad, MIN_PIXEL_SIGMA)
+
+    def _motion_prior(
+        self, T_cam_odom_pred: Array, dt_s: float, pixel_sigma: float
+    ) -> MotionPrior | None:
+        """The constant-velocity prior on this frame's pose (``None`` when it is switched off or
+        the velocity is unknown, right after an initialisation). Its deviations are divided by
+        the frame's pixel noise ``pixel_sigma``: the residuals it is weighed against are in
+        pixels, so the prior keeps its meaning (a deviation of ``a · dt²`` weighs as much as a
+        one-sigma reprojection residual) on sharp and on blurred images alike."""
+        opts = self.options
+        accel, angular = opts.motion_prior_accel_m_s2, opts.motion_prior_angular_accel_rad_s2
+        if not self._velocity_known or dt_s <= 0.0 or (accel <= 0.0 and angular <= 0.0):
+            return None
+        loose = 1e6  # a part without a prior: a deviation that weighs nothing
+        sigma_m = accel * dt_s * dt_s if accel > 0.0 else loose
+        sigma_rad = angular * dt_s * dt_s if angular > 0.0 else loose
+        return MotionPrior(T_cam_odom_pred, sigma_rad / pixel_sigma, sigma_m / pixel_sigma)
+
+    def _motion_covariance(
+        self, T_odom_cam: Array, data: FramePoints, feat_rows: IntArray, map_rows: IntArray
+    ) -> Array:
+        """Covariance of the frame's registration from its inliers (no motion prior in it)."""
+        J, res, weights = pose_linearisation(
+            inverse_poses(T_odom_cam),
+            self.map.points_xyz[map_rows],
+            data.xy_norm[feat_rows],
+            1.0 / data.depth_m[feat_rows],
+            self.camera.focal_px,
+            baseline_m=self.options.ba_baseline_m,
+            huber_px=self.options.ba_huber_px,
+        )
+        return motion_covariance(J, res, weights, self.options.lost_variance)
+
+    def _add_readout_evidence(
+        self,
+        T_odom_cam: Array,
+        data: FramePoints,
+        R_step: Array,
+        feat_rows: IntArray,
+        map_rows: IntArray,
+        readout_used: float,
+    ) -> None:
+        """Pool this frame's evidence on the rolling-shutter readout (:mod:`.rolling_shutter`)."""
+        step, information = readout_evidence(
+            inverse_poses(T_odom_cam),
+            self.map.points_xyz[map_rows],
+            data.xy_norm[feat_rows],
+            1.0 / data.depth_m[feat_rows],
+            readout_derivative(data, R_step)[feat_rows],
+            self.camera.focal_px,
+            baseline_m=self.options.ba_baseline_m,
+            huber_px=self.options.ba_huber_px,
+        )
+        self.readout.add(readout_used, step, information)
 
     def _initialise(
         self,
@@ -310,6 +415,8 @@ class FrameToMapTracker:
                 Keyframe(self._index, self._pose.copy(), ids, data.xy_norm, data.depth_m)
             )
         self._velocity = np.eye(4)
+        self._velocity_known = False
+        self._stamp_s = frame.stamp_s
         timings["total"] = _lap(clock)
         if lost or not enough:
             status, variance = TrackStatus.LOST, opts.lost_variance
@@ -321,6 +428,7 @@ class FrameToMapTracker:
             frame.stamp_s,
             self._pose.copy(),
             np.eye(6) * variance,
+            np.eye(6) * opts.lost_variance,
             status,
             reason=reason,
             reinitialised=enough,
@@ -416,6 +524,7 @@ class FrameToMapTracker:
             huber_px=self.options.ba_huber_px,
             max_iterations=self.options.ba_iterations,
             n_fixed=len(keyframes) - 1 if self.options.ba_fix_past else 1,
+            prior=self._prior,
         )
         self.map.set_points(sel_ids, result.points_xyz)
         poses = list(inverse_poses(result.T_cam_odom))
