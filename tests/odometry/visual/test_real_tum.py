@@ -10,7 +10,6 @@ noise. Under CI the data must be there: a missing folder fails instead of skippi
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,6 @@ from vinenav.io.trajectories import read_tum
 from vinenav.odometry.visual.options import VoOptions
 from vinenav.pipeline.vo import VoOutcome, VoRequest, run_vo
 
-DEV_FOLDER = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "tum_fr1_rpy_dev"
 # The calibrated freiburg1 colour camera (README of ../shared/data).
 FR1_CAMERA = (517.3, 516.5, 318.6, 255.3)
 FR1_DISTORTION = (0.2624, -0.9531, -0.0054, 0.0026, 1.1633)
@@ -31,13 +29,9 @@ HELD_OUT_FIRST = 150  # frames 0-149 are the tuning frames
 
 
 @pytest.fixture(scope="module")
-def dev_folder() -> Path:
-    if not DEV_FOLDER.is_dir():
-        reason = f"real data folder {DEV_FOLDER} is absent"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(reason)
-        pytest.skip(reason)
-    return DEV_FOLDER
+def dev_folder(shared_data: Path) -> Path:
+    """The development set (its absence fails under CI, see tests/conftest.py)."""
+    return shared_data / "tum_fr1_rpy_dev"
 
 
 def _run(folder: Path, options: VoOptions) -> VoOutcome:
