@@ -1,4 +1,5 @@
-"""A sweep of 8 seeds on a local Dask cluster; the aggregate lists every run."""
+"""Sweeps of the shipped experiment, camera on, on a local Dask cluster and on a scheduler
+address; the aggregate and the page hold every run's numbers."""
 
 from __future__ import annotations
 
@@ -8,38 +9,91 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import stats as scipy_stats
 
 from vinenav.commands.experiment import parse_seeds
 from vinenav.errors import InputError
 from vinenav.pipeline.experiment_config import DEFAULT_EXPERIMENT, apply_settings, load_experiment
 from vinenav.pipeline.sweep import SweepRequest, aggregate, confidence_interval, run_sweep
+from vinenav.report.sweep_page import sweep_rows
 
+# The shipped experiment as it is (camera on, all three filters), only shorter.
 SHORT = {
     "duration_s": 2.0,
-    "camera": False,
-    "filters": {"ekf_gps": str(DEFAULT_EXPERIMENT.parents[1] / "thesis_ekf_gps.yaml")},
     "groundtruth_methods": ["lsq"],
     "alignments": ["posyaw"],
     "re_lengths_m": [0.5],
 }
+FILTERS = ("ekf_gps", "ekf_vo", "ekf_fused")
 
 
-class _Cells(HTMLParser):
+class _Rows(HTMLParser):
+    """The body rows of every table: ``rows[table][row]`` is the list of cell texts."""
+
     def __init__(self) -> None:
         super().__init__()
-        self.cells: list[str] = []
-        self._in = False
+        self.rows: list[list[list[str]]] = []
+        self._body = False
 
     def handle_starttag(self, tag, attrs):
-        self._in = tag == "td"
+        if tag == "table":
+            self.rows.append([])
+        elif tag == "tbody":
+            self._body = True
+        elif tag == "tr" and self._body:
+            self.rows[-1].append([])
+
+    def handle_endtag(self, tag):
+        if tag == "tbody":
+            self._body = False
 
     def handle_data(self, data):
-        if self._in:
-            self.cells.append(data.strip())
-            self._in = False
+        if self._body and self.rows[-1] and data.strip():
+            self.rows[-1][-1].append(data.strip())
 
 
-def test_eight_seeds_on_a_local_dask_cluster(tmp_path: Path):
+def _ate(outcome, seed: int, name: str) -> float:
+    return outcome.runs[seed]["estimates"][name]["vs_truth"]["ate"]["rmse"]
+
+
+def _check_sweep(outcome, seeds: list[int], out: Path) -> None:
+    assert sorted(outcome.runs) == seeds
+    for seed in seeds:
+        estimates = outcome.runs[seed]["estimates"]
+        assert set(FILTERS) | {"vo", "gnss"} <= set(estimates)  # the camera ran: VO exists
+        assert (out / f"seed_{seed}" / "summary.json").is_file()
+    # 2 s of the thesis drive (0.8 m): RTK GNSS ~2 cm, VO and the filters a few millimetres.
+    for name, (low, high) in {
+        "gnss": (0.005, 0.05),
+        "vo": (2e-4, 0.02),
+        "ekf_gps": (0.002, 0.04),
+        "ekf_vo": (2e-4, 0.02),
+        "ekf_fused": (2e-4, 0.04),
+    }.items():
+        per_seed = np.array([_ate(outcome, s, name) for s in seeds])
+        assert np.all((per_seed > low) & (per_seed < high)), (name, per_seed)
+        assert len(set(per_seed.tolist())) == len(seeds)  # different seeds, different noise
+        stats = outcome.aggregate[name]["vs_truth"]
+        half = scipy_stats.t.ppf(0.975, len(seeds) - 1) * per_seed.std(ddof=1) / np.sqrt(len(seeds))
+        assert stats["n_runs"] == len(seeds)
+        assert stats["mean"] == pytest.approx(per_seed.mean(), rel=1e-12)
+        assert stats["ci95_high"] - stats["mean"] == pytest.approx(half, rel=1e-9)
+        assert stats["mean"] - stats["ci95_low"] == pytest.approx(half, rel=1e-9)
+        assert (stats["min"], stats["max"]) == (per_seed.min(), per_seed.max())
+    saved = json.loads((out / "sweep.json").read_text())
+    assert saved["seeds"] == seeds
+    assert saved["aggregate"] == json.loads(json.dumps(outcome.aggregate))
+    page = _Rows()
+    page.feed((out / "index.html").read_text())
+    names, _ = sweep_rows(outcome.runs, "vs_truth")
+    keys = sorted({k for by_key in outcome.aggregate.values() for k in by_key})
+    truth_table = page.rows[keys.index("vs_truth")]
+    assert [row[0] for row in truth_table] == [str(s) for s in seeds]
+    for seed, row in zip(seeds, truth_table, strict=True):
+        assert row[1:] == [f"{_ate(outcome, seed, n):.4f}" for n in names]
+
+
+def test_eight_seeds_camera_on_on_a_local_dask_cluster(tmp_path: Path):
     config = apply_settings(load_experiment(DEFAULT_EXPERIMENT), SHORT)
     seeds = parse_seeds("0..7")
     outcome = run_sweep(
@@ -51,21 +105,24 @@ def test_eight_seeds_on_a_local_dask_cluster(tmp_path: Path):
             workers=2,
         )
     )
-    assert sorted(outcome.runs) == list(range(8))
-    stats = outcome.aggregate["ekf_gps"]["vs_truth"]
-    assert stats["n_runs"] == 8
-    per_seed = [outcome.runs[s]["estimates"]["ekf_gps"]["vs_truth"]["ate"]["rmse"] for s in seeds]
-    assert stats["mean"] == pytest.approx(np.mean(per_seed), rel=1e-12)
-    assert stats["ci95_low"] < stats["mean"] < stats["ci95_high"]
-    assert len(set(per_seed)) == 8  # different seeds, different noise
-    saved = json.loads((tmp_path / "sweep" / "sweep.json").read_text())
-    assert saved["seeds"] == list(range(8))
-    cells = _Cells()
-    cells.feed((tmp_path / "sweep" / "index.html").read_text())
-    for seed in range(8):
-        assert str(seed) in cells.cells
-    for seed in seeds:
-        assert (tmp_path / "sweep" / f"seed_{seed}" / "summary.json").is_file()
+    _check_sweep(outcome, seeds, tmp_path / "sweep")
+
+
+def test_a_scheduler_address_runs_the_camera_too(tmp_path: Path):
+    from dask.distributed import LocalCluster
+
+    config = apply_settings(load_experiment(DEFAULT_EXPERIMENT), SHORT)
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as cluster:
+        outcome = run_sweep(
+            SweepRequest(
+                config=config,
+                seeds=[3, 9],
+                out_dir=tmp_path / "sweep",
+                cache_dir=tmp_path / "cache",
+                scheduler=cluster.scheduler_address,
+            )
+        )
+    _check_sweep(outcome, [3, 9], tmp_path / "sweep")
 
 
 def test_confidence_interval_and_aggregate_by_hand():

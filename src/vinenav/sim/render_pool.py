@@ -5,6 +5,10 @@ pose, so they are rendered in parallel by ``jobs`` processes (spawned, so no PyB
 forked) while the main process goes on simulating. Workers return colour and true depth; depth
 noise stays in the main process, drawn in frame order from the camera's one generator, so a run
 gives the same bag whatever the number of workers.
+
+A daemonic process (a Dask worker, a ``multiprocessing.Pool`` worker) may not start children;
+there :func:`usable_jobs` gives 0 and the runner renders in its own process, which gives the
+same bag.
 """
 
 from __future__ import annotations
@@ -50,6 +54,11 @@ def _render(
     pose_husky(scene.world, T_map_base, quat_xyzw, wheel_angles, _worker["base_height_m"])
     rgb, z = _worker["camera"].render(scene.world.client, T_map_optical)
     return rgb, z.astype(np.float32)
+
+
+def usable_jobs(jobs: int) -> int:
+    """``jobs`` render workers, or 0 where this process may not start children (a daemon)."""
+    return 0 if multiprocessing.current_process().daemon else jobs
 
 
 class RenderPool:

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from vinenav.io.raw_bags import BagWriter
 from vinenav.sim.plans import PathFollower, plan_path
-from vinenav.sim.render_pool import RenderPool
+from vinenav.sim.render_pool import RenderPool, usable_jobs
 from vinenav.sim.scenario import Scenario, scenario_yaml
 from vinenav.sim.scene import build_scene, component_rng
 from vinenav.sim.sensors import mounts
@@ -113,8 +113,9 @@ def run_scenario(
         out: the bag directory to create.
         source: the scenario's origin, named in errors.
         on_progress: called with (simulated seconds done, planned) as the run goes.
-        jobs: camera render worker processes (0: render in this process). The bag is the same
-            whatever ``jobs``.
+        jobs: camera render worker processes (0: render in this process; also 0 inside a
+            daemonic process such as a Dask worker, which may not start children). The bag is
+            the same whatever ``jobs``.
 
     Raises:
         InputError: a plan that leaves the field (naming the field), or ``out`` exists.
@@ -122,6 +123,7 @@ def run_scenario(
     start_wall = time.perf_counter()
     path = plan_path(scenario, source)
     planned = scenario.duration_s or path.nominal_duration_s()
+    jobs = usable_jobs(jobs)
     use_pool = jobs > 0 and scenario.sensors.camera.enabled
     pool = RenderPool(scenario, jobs) if use_pool else None
     scene = build_scene(scenario)
