@@ -33,6 +33,8 @@ class SensorConfig:
             Mahalanobis gates in sigmas (``inf``: none). ``poseN``/``twistN`` use their single
             ``_rejection_threshold`` through the matching field.
         remove_gravitational_acceleration: IMU only: subtract gravity from the acceleration.
+        covariance_scale: factors on the reported covariance of the pose, twist and acceleration
+            measurements (vinenav's ``<name>_covariance_scale``; 1: as reported).
     """
 
     name: str
@@ -45,12 +47,15 @@ class SensorConfig:
     twist_rejection_threshold: float = math.inf
     acceleration_rejection_threshold: float = math.inf
     remove_gravitational_acceleration: bool = False
+    covariance_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         if self.kind not in SENSOR_KINDS:
             raise ValueError(f"sensor {self.name}: kind must be one of {SENSOR_KINDS}")
         if len(self.config) != STATE_SIZE:
             raise ValueError(f"sensor {self.name}: config must have 15 entries")
+        if len(self.covariance_scale) != 3 or not all(s > 0.0 for s in self.covariance_scale):
+            raise ValueError(f"sensor {self.name}: covariance_scale must be 3 numbers > 0")
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,9 @@ class Ekf(FilterBase):
         for k in slots:
             nu[k] = model.wrap_angle(nu[k])
         # (3) S⁻¹ (on floats when small) and the Mahalanobis gate νᵀ S⁻¹ ν < threshold².
-        # The normalised innovation squared νᵀ S⁻¹ ν is kept as a consistency diagnostic (NIS).
+        # The normalised innovation squared νᵀ S⁻¹ ν is kept as a consistency diagnostic (NIS),
+        # S for the innovation likelihood.
+        self.last_innovation_cov = S
         small = kalman.inverse_spd(S.tolist()) if len(nu) <= kalman.SMALL else None
         if small is not None:
             self.last_nis = kalman.mahalanobis2(nu, small)

@@ -153,7 +153,9 @@ class FilterBase(ABC):
     """Time handling and measurement bookkeeping shared by the EKF and the UKF (template method).
 
     Subclasses implement :meth:`predict` (advance ``x``, ``P`` by ``dt``) and :meth:`correct`
-    (fuse one cleaned measurement); :meth:`process_measurement` drives them.
+    (fuse one cleaned measurement); :meth:`process_measurement` drives them. After a correction
+    (fused or gated out) ``last_nis`` holds its ``νᵀ S⁻¹ ν`` and ``last_innovation_cov`` its
+    ``S`` (NaN and ``None`` otherwise).
 
     Args:
         process_noise: ``Q`` per second (15, 15) or its diagonal (default robot_localization's).
@@ -202,6 +204,7 @@ class FilterBase(ABC):
         self.dropped_components = 0
         self.fixed_variances = 0
         self.last_nis = math.nan
+        self.last_innovation_cov: Array | None = None
 
     @property
     def state(self) -> Array:
@@ -251,6 +254,7 @@ class FilterBase(ABC):
             usable: every component non-finite) or ``"initialized"``.
         """
         self.last_nis = math.nan
+        self.last_innovation_cov = None
         prepared = self._prepare(meas)
         if prepared is None:
             return SKIPPED

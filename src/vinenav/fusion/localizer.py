@@ -39,7 +39,13 @@ from vinenav.fusion.filter import (
 )
 from vinenav.fusion.frames import TransformTree
 from vinenav.fusion.model import Array, quat_from_rpy
-from vinenav.fusion.prepare import MeasurementBuilder, Sample, SensorMemory, check_sample
+from vinenav.fusion.prepare import (
+    TWO_D_STATES,
+    MeasurementBuilder,
+    Sample,
+    SensorMemory,
+    check_sample,
+)
 from vinenav.fusion.ukf import Ukf
 from vinenav.types import StaticTransform
 
@@ -175,6 +181,10 @@ class Localizer:
         on_output: called with each published :class:`FilteredState` (none kept otherwise but
             the latest, :attr:`latest`).
         warn: called with warning texts (default: collected in :attr:`warnings`).
+        on_innovation: called after each correction (fused or gated out) with the measurement's
+            label (``odom0_twist``…), its NIS ``νᵀ S⁻¹ ν``, ``S`` (m, m) and the components the
+            sensor measured (see :meth:`_measured_dof`), e.g. to sum the innovation
+            log-likelihood.
     """
 
     def __init__(
@@ -183,6 +193,7 @@ class Localizer:
         transforms: Iterable[StaticTransform] = (),
         on_output: Callable[[FilteredState], None] | None = None,
         warn: Callable[[str], None] | None = None,
+        on_innovation: Callable[[str, float, Array, int], None] | None = None,
     ) -> None:
         self.config = config
         self.filter = make_filter(config)
@@ -200,6 +211,7 @@ class Localizer:
         }
         self._memory: dict[str, SensorMemory] = {s.name: SensorMemory() for s in config.sensors}
         self._on_output = on_output
+        self._on_innovation = on_innovation
         self.latest: FilteredState | None = None
         self.outputs_published = 0
         self._period = 1.0 / config.frequency
@@ -332,9 +344,21 @@ class Localizer:
         elif result == REJECTED:
             stats.rejected += 1
         if result in (FUSED, REJECTED) and math.isfinite(flt.last_nis):
-            self.innovation_stats[stats_name(meas.sensor)].add(flt.last_nis, meas.indices.shape[0])
+            dof = self._measured_dof(meas)
+            if dof > 0:
+                self.innovation_stats[stats_name(meas.sensor)].add(flt.last_nis, dof)
+            if self._on_innovation is not None and flt.last_innovation_cov is not None and dof:
+                self._on_innovation(meas.sensor, flt.last_nis, flt.last_innovation_cov, dof)
         elif result == SKIPPED:
             stats.skipped += 1
+
+    def _measured_dof(self, meas: Measurement) -> int:
+        """Components the sensor measured: in ``two_d_mode`` the planar constraints (z, roll,
+        pitch, their rates, az measured as 0) are the filter's, not the sensor's, and their NIS
+        share is ~0, so they are not counted in the NIS degrees of freedom."""
+        if not self.config.two_d_mode:
+            return int(meas.indices.shape[0])
+        return sum(1 for i in meas.indices.tolist() if i not in TWO_D_STATES)
 
     # --- history (smooth_lagged_data) ----------------------------------------------------------
     def _revert_to(self, stamp_s: float) -> None:

@@ -11,6 +11,8 @@ covariances are rotated with the data), then:
   covariance ``R_k-1ᵀ (Σ_k + Σ_k-1) R_k-1 / dt²`` (or robot_localization's ``(Σ_k + Σ_k-1) dt``
   with ``rl_differential_covariance``);
 * ``relative`` pose data are taken relative to the sensor's first message;
+* the covariance of each part is multiplied by the sensor's ``covariance_scale`` for it (pose,
+  twist, acceleration; 1 unless tuned);
 * in ``two_d_mode`` z, roll, pitch, vz, vroll, vpitch and az are measured as 0 (variance 1e-6).
 
 IMU orientation: the IMU reports ``R_world_imu``; with the mounting ``T_base_imu`` the base
@@ -35,7 +37,8 @@ from vinenav.fusion.model import STATE_SIZE, Array
 from vinenav.types import ImuSample, OdometrySample, PoseSample, TwistSample
 
 Sample = ImuSample | OdometrySample | PoseSample | TwistSample
-_TWO_D_STATES = (model.Z, model.ROLL, model.PITCH, model.VZ, model.VROLL, model.VPITCH, model.AZ)
+TWO_D_STATES = (model.Z, model.ROLL, model.PITCH, model.VZ, model.VROLL, model.VPITCH, model.AZ)
+_SCALE_SLOT = {"pose": 0, "twist": 1, "accel": 2}
 _EXPECTED = {
     "odom": OdometrySample,
     "pose": PoseSample,
@@ -392,8 +395,11 @@ class MeasurementBuilder:
         threshold: float,
         part: str,
     ) -> Measurement:
+        scale = sensor.covariance_scale[_SCALE_SLOT[part]]
+        if scale != 1.0:
+            cov = cov * scale
         if self.config.two_d_mode:
-            for i in _TWO_D_STATES:
+            for i in TWO_D_STATES:
                 values[i] = 0.0
                 cov[i, i] = 1e-6
                 mask[i] = True

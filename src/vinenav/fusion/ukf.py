@@ -114,6 +114,7 @@ class Ukf(FilterBase):
         # (4) Innovation ν = z - ẑ (angles wrapped) and the Mahalanobis gate.
         nu = self._innovation(indices, z, z_hat)
         self.last_nis = float(nu @ S_inv @ nu)
+        self.last_innovation_cov = S
         if not self.passes_gate(nu, S_inv, threshold):
             return False
         K = Pxz @ S_inv

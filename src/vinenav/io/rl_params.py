@@ -6,6 +6,12 @@ under one node-name key). Numbers such as ``1e-9`` that PyYAML (YAML 1.1) reads 
 accepted as floats, as ROS's own parser does. Matrices are 225 row-major entries or the 15
 diagonal values. Unknown keys end up in :attr:`RlParams.warnings`; values of the wrong type or
 size raise :class:`~vinenav.errors.InputError` naming the key.
+
+One vinenav extension: ``<sensor>_covariance_scale: [pose, twist, acceleration]`` multiplies the
+covariance each message reports for that part (a differential pose sensor's measurements are
+twists) before it is fused; ``vinenav tune`` writes it. Absent, it is ``[1, 1, 1]`` and the
+filter is robot_localization's; robot_localization itself ignores the key (scale the covariance
+at its source to carry a tuned value there).
 """
 
 from __future__ import annotations
@@ -46,6 +52,7 @@ _SENSOR_SUFFIXES = frozenset(
         "config", "differential", "relative", "queue_size", "nodelay", "pose_use_child_frame",
         "rejection_threshold", "pose_rejection_threshold", "twist_rejection_threshold",
         "linear_acceleration_rejection_threshold", "remove_gravitational_acceleration",
+        "covariance_scale",
     }
 )  # fmt: skip
 _FLOATS = {
@@ -80,6 +87,7 @@ class RlSensor:
     twist_rejection_threshold: float = math.inf
     acceleration_rejection_threshold: float = math.inf
     remove_gravitational_acceleration: bool = False
+    covariance_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -293,6 +301,14 @@ def _sensors(reader: _Reader, warnings: list[str]) -> tuple[RlSensor, ...]:
             accel_thr = reader.floating(f"{name}_linear_acceleration_rejection_threshold", math.inf)
             if not any(config):
                 warnings.append(f"{name} ({topic}) is listed but all its config values are false")
+            scale = reader.numbers(f"{name}_covariance_scale", (3,))
+            if scale is not None and not bool(np.all(scale > 0.0)):
+                raise reader.error(f"{name}_covariance_scale", "scales must be > 0")
+            covariance_scale = (
+                (1.0, 1.0, 1.0)
+                if scale is None
+                else (float(scale[0]), float(scale[1]), float(scale[2]))
+            )
             sensors.append(
                 RlSensor(
                     name=name,
@@ -311,6 +327,7 @@ def _sensors(reader: _Reader, warnings: list[str]) -> tuple[RlSensor, ...]:
                     remove_gravitational_acceleration=reader.boolean(
                         f"{name}_remove_gravitational_acceleration", False
                     ),
+                    covariance_scale=covariance_scale,
                 )
             )
             index += 1
@@ -391,3 +408,31 @@ def read_rl_params(path: str | Path, node: str | None = None) -> RlParams:
         warnings.append("negative history_length: its absolute value is used")
         values["history_length"] = abs(values["history_length"])
     return RlParams(path=str(path), node=name, sensors=sensors, warnings=tuple(warnings), **values)
+
+
+def tuned_params_text(
+    path: str | Path,
+    node: str | None,
+    process_noise: Array,
+    covariance_scales: dict[str, tuple[float, float, float]],
+    comment: str,
+) -> str:
+    """The YAML of ``path`` with new noise parameters for one filter node.
+
+    ``process_noise_covariance`` becomes ``process_noise`` (15, 15) (225 row-major numbers) and
+    each ``<sensor>_covariance_scale`` in ``covariance_scales`` is set; everything else is kept
+    (YAML comments are not: ``comment`` is written at the top, one ``#`` line per line).
+
+    Raises:
+        InputError: as :func:`read_rl_params`.
+    """
+    path = Path(path)
+    read_rl_params(path, node)  # the same checks, the same node
+    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    _, params = _select(doc, path, node)
+    Q = np.asarray(process_noise, dtype=np.float64).reshape(STATE_SIZE, STATE_SIZE)
+    params["process_noise_covariance"] = [float(f"{v:.6g}") for v in Q.reshape(-1)]
+    for name, scale in covariance_scales.items():
+        params[f"{name}_covariance_scale"] = [float(f"{v:.6g}") for v in scale]
+    header = "".join(f"# {line}\n".replace("# \n", "#\n") for line in comment.splitlines())
+    return header + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)

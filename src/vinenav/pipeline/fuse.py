@@ -88,6 +88,7 @@ def localizer_config_from_params(
             twist_rejection_threshold=s.twist_rejection_threshold,
             acceleration_rejection_threshold=s.acceleration_rejection_threshold,
             remove_gravitational_acceleration=s.remove_gravitational_acceleration,
+            covariance_scale=s.covariance_scale,
         )
         for s in params.sensors
     )
