@@ -1,5 +1,11 @@
-# Everything at once: wheel odometry, GPS-RTK positions, visual odometry (differential, so that
-# its drifting frame does not fight the GPS) and IMU orientation. Noise: thesis filter 1.
+# Everything at once: wheel odometry, GPS-RTK positions, visual odometry (its twist, so that its
+# drifting frame does not fight the GPS) and IMU orientation.
+# Noise (issue #17): chosen on the simulated gnss_outage and thesis_replica experiments, seeds 0-3
+# only (candidates were compared on subsets of them: gnss_outage 0-3, thesis_replica 0-3), by
+# comparing each source's reported covariance with its error against the simulator's
+# truth (NEES, seed 0 of gnss_outage) and then the ATE / outage error of a few candidate settings;
+# checked on seeds 4-11 (not fitted). The *_covariance_scale keys are vinenav's factors on the
+# covariances the messages report (pose, twist, acceleration); robot_localization ignores them.
 # robot_localization parameters (ROS 2 layout); load with `vinenav fuse BAG --params <this file>`.
 # Diagonals of process_noise_covariance and initial_estimate_covariance: SPEC.md §5
 # (state order x y z roll pitch yaw vx vy vz vroll vpitch vyaw ax ay az).
@@ -16,14 +22,17 @@ fused_ekf:
         base_link_frame: base_link
         world_frame: odom
         odom0: /odometry/wheel
-        # Wheels give the yaw rate only: their forward speed (variance 5e-5) would drown the visual
-        # odometry's, which does not slip. Measured on the simulated GNSS-outage run: max error
-        # under the canopy 0.110 m with this, 0.227 m with wheel vx/vy fused as well.
+        # Wheels give the lateral velocity (0: no side slip) and the yaw rate only: their forward
+        # speed is biased by slip (+0.008 m/s at 0.4 m/s on gnss_outage seed 0) and would pull
+        # the visual odometry's, which does not slip (outage max error 0.23 m with it, seed 0).
         odom0_config: [false, false, false,
                        false, false, false,
-                       false, false, false,
+                       false, true,  false,
                        false, false, true,
                        false, false, false]
+        # Twist x0.01: the reported yaw-rate sigma is 0.030 rad/s, the error against the truth
+        # 8e-5 rad/s on straight rows (gnss_outage seed 0); 0.01 keeps room for slip in turns.
+        odom0_covariance_scale: [1.0, 0.01, 1.0]
         odom0_differential: false
         odom0_relative: false
         odom1: /odometry/gps
@@ -34,13 +43,24 @@ fused_ekf:
                        false, false, false]
         odom1_differential: false
         odom1_relative: false
+        # Pose x16: per fix the error against the truth is 1.33x the reported sigma (NEES 3.5 for
+        # 2 dof, gnss_outage seed 0), and it is correlated over seconds (the antenna lever arm is
+        # removed with the IMU yaw, whose error wanders by 1-5 degrees), which a filter fusing
+        # every 0.2 s fix as independent would trust far too much; x16 gave the lowest ATE of
+        # x1.6 / x4 / x16 (thesis_replica 0-1, gnss_outage 0 and 2).
+        odom1_covariance_scale: [16.0, 1.0, 1.0]
         odom2: /odometry/vo
-        odom2_config: [true,  true,  false,
+        odom2_config: [false, false, false,
                        false, false, false,
-                       false, false, false,
-                       false, false, false,
+                       true,  true,  false,
+                       false, false, true,
                        false, false, false]
-        odom2_differential: true
+        # Twist x4e-4: VO reports its twist covariance as 2 x pose covariance / dt^2 (sigma
+        # 1.0 m/s) but its frame-to-frame velocity error against the truth is 0.016-0.022 m/s
+        # (NEES 7e-4 to 2e-3, gnss_outage seed 0): consecutive frame-to-map poses share the map,
+        # so their errors do not add up. x4e-4 brings the NEES to ~1.
+        odom2_covariance_scale: [1.0, 4.0e-4, 1.0]
+        odom2_differential: false
         odom2_relative: false
         imu0: /imu/data
         imu0_config: [false, false, false,
@@ -51,18 +71,27 @@ fused_ekf:
         imu0_differential: false
         imu0_relative: false
         imu0_remove_gravitational_acceleration: false
-        process_noise_covariance: [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                    0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                    0.0, 0.0, 1e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        # Orientation x1e5: the IMU yaw error wanders slowly (-1.4 degrees mean, 1.6 degrees std,
+        # up to 4.8 degrees, gnss_outage seeds 0-1) against its reported 2 degrees; fused at
+        # 100 Hz as independent it dragged the heading (outage max error 0.085 m at x1, 0.023 m
+        # at x1e5, seed 0); the yaw now follows the wheel and VO yaw rates between GNSS fixes.
+        imu0_covariance_scale: [1.0e+5, 1.0, 1.0]
+        # Process noise: x, y 1e-5 (GNSS corrects only slow drift), yaw 1e-6 and vyaw 1e-3
+        # (heading integrated from the yaw rates): chosen from 1e-3/1e-4/1e-5 (x, y) and
+        # 1e-4/1e-6/1e-8 (yaw) on the ATE of gnss_outage 0-3 and thesis_replica 0-3; the rest is
+        # thesis filter 1.
+        process_noise_covariance: [1e-05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                    0.0, 1e-05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                    0.0, 0.0, 0.001, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                    0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                    0.0, 0.0, 0.0, 0.0, 0.0, 1e-06, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0,
-                                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0,
+                                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3, 0.0,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3]
