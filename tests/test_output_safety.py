@@ -47,6 +47,19 @@ class Inputs:
     jackal_params: Path
     nmea: Path
     tum_rgbd: Path
+    tune_params: Path
+
+
+TUNE_PARAMS = """frequency: 30
+two_d_mode: true
+odom0: /ground_truth/odom
+odom0_config: [true, true, false, false, false, true, false, false, false,
+               false, false, false, false, false, false]
+imu0: /imu/data
+imu0_config: [false, false, false, false, false, true, false, false, false,
+              false, false, true, false, false, false]
+"""
+"""A small filter on the short simulated run, so that tuning it takes a second."""
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +88,7 @@ def inputs(tmp_path_factory: pytest.TempPathFactory, shared_data: Path, test_dat
     shutil.copy(rl / "test2.bag", root / "test2.bag")
     shutil.copy(rl / "test_ekf_localization_node_bag2.yaml", root / "ekf.yaml")
     shutil.copy(test_data / "gnss" / "nmea-rtk.log", root / "rtk.nmea")
+    (root / "tune.yaml").write_text(TUNE_PARAMS)
     return Inputs(
         sim_bag=root / "sim",
         scenario=root / "scenario.yaml",
@@ -85,12 +99,23 @@ def inputs(tmp_path_factory: pytest.TempPathFactory, shared_data: Path, test_dat
         jackal_params=root / "ekf.yaml",
         nmea=root / "rtk.nmea",
         tum_rgbd=shared_data / "tum_fr1_rpy_head",
+        tune_params=root / "tune.yaml",
     )
 
 
 @pytest.fixture(autouse=True)
 def private_cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch):
     monkeypatch.setenv("VINENAV_CACHE", str(tmp_path_factory.getbasetemp() / "safety_cache"))
+
+
+@pytest.fixture(autouse=True)
+def in_tmp_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Outputs a command writes by default (tune's report beside its YAML) land here."""
+    monkeypatch.chdir(tmp_path)
+
+
+DEFAULT_OUTPUTS = {("tune", "--out"): ["out.report.json"], ("tune", "--report"): ["tuned.yaml"]}
+"""The other outputs a command writes when only the flag under test is given."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +144,21 @@ COMMANDS: dict[str, Case] = {
     "groundtruth": Case(lambda i: _p("groundtruth", i.sim_bag), False, lambda i: i.sim_bag),
     "simulate": Case(lambda i: _p("simulate", i.scenario), True, lambda i: i.scenario),
     "experiment": Case(lambda i: _p("experiment", i.experiment), True, lambda i: i.experiment),
+    "tune": Case(
+        lambda i: _p(
+            "tune",
+            i.jackal_bag,
+            "--params",
+            i.jackal_params,
+            "--rounds",
+            1,
+            "--workers",
+            0,
+            "--no-process-noise",
+        ),
+        False,
+        lambda i: i.jackal_bag,
+    ),
     "sweep": Case(
         lambda i: _p("sweep", i.experiment, "--seeds", "0", "--workers", 1),
         True,
@@ -141,6 +181,8 @@ OUTPUTS: dict[tuple[str, str], bool] = {
     ("simulate", "--out"): True,
     ("experiment", "--out"): True,
     ("sweep", "--out"): True,
+    ("tune", "--out"): False,
+    ("tune", "--report"): False,
 }
 """(command, output flag) -> whether the output is a folder."""
 INPUT_OPTIONS = {
@@ -148,7 +190,7 @@ INPUT_OPTIONS = {
     ("wheel-odom", "--config"), ("gnss", "source"), ("gnss", "--params"), ("gnss", "--filtered"),
     ("vo", "input_path"), ("vo", "--association"), ("groundtruth", "bag"),
     ("groundtruth", "--landmarks"), ("simulate", "scenario"), ("experiment", "experiment"),
-    ("experiment", "--bag"), ("sweep", "experiment"),
+    ("experiment", "--bag"), ("sweep", "experiment"), ("tune", "bags"), ("tune", "--params"),
 }  # fmt: skip
 """Path parameters that are read, never written (arguments by name, options by flag)."""
 CASES = sorted(OUTPUTS)
@@ -290,7 +332,8 @@ def test_overwrite_replaces_an_earlier_output_whole(
     else:
         assert "not from vinenav" not in target.read_text()
     assert leftovers(tmp_path) == []
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    expected = sorted(["out", *DEFAULT_OUTPUTS.get((command, flag), [])])
+    assert sorted(p.name for p in tmp_path.iterdir()) == expected
 
 
 @pytest.fixture
