@@ -16,9 +16,11 @@ $(STAMP): requirements.lock pyproject.toml
 demo: $(STAMP)
 	$(BIN)/vinenav experiment --out demo_out --overwrite
 
-# The report's browser test needs Debian's chromium; the script installs it once (apt-get).
+# The report's browser test needs Debian's chromium, `vinenav node`'s tests Debian's ROS 1; the
+# scripts install them once (apt-get).
 test: $(STAMP)
 	@bash scripts/install_chromium.sh
+	@bash scripts/install_ros1.sh
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

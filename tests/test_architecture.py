@@ -29,6 +29,8 @@ FORBIDDEN = {
     "pipeline": {"commands", "cli"},
     "commands": {"sim", "fusion", "groundtruth", "evaluation", "report", "cli"},
     "cli": {"io", "sim", "fusion", "odometry", "groundtruth", "report"},
+    "stream": {"io", "sim", "odometry", "groundtruth", "evaluation", "pipeline", "report",
+               "commands", "cli", "ros1"},
     "output_files": ALL - {"errors"},
     "interrupts": ALL,
 }  # fmt: skip

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from vinenav.errors import VinenavError
+from vinenav.fusion import model
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import (
@@ -38,10 +39,10 @@ from vinenav.fusion.filter import (
     Measurement,
 )
 from vinenav.fusion.frames import TransformTree
-from vinenav.fusion.model import Array, quat_from_rpy
+from vinenav.fusion.model import STATE_SIZE, Array, quat_from_rpy
 from vinenav.fusion.prepare import MeasurementBuilder, Sample, SensorMemory, check_sample
 from vinenav.fusion.ukf import Ukf
-from vinenav.types import StaticTransform
+from vinenav.types import PoseSample, StaticTransform
 
 
 class LocalizerError(VinenavError, ValueError):
@@ -216,6 +217,7 @@ class Localizer:
         self._last_published_s = -math.inf
         self._history_states: deque[FilterSnapshot] = deque()
         self._history_measurements: deque[tuple[int, Measurement]] = deque()
+        self._set_pose_s = -math.inf
 
     # --- input ---------------------------------------------------------------------------------
     def add_transform(self, tf: StaticTransform) -> None:
@@ -247,7 +249,7 @@ class Localizer:
         stats.messages += 1
         memory = self._memory[sensor_name]
         stamp = float(sample.stamp_s)
-        if not math.isfinite(stamp) or stamp < memory.last_stamp_s:
+        if not math.isfinite(stamp) or stamp < memory.last_stamp_s or stamp < self._set_pose_s:
             stats.stale += 1
             return
         if stamp == memory.last_stamp_s:
@@ -256,6 +258,35 @@ class Localizer:
         for meas in self.builder.build(sensor, sample, memory, self.filter.state):
             self._push(meas, False)
         memory.last_stamp_s = stamp
+
+    def set_pose(self, pose: PoseSample, now_s: float) -> None:
+        """robot_localization's ``set_pose``: restart the filter at ``pose`` (its frame → world).
+
+        The state becomes the pose (twist and acceleration zero), ``P`` the pose's covariance
+        (rotated into the world frame; 1e-6 on the other variables), the filter time ``now_s``;
+        queued measurements, the history and every sensor's first/previous pose are forgotten,
+        and messages stamped before the pose's stamp are dropped (counted as ``stale``).
+        """
+        T = self.builder.lookup(self.config.world_frame, pose.frame_id or self.config.world_frame)
+        quat = np.asarray(pose.quat_xyzw, dtype=np.float64)
+        R = T.R @ model.rotation_from_quat(quat)
+        x = np.zeros(STATE_SIZE)
+        x[0:3] = T.R @ np.asarray(pose.position_xyz, dtype=np.float64) + T.t
+        x[3:6] = model.rpy_from_rotation(R)
+        rot6 = np.zeros((6, 6))
+        rot6[:3, :3] = rot6[3:, 3:] = T.R
+        P = np.eye(STATE_SIZE) * 1e-6
+        P[0:6, 0:6] = rot6 @ np.asarray(pose.pose_cov, dtype=np.float64).reshape(6, 6) @ rot6.T
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+            self._warn(f"set_pose ignored: the pose or its covariance is not finite ({pose})")
+            return
+        self._queue.clear()
+        self._history_states.clear()
+        self._history_measurements.clear()
+        for name in self._memory:
+            self._memory[name] = SensorMemory(last_stamp_s=self._memory[name].last_stamp_s)
+        self._set_pose_s = float(pose.stamp_s)
+        self.filter.restore(FilterSnapshot(x, P, float(now_s), True))
 
     def _push(self, meas: Measurement, replay: bool) -> None:
         heapq.heappush(self._queue, (meas.stamp_s, self._seq, meas, replay))

@@ -2,8 +2,9 @@
 
 Reads the parameter YAML (:mod:`vinenav.io.rl_params`), the sensor topics and ``/tf_static`` of
 the bags (:mod:`vinenav.io.ros_messages`), feeds the messages in record order to the
-:class:`~vinenav.fusion.localizer.Localizer`, and writes the published states as a TUM trajectory
-and/or ``/odometry/filtered`` (``nav_msgs/Odometry`` with covariances) in a rosbag2 MCAP directory.
+:class:`~vinenav.stream.core.StreamCore` (the core the live ``vinenav node`` runs), and writes
+the published states as a TUM trajectory and/or ``/odometry/filtered`` (``nav_msgs/Odometry``
+with covariances) in a rosbag2 MCAP directory.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.filter import ControlConfig
-from vinenav.fusion.localizer import FilteredState, Localizer
 from vinenav.fusion.model import quat_from_rpy
 from vinenav.io.raw_bags import BagWriter
 from vinenav.io.rl_params import RlParams, read_rl_params
@@ -30,6 +30,7 @@ from vinenav.io.ros_messages import (
 )
 from vinenav.io.trajectories import write_tum
 from vinenav.output_files import BAG_MARKERS, Output, check_outputs
+from vinenav.stream.core import CoreOutput, StreamCore
 from vinenav.types import OdometrySample, StaticTransform, Trajectory
 
 FILTERED_TOPIC = "/odometry/filtered"
@@ -170,7 +171,8 @@ class _Collector:
         self.twist_covs: list[np.ndarray] = []
         self.frames = ("", "")
 
-    def __call__(self, out: FilteredState) -> None:
+    def __call__(self, output: CoreOutput) -> None:
+        out = output.state
         if not (np.all(np.isfinite(out.state)) and math.isfinite(out.stamp_s)):
             return  # never write a non-finite state (the filter refuses them; belt and braces)
         self.stamps.append(out.stamp_s)
@@ -233,9 +235,8 @@ def run_fuse(
         raise InputError("no sensor inputs configured", path=request.params_path)
     transforms = read_static_transforms(request.bag_paths) + list(request.static_transforms)
     collector = _Collector()
-    localizer = Localizer(config, transforms, on_output=collector)
-    for warning in params.warnings:
-        localizer.warnings.append(f"{Path(request.params_path).name}: {warning}")
+    warnings = [f"{Path(request.params_path).name}: {warning}" for warning in params.warnings]
+    core = StreamCore(config, transforms, on_output=collector, warn=warnings.append)
     start_s, end_s = bag_time_range(request.bag_paths)
     total = max(end_s - start_s, 0.0)
     last_report = -math.inf
@@ -243,14 +244,14 @@ def run_fuse(
     interrupted = False
     try:
         for message in read_sensor_messages(request.bag_paths, topics):
-            localizer.feed_topic(message.topic, message.sample, message.receive_s)
+            core.feed(message.topic, message.sample, message.receive_s)
             if on_progress is not None and message.receive_s - last_report >= 0.5:
                 last_report = message.receive_s
                 on_progress(message.receive_s - start_s, total)
     except KeyboardInterrupt:
         interrupted = True
     with interrupts.deferred():
-        final = localizer.finish()
+        final = core.finish()
         if on_progress is not None and not interrupted:
             on_progress(total, total)
         if request.tum_path is not None and collector.stamps:
@@ -263,12 +264,12 @@ def run_fuse(
     return FuseOutcome(
         node=params.node,
         filter_type=config.filter_type,
-        counts=localizer.counts(),
-        innovations=localizer.innovations(),
+        counts=core.localizer.counts(),
+        innovations=core.localizer.innovations(),
         outputs=len(collector.stamps),
         final_stamp_s=None if final is None else final.stamp_s,
         final_position=position,  # type: ignore[arg-type]
-        warnings=list(localizer.warnings),
+        warnings=warnings,
         tum_path=request.tum_path if collector.stamps else None,
         out_bag=request.out_bag,
         interrupted=interrupted,

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Install Debian's ROS 1 runtime (Noetic-era) for `vinenav node` and its tests: roscore, rospy,
+# rosbag, rostopic, tf2 and the message packages the node speaks. Idempotent: when every package is
+# already installed it only says so and exits at once. apt-get waits up to 5 min for the dpkg lock
+# (other installs on a shared machine).
+#
+# The project's venv does not see Debian's /usr/lib/python3/dist-packages; `vinenav node` appends it
+# to its own sys.path (after the venv's packages, so the venv's numpy etc. win) and nothing else does.
+set -euo pipefail
+
+PACKAGES=(ros-core python3-rospy python3-rosbag python3-rostopic python3-rosgraph python3-roslib
+          python3-tf2-ros python3-tf2-msgs python3-nav-msgs python3-sensor-msgs python3-geometry-msgs
+          python3-std-msgs python3-rosgraph-msgs python3-diagnostic-msgs)
+
+if dpkg -s "${PACKAGES[@]}" >/dev/null 2>&1; then
+    echo "install_ros1: already installed: ROS 1 (rospy $(dpkg-query -W -f='${Version}' python3-rospy))"
+    exit 0
+fi
+
+if [ "$(id -u)" -eq 0 ]; then
+    SUDO=()
+elif command -v sudo >/dev/null 2>&1; then
+    SUDO=(sudo)
+else
+    echo "install_ros1: ROS 1 is missing and this user can neither run apt-get nor sudo" >&2
+    exit 1
+fi
+
+APT=("${SUDO[@]}" env DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=300)
+echo "install_ros1: installing Debian's ROS 1 runtime with apt-get"
+"${APT[@]}" update -qq
+"${APT[@]}" install -y -qq --no-install-recommends "${PACKAGES[@]}" >/dev/null
+echo "install_ros1: installed: ROS 1 (rospy $(dpkg-query -W -f='${Version}' python3-rospy))"

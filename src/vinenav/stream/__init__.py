@@ -1,0 +1,6 @@
+"""The streaming core: messages in arrival order in; filtered odometry, TF and diagnostics out.
+
+One transport-free object (:class:`~vinenav.stream.core.StreamCore`) serves the live ROS 1 node
+(``vinenav node``) and the offline replay of recordings (``vinenav fuse``), so the two cannot drift
+apart. ``stream`` imports ``fusion`` and ``types``, never a transport, a file format or ROS.
+"""
