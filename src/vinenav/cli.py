@@ -328,7 +328,14 @@ def fuse_command(
 
 # Sub-commands of the other stages live in vinenav.commands.<module>; each module's
 # register(app) adds them here (one line per module).
-COMMAND_MODULES: tuple[str, ...] = ("frontends", "vo", "groundtruth", "simulate", "experiment")
+COMMAND_MODULES: tuple[str, ...] = (
+    "frontends",
+    "vo",
+    "groundtruth",
+    "simulate",
+    "experiment",
+    "node",
+)
 for _module in COMMAND_MODULES:
     importlib.import_module(f"vinenav.commands.{_module}").register(app)
 

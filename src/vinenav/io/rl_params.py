@@ -39,7 +39,7 @@ _FILTER_HINTS = (
 _IGNORED = frozenset(
     {
         "use_sim_time", "clear_params", "print_diagnostics", "debug", "debug_out_file",
-        "publish_tf", "publish_acceleration", "transform_time_offset", "transform_timeout",
+        "publish_acceleration", "transform_time_offset", "transform_timeout",
         "reset_on_time_jump", "disabled_at_startup", "tf_prefix", "stamped_control",
         "diagnostic_updater", "qos_overrides",
     }
@@ -59,7 +59,7 @@ _FLOATS = {
 _BOOLS = {
     "two_d_mode": False, "smooth_lagged_data": False, "dynamic_process_noise_covariance": False,
     "use_control": False, "predict_to_current_time": False,
-    "permit_corrected_publication": False,
+    "permit_corrected_publication": False, "publish_tf": True,
 }  # fmt: skip
 _STRINGS = {
     "filter_type": "ekf", "map_frame": "map", "odom_frame": "odom",
@@ -107,6 +107,7 @@ class RlParams:
     history_length: float = 0.0
     predict_to_current_time: bool = False
     permit_corrected_publication: bool = False
+    publish_tf: bool = True
     dynamic_process_noise_covariance: bool = False
     process_noise_covariance: Array | None = None
     initial_estimate_covariance: Array | None = None

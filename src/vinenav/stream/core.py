@@ -24,7 +24,7 @@ Times are float seconds on the arrival clock (ROS time, simulated under ``/use_s
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -136,6 +136,25 @@ def _covariances(sample: Sample) -> tuple[Array, ...]:
     if isinstance(sample, TwistSample):
         return (sample.twist_cov,)
     return (sample.pose_cov,)
+
+
+@dataclass(frozen=True)
+class NodeSetup:
+    """Everything the node runs with, read and checked before ROS starts.
+
+    Attributes:
+        config: the filter settings.
+        transforms: static transforms given on the command line (``T_parent_child``).
+        publish_tf: broadcast the transform (robot_localization's ``publish_tf``).
+        warnings: texts about the configuration, logged once at start.
+        name: the node's default name (a ROS 1 ``__name:=`` overrides it).
+    """
+
+    config: LocalizerConfig
+    transforms: Sequence[StaticTransform] = ()
+    publish_tf: bool = True
+    warnings: Sequence[str] = field(default_factory=tuple)
+    name: str = "vinenav_node"
 
 
 class StreamCore:

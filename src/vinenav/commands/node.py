@@ -1,0 +1,94 @@
+"""``vinenav node``: the localizer live on ROS 1 (imports the ROS adapter only when it runs)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from vinenav.commands.common import console, reports_errors
+from vinenav.errors import InputError
+
+REMAP = ":="
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``node`` to ``app``."""
+
+    @app.command(
+        "node",
+        context_settings={"ignore_unknown_options": True},
+        epilog="ROS arguments: __name:=NAME, __ns:=NS, odometry/filtered:=TOPIC, "
+        "/imu/data:=TOPIC… (rospy's remapping); ROS_MASTER_URI and ROS_NAMESPACE as for any "
+        "node. --static-tf PARENT CHILD X Y Z YAW PITCH ROLL (repeatable) as for vinenav fuse; "
+        "transforms published on /tf_static are used too.",
+    )
+    @reports_errors
+    def node_command(
+        params: Annotated[
+            Path, typer.Option("--params", help="robot_localization parameter YAML (ROS 1 or 2).")
+        ],
+        words: Annotated[
+            list[str] | None,
+            typer.Argument(
+                help="ROS remapping arguments (NAME:=VALUE) and --static-tf groups.",
+                metavar="[ROS_ARGS] [--static-tf ...]",
+            ),
+        ] = None,
+        node: Annotated[
+            str | None, typer.Option(help="Node of the YAML to use when it holds several.")
+        ] = None,
+        rl_differential_covariance: Annotated[
+            bool,
+            typer.Option(
+                "--rl-differential-covariance",
+                help="Differential velocity covariance as robot_localization computes it (x dt).",
+            ),
+        ] = False,
+        rl_ukf_correction: Annotated[
+            bool,
+            typer.Option(
+                "--rl-ukf-correction",
+                help="UKF correction as robot_localization 2.7.5 computes it (see vinenav fuse).",
+            ),
+        ] = False,
+        strict: Annotated[
+            bool, typer.Option(help="Unknown keys in the parameter YAML are errors, not warnings.")
+        ] = False,
+    ) -> None:
+        """Run the filter live as a ROS 1 node, like robot_localization's ekf_localization_node.
+
+        Subscribes to the YAML's odomN/imuN/poseN/twistN topics and set_pose; publishes
+        odometry/filtered, the transform (publish_tf) and /diagnostics. Stops on Ctrl-C, SIGTERM
+        or SIGHUP through rospy's shutdown, with exit code 0.
+        """
+        from vinenav.pipeline.fuse import static_transforms_from_words
+        from vinenav.pipeline.node import NodeRequest, prepare_node
+
+        rest, transforms = static_transforms_from_words(words or [])
+        remaps = [str(w) for w in rest]
+        for word in remaps:
+            if REMAP not in word:
+                raise InputError(
+                    f"unexpected argument {word!r}: only ROS arguments (NAME:=VALUE) and "
+                    "--static-tf groups are accepted"
+                )
+        setup = prepare_node(
+            NodeRequest(
+                params_path=params,
+                node=node,
+                static_transforms=transforms,
+                rl_differential_covariance=rl_differential_covariance,
+                rl_ukf_correction=rl_ukf_correction,
+                strict=strict,
+            )
+        )
+        from vinenav.ros1 import ensure_ros_python
+
+        ensure_ros_python()
+        from vinenav.ros1.node import run_node
+
+        reason = run_node(setup, [sys.argv[0], *remaps])
+        console.print(f"vinenav node: stopped ({reason})", highlight=False)

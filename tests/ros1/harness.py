@@ -1,0 +1,177 @@
+"""A real ROS 1 master and nodes for the tests, each started on its own port and stopped by PID.
+
+Every process is started in its own session (``start_new_session``) and stopped the way ROS stops
+nodes: SIGINT to its PID, then SIGTERM, then SIGKILL to its process group (its id is its PID), so
+nothing is left running whatever the test does.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import xmlrpc.client
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vinenav.io.bags import read_pose_topic
+
+ROS_PYTHON = "/usr/lib/python3/dist-packages"
+STATIC_TF = ("base_link", "imu_link", "0", "-0.3", "0.52", "-1.570796327", "0", "1.570796327")
+"""test2.bag's IMU mounting (the same as tests/fusion/test_cli_fuse.py), PARENT CHILD X Y Z Y P R."""
+
+
+def free_port() -> int:
+    """A TCP port nobody listens on now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class RosSystem:
+    """A ROS master on a free port, and the processes started against it."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.port = free_port()
+        self.uri = f"http://127.0.0.1:{self.port}"
+        self.log_dir = log_dir
+        self.env = {
+            **os.environ,
+            "ROS_MASTER_URI": self.uri,
+            "ROS_HOSTNAME": "127.0.0.1",
+            "ROS_HOME": str(log_dir),
+            "ROS_LOG_DIR": str(log_dir),
+            "PYTHONUNBUFFERED": "1",
+        }
+        self.env.pop("ROS_NAMESPACE", None)
+        self.processes: list[subprocess.Popen[bytes]] = []
+        self.master = xmlrpc.client.ServerProxy(self.uri)
+
+    def start(self, name: str, args: Sequence[str], env: Mapping[str, str] | None = None) -> subprocess.Popen[bytes]:
+        """Start ``args`` with its output in ``log_dir/name.log``."""
+        log = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 (closed with the process)
+        proc = subprocess.Popen(
+            list(args),
+            env={**self.env, **(env or {})},
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        log.close()
+        self.processes.append(proc)
+        return proc
+
+    def log(self, name: str) -> str:
+        return (self.log_dir / f"{name}.log").read_text(errors="replace")
+
+    def wait_for_master(self, timeout_s: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                self.master.getSystemState("/test")
+                return
+            except OSError:
+                time.sleep(0.1)
+        raise RuntimeError(f"no ROS master on {self.uri}:\n{self.log('roscore')}")
+
+    def set_param(self, key: str, value: Any) -> None:
+        code, message, _ = self.master.setParam("/test", key, value)
+        if code != 1:
+            raise RuntimeError(f"setParam {key}: {message}")
+
+    def wait_for_subscriber(self, topic: str, node: str, timeout_s: float = 30.0) -> None:
+        """Until ``node`` subscribes to ``topic``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            _, _, (_, subscribers, _) = self.master.getSystemState("/test")
+            if any(t == topic and node in nodes for t, nodes in subscribers):
+                return
+            time.sleep(0.1)
+        raise RuntimeError(f"{node} never subscribed to {topic}")
+
+    def wait_for_publisher(self, topic: str, timeout_s: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            _, _, (publishers, _, _) = self.master.getSystemState("/test")
+            if any(t == topic for t, _ in publishers):
+                return
+            time.sleep(0.1)
+        raise RuntimeError(f"nobody published {topic}")
+
+    @staticmethod
+    def stop(proc: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout_s: float = 20.0) -> int:
+        """Stop one process by its PID (then its group, by id, if it does not end)."""
+        if proc.poll() is None:
+            proc.send_signal(sig)
+            try:
+                proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGTERM)
+                try:
+                    proc.wait(5)
+                except subprocess.TimeoutExpired:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                    proc.wait()
+        return int(proc.returncode)
+
+    def stop_all(self) -> None:
+        for proc in reversed(self.processes):
+            self.stop(proc)
+
+
+@contextmanager
+def ros_system(log_dir: Path) -> Iterator[RosSystem]:
+    """A running ``roscore`` on its own port; every process of the system stopped at the end."""
+    system = RosSystem(log_dir)
+    system.start("roscore", ["roscore", "-p", str(system.port)])
+    try:
+        system.wait_for_master()
+        yield system
+    finally:
+        system.stop_all()
+
+
+def vinenav_node_args(*args: str) -> list[str]:
+    """The command line of ``vinenav node`` in this interpreter."""
+    return [sys.executable, "-m", "vinenav", "node", *args]
+
+
+def rl_node_args(build_dir: Path, executable: str, *args: str) -> list[str]:
+    """robot_localization's node from the oracle build (its devel space sourced, then exec'd)."""
+    setup = build_dir / "devel" / "setup.bash"
+    binary = build_dir / "devel" / "lib" / "robot_localization" / executable
+    quoted = " ".join(f"'{a}'" for a in args)
+    return ["bash", "-c", f"source '{setup}' && exec '{binary}' {quoted}"]
+
+
+def static_tf_args() -> list[str]:
+    return ["/usr/lib/tf2_ros/static_transform_publisher", *STATIC_TF[2:], *STATIC_TF[:2]]
+
+
+def positions_by_stamp(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray]:
+    """Stamps (s) and positions (m) of the ``nav_msgs/Odometry`` recorded on ``topic``."""
+    traj = read_pose_topic(bag, topic)
+    assert traj.stamps_s is not None
+    return traj.stamps_s, traj.positions_xyz
+
+
+def rmse_on_common_stamps(
+    a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], max_dt_s: float = 0.011
+) -> tuple[float, int]:
+    """Position RMSE (m, no alignment) over the stamps of ``a`` with a stamp of ``b`` within
+    ``max_dt_s``, and how many pairs."""
+    stamps_a, pos_a = a
+    stamps_b, pos_b = b
+    idx = np.clip(np.searchsorted(stamps_b, stamps_a), 1, len(stamps_b) - 1)
+    left = stamps_a - stamps_b[idx - 1] < stamps_b[idx] - stamps_a
+    nearest = np.where(left, idx - 1, idx)
+    ok = np.abs(stamps_b[nearest] - stamps_a) <= max_dt_s
+    diff = pos_a[ok] - pos_b[nearest[ok]]
+    return float(np.sqrt(np.mean(np.sum(diff * diff, axis=1)))), int(ok.sum())

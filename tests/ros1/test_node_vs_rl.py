@@ -1,0 +1,155 @@
+"""``vinenav node`` live beside the real robot_localization, fed by one ``rosbag play --clock``.
+
+test2.bag (robot_localization's own regression bag, a Jackal: wheel odometry 50 Hz, IMU 50 Hz)
+plays once, at ``RATE`` times real time, against a roscore of the test's own; the real
+``ekf_localization_node`` / ``ukf_localization_node`` (from ../shared/oracles) and ``vinenav node``
+read the same ROS 1 YAML (robot_localization's test parameters) and the same static transform,
+publish on remapped topics, and one ``rosbag record`` keeps both. The two live trajectories must
+agree within robot_localization's own run-to-run spread (bound 0.02 m RMSE: its two real-time
+EKF runs end 0.0095 m apart), and the node must equal offline ``vinenav fuse`` to 0.01 m RMSE.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tests.ros1.harness import (
+    STATIC_TF,
+    positions_by_stamp,
+    rl_node_args,
+    rmse_on_common_stamps,
+    ros_system,
+    static_tf_args,
+    vinenav_node_args,
+)
+from vinenav.pipeline.fuse import FuseRequest, run_fuse, static_transforms_from_words
+
+RATE = float(os.environ.get("VINENAV_TEST_BAG_RATE", "1"))
+"""Playback speed (x real time)."""
+RL_SPREAD_BOUND_M = 0.02
+OFFLINE_BOUND_M = 0.01
+CLOCK_HZ = os.environ.get("VINENAV_TEST_CLOCK_HZ", "1000")
+
+
+def ros1_params(test_data: Path, filter_type: str, out: Path) -> dict[str, object]:
+    """robot_localization's test2 parameters as a flat ROS 1 YAML file (numbers as floats)."""
+    source = test_data / "robot_localization" / f"test_{filter_type}_localization_node_bag2.yaml"
+    doc = yaml.safe_load(source.read_text())
+    params = next(v["ros__parameters"] for k, v in doc.items() if k.endswith(f"_{filter_type}"))
+
+    def number(value: object) -> object:
+        if isinstance(value, str):
+            try:
+                return float(value)
+            except ValueError:
+                return value
+        if isinstance(value, list):
+            return [number(v) for v in value]
+        return value
+
+    flat = {k: number(v) for k, v in params.items() if k not in ("use_sim_time", "clear_params")}
+    out.write_text(yaml.safe_dump(flat))
+    return flat
+
+
+def run_live(
+    test_data: Path, rl_build: Path, filter_type: str, tmp_path: Path
+) -> tuple[Path, Path, int, str]:
+    """Play test2.bag once into r_l and vinenav node; the recording, params, node exit code, log."""
+    params_path = tmp_path / "params.yaml"
+    params = ros1_params(test_data, filter_type, params_path)
+    record = tmp_path / "live.bag"
+    with ros_system(tmp_path) as ros:
+        ros.set_param("/use_sim_time", True)
+        ros.set_param("/rl", params)
+        ros.start("static_tf", static_tf_args())
+        ros.start(
+            "rl",
+            rl_node_args(
+                rl_build,
+                f"{filter_type}_localization_node",
+                "__name:=rl",
+                "odometry/filtered:=/rl/odometry/filtered",
+            ),
+        )
+        extra = ["--rl-ukf-correction"] if filter_type == "ukf" else []
+        node = ros.start(
+            "vinenav",
+            vinenav_node_args(
+                "--params",
+                str(params_path),
+                *extra,
+                "__name:=vinenav",
+                "odometry/filtered:=/vinenav/odometry/filtered",
+                "/tf:=/vinenav/tf",  # (one odom -> base_link publisher on /tf: r_l's)
+            ),
+        )
+        recorder = ros.start(
+            "record",
+            ["rosbag", "record", "-O", str(record), "__name:=record",
+             "/rl/odometry/filtered", "/vinenav/odometry/filtered", "/diagnostics"],
+        )  # fmt: skip
+        for who in ("/rl", "/vinenav"):
+            ros.wait_for_subscriber("/imu/data", who)
+            ros.wait_for_subscriber("/jackal_velocity_controller/odom", who)
+        ros.wait_for_subscriber("/vinenav/odometry/filtered", "/record")
+        ros.wait_for_subscriber("/rl/odometry/filtered", "/record")
+        bag = test_data / "robot_localization" / "test2.bag"
+        play = ros.start("play", ["rosbag", "play", "--clock", "--hz", CLOCK_HZ, "-q", "-d", "2", "-r", str(RATE), str(bag)])
+        assert play.wait(300) == 0, ros.log("play")
+        ros.set_param("/use_sim_time", True)  # (a no-op round trip: the last messages land)
+        assert node.poll() is None, ros.log("vinenav")
+        code = ros.stop(node, signal.SIGINT)
+        ros.stop(recorder, signal.SIGINT)
+        return record, params_path, code, ros.log("vinenav")
+
+
+def offline(test_data: Path, params_path: Path, filter_type: str) -> tuple[np.ndarray, np.ndarray]:
+    """``vinenav fuse`` on the same bag, YAML and transform, as (stamps, positions)."""
+    from vinenav.fusion.localizer import FilteredState  # noqa: F401 (type of the outputs)
+
+    _, transforms = static_transforms_from_words(["--static-tf", *STATIC_TF])
+    bag = test_data / "robot_localization" / "test2.bag"
+    outputs: list[tuple[float, np.ndarray]] = []
+    request = FuseRequest(
+        [bag], params_path, static_transforms=transforms, rl_ukf_correction=filter_type == "ukf"
+    )
+    tum = request.params_path.parent / "offline.tum"
+    run_fuse(FuseRequest(**{**request.__dict__, "tum_path": tum}))
+    from vinenav.io.trajectories import read_tum
+
+    traj = read_tum(tum)
+    del outputs
+    assert traj.stamps_s is not None
+    return traj.stamps_s, traj.positions_xyz
+
+
+@pytest.mark.parametrize("filter_type", ["ekf", "ukf"])
+def test_node_agrees_with_robot_localization_and_offline_fuse(
+    test_data, rl_oracle, filter_type, tmp_path
+):
+    record, params_path, code, log = run_live(test_data, rl_oracle, filter_type, tmp_path)
+    assert code == 0, log
+    rl = positions_by_stamp(record, "/rl/odometry/filtered")
+    node = positions_by_stamp(record, "/vinenav/odometry/filtered")
+    off = offline(test_data, params_path, filter_type)
+    rl_rmse, n_rl = rmse_on_common_stamps(node, rl)
+    off_rmse, n_off = rmse_on_common_stamps(node, off)
+    final_gap = float(np.linalg.norm(node[1][-1] - rl[1][-1]))
+    print(
+        f"{filter_type}: node vs r_l RMSE {rl_rmse:.4f} m over {n_rl} stamps (final {final_gap:.4f}"
+        f" m); node vs offline fuse {off_rmse:.4f} m over {n_off}; node {len(node[0])} states, "
+        f"r_l {len(rl[0])}"
+    )
+    assert n_rl > 0.9 * len(rl[0]) and n_off > 0.9 * len(off[0])
+    assert rl_rmse < RL_SPREAD_BOUND_M
+    assert off_rmse < OFFLINE_BOUND_M
+    assert math.isfinite(final_gap)
