@@ -23,9 +23,8 @@ import numpy as np
 
 from vinenav.io.bags import read_pose_topic
 
-ROS_PYTHON = "/usr/lib/python3/dist-packages"
 STATIC_TF = ("base_link", "imu_link", "0", "-0.3", "0.52", "-1.570796327", "0", "1.570796327")
-"""test2.bag's IMU mounting (the same as tests/fusion/test_cli_fuse.py), PARENT CHILD X Y Z Y P R."""
+"""test2.bag's IMU mounting (as in test_cli_fuse.py): PARENT CHILD X Y Z YAW PITCH ROLL."""
 
 
 def free_port() -> int:
@@ -54,17 +53,18 @@ class RosSystem:
         self.processes: list[subprocess.Popen[bytes]] = []
         self.master = xmlrpc.client.ServerProxy(self.uri)
 
-    def start(self, name: str, args: Sequence[str], env: Mapping[str, str] | None = None) -> subprocess.Popen[bytes]:
+    def start(
+        self, name: str, args: Sequence[str], env: Mapping[str, str] | None = None
+    ) -> subprocess.Popen[bytes]:
         """Start ``args`` with its output in ``log_dir/name.log``."""
-        log = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 (closed with the process)
-        proc = subprocess.Popen(
-            list(args),
-            env={**self.env, **(env or {})},
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
-        log.close()
+        with (self.log_dir / f"{name}.log").open("wb") as log:
+            proc = subprocess.Popen(
+                list(args),
+                env={**self.env, **(env or {})},
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
         self.processes.append(proc)
         return proc
 
@@ -106,7 +106,9 @@ class RosSystem:
         raise RuntimeError(f"nobody published {topic}")
 
     @staticmethod
-    def stop(proc: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout_s: float = 20.0) -> int:
+    def stop(
+        proc: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout_s: float = 20.0
+    ) -> int:
         """Stop one process by its PID (then its group, by id, if it does not end)."""
         if proc.poll() is None:
             proc.send_signal(sig)
