@@ -31,8 +31,18 @@ FORBIDDEN = {
     "cli": {"io", "sim", "fusion", "odometry", "groundtruth", "report"},
     "stream": {"io", "sim", "odometry", "groundtruth", "evaluation", "pipeline", "report",
                "commands", "cli", "ros1"},
+    "ros1": {"io", "sim", "odometry", "groundtruth", "evaluation", "pipeline", "report",
+             "commands", "cli"},
     "output_files": ALL - {"errors"},
     "interrupts": ALL,
+}  # fmt: skip
+for _package, _forbidden in FORBIDDEN.items():
+    if _package not in ("commands", "ros1", "interrupts", "output_files"):
+        _forbidden.add("ros1")  # only the node command imports the ROS adapter
+
+ROS1_PACKAGES = {
+    "rospy", "rosgraph", "roslib", "genpy", "tf2_ros", "tf2_msgs", "nav_msgs", "sensor_msgs",
+    "geometry_msgs", "std_msgs", "diagnostic_msgs", "rosgraph_msgs",
 }  # fmt: skip
 
 
@@ -123,3 +133,41 @@ def test_no_relative_imports():
         for node in ast.walk(ast.parse(module.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom):
                 assert node.level == 0, f"{module.relative_to(SRC)}: relative import"
+
+
+def top_level_imports(path: Path, everywhere: bool = True) -> set[str]:
+    """First components of the modules ``path`` imports (anywhere, or only at module level)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    nodes = ast.walk(tree) if everywhere else iter(tree.body)
+    found: set[str] = set()
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            found |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def test_only_the_ros_adapter_imports_ros():
+    """rospy in vinenav/ros1/node.py only; ROS message packages in vinenav/ros1/ only."""
+    for module in SRC.rglob("*.py"):
+        ros = top_level_imports(module) & ROS1_PACKAGES
+        where = module.relative_to(SRC).as_posix()
+        if where == "ros1/node.py":
+            continue
+        if where.startswith("ros1/"):
+            assert "rospy" not in ros, f"{where} imports rospy"
+        else:
+            assert not ros, f"{where} imports {sorted(ros)}"
+
+
+def test_only_the_node_command_imports_the_adapter_and_only_when_it_runs():
+    for module in SRC.rglob("*.py"):
+        where = module.relative_to(SRC).as_posix()
+        if where.startswith("ros1/"):
+            continue
+        uses = "ros1" in imported_subpackages(module)
+        assert not uses or where == "commands/node.py", f"{where} imports vinenav.ros1"
+    tree = ast.parse((SRC / "commands" / "node.py").read_text(encoding="utf-8"))
+    module_level = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)]
+    assert all("ros1" not in (getattr(n, "module", "") or "") for n in module_level)
