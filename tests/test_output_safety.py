@@ -148,7 +148,7 @@ INPUT_OPTIONS = {
     ("wheel-odom", "--config"), ("gnss", "source"), ("gnss", "--params"), ("gnss", "--filtered"),
     ("vo", "input_path"), ("vo", "--association"), ("groundtruth", "bag"),
     ("groundtruth", "--landmarks"), ("simulate", "scenario"), ("experiment", "experiment"),
-    ("experiment", "--bag"), ("sweep", "experiment"),
+    ("experiment", "--bag"), ("sweep", "experiment"), ("node", "--params"),
 }  # fmt: skip
 """Path parameters that are read, never written (arguments by name, options by flag)."""
 CASES = sorted(OUTPUTS)

@@ -63,3 +63,25 @@ def kind_text(kind: str) -> str:
         "leading_slash_frame": "starts with '/'",
         "stopped": "no message for",
     }[kind]
+
+
+@pytest.mark.parametrize(
+    ("env", "args", "name", "published", "subscribed"),
+    [
+        ({"ROS_NAMESPACE": "robot1"}, [], "/robot1/vinenav_node", "/robot1/odometry/filtered",
+         "/robot1/set_pose"),
+        ({}, ["__ns:=r2", "__name:=loc"], "/r2/loc", "/r2/odometry/filtered", "/r2/set_pose"),
+        ({}, ["odometry/filtered:=/fused"], "/vinenav_node", "/fused", "/set_pose"),
+    ],
+)  # fmt: skip
+def test_namespace_and_remapping_apply_to_the_relative_names(
+    ros1, tmp_path, env, args, name, published, subscribed
+):
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(PARAMS))
+    with ros_system(tmp_path) as ros:
+        node = ros.start("vinenav", vinenav_node_args("--params", str(params), *args), env=env)
+        ros.wait_for_publisher(published)
+        for topic in (subscribed, "/odom", "/imu", "/tf_static"):  # absolute names stay
+            ros.wait_for_subscriber(topic, name)
+        assert ros.stop(node, signal.SIGTERM) == 0, ros.log("vinenav")
