@@ -166,10 +166,11 @@ def test_node_agrees_with_robot_localization_and_offline_fuse(
     rl_rmse, n_rl = rmse_on_common_stamps(node, rl)
     off_rmse, n_off = rmse_on_common_stamps(node, off)
     final_gap = float(np.linalg.norm(node[1][-1] - rl[1][-1]))
+    rl_off_rmse, _ = rmse_on_common_stamps(rl, off)
     print(
         f"{filter_type}: node vs r_l RMSE {rl_rmse:.4f} m over {n_rl} stamps (final {final_gap:.4f}"
-        f" m); node vs offline fuse {off_rmse:.4f} m over {n_off}; node {len(node[0])} states, "
-        f"r_l {len(rl[0])}"
+        f" m); node vs offline fuse {off_rmse:.4f} m over {n_off}; r_l vs offline "
+        f"{rl_off_rmse:.4f} m; node {len(node[0])} states, r_l {len(rl[0])}"
     )
     assert n_rl > 0.9 * len(rl[0]) and n_off > 0.9 * len(off[0])
     assert rl_rmse < RL_SPREAD_BOUND_M
