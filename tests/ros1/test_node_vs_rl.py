@@ -80,16 +80,18 @@ def run_live(
     with ros_system(tmp_path) as ros:
         ros.set_param("/use_sim_time", True)
         ros.set_param("/rl", params)
+        ros.set_param("/rl2", params)
         ros.start("static_tf", static_tf_args())
-        ros.start(
-            "rl",
-            rl_node_args(
-                rl_build,
-                f"{filter_type}_localization_node",
-                "__name:=rl",
-                "odometry/filtered:=/rl/odometry/filtered",
-            ),
-        )
+        for rl in ("rl", "rl2"):  # two of them: robot_localization's own spread, same run
+            ros.start(
+                rl,
+                rl_node_args(
+                    rl_build,
+                    f"{filter_type}_localization_node",
+                    f"__name:={rl}",
+                    f"odometry/filtered:=/{rl}/odometry/filtered",
+                ),
+            )
         extra = ["--rl-ukf-correction"] if filter_type == "ukf" else []
         node = ros.start(
             "vinenav",
@@ -105,13 +107,15 @@ def run_live(
         recorder = ros.start(
             "record",
             ["rosbag", "record", "-O", str(record), "__name:=record",
-             "/rl/odometry/filtered", "/vinenav/odometry/filtered", "/diagnostics"],
+             "/rl/odometry/filtered", "/rl2/odometry/filtered", "/vinenav/odometry/filtered",
+             "/diagnostics"],
         )  # fmt: skip
-        for who in ("/rl", "/vinenav"):
+        for who in ("/rl", "/rl2", "/vinenav"):
             ros.wait_for_subscriber("/imu/data", who)
             ros.wait_for_subscriber("/jackal_velocity_controller/odom", who)
         ros.wait_for_subscriber("/vinenav/odometry/filtered", "/record")
         ros.wait_for_subscriber("/rl/odometry/filtered", "/record")
+        ros.wait_for_subscriber("/rl2/odometry/filtered", "/record")
         bag = test_data / "robot_localization" / "test2.bag"
         play = ros.start(
             "play",
@@ -167,10 +171,12 @@ def test_node_agrees_with_robot_localization_and_offline_fuse(
     off_rmse, n_off = rmse_on_common_stamps(node, off)
     final_gap = float(np.linalg.norm(node[1][-1] - rl[1][-1]))
     rl_off_rmse, _ = rmse_on_common_stamps(rl, off)
+    rl_spread, _ = rmse_on_common_stamps(rl, positions_by_stamp(record, "/rl2/odometry/filtered"))
     print(
         f"{filter_type}: node vs r_l RMSE {rl_rmse:.4f} m over {n_rl} stamps (final {final_gap:.4f}"
         f" m); node vs offline fuse {off_rmse:.4f} m over {n_off}; r_l vs offline "
-        f"{rl_off_rmse:.4f} m; node {len(node[0])} states, r_l {len(rl[0])}"
+        f"{rl_off_rmse:.4f} m; r_l vs a second r_l {rl_spread:.4f} m; node {len(node[0])} "
+        f"states, r_l {len(rl[0])}"
     )
     assert n_rl > 0.9 * len(rl[0]) and n_off > 0.9 * len(off[0])
     assert rl_rmse < RL_SPREAD_BOUND_M

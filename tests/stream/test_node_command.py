@@ -50,3 +50,13 @@ def test_publish_tf_false_allows_any_world_frame(tmp_path):
     path.write_text(yaml.safe_dump({**GOOD, "world_frame": "earth", "publish_tf": False}))
     setup = prepare_node(NodeRequest(path))
     assert setup.publish_tf is False and setup.config.world_frame == "earth"
+
+
+def test_without_ros_the_node_command_says_so_in_one_line(tmp_path, monkeypatch):
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump(GOOD))
+    monkeypatch.setenv("VINENAV_ROS1_PYTHONPATH", str(tmp_path / "no_ros_here"))
+    monkeypatch.setenv("PYTHONPATH", "")
+    result = node("--params", path, cwd=tmp_path)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1 and "scripts/install_ros1.sh" in lines[0]
