@@ -59,7 +59,7 @@ class _Node:
                 topic,
                 messages.MESSAGE_CLASSES[self.core.kind_of(topic)],
                 self.on_sensor,
-                callback_args=topic,
+                callback_args=(topic, self.core.kind_of(topic)),
                 queue_size=QUEUE_SIZE,
                 tcp_nodelay=True,
             )
@@ -77,10 +77,12 @@ class _Node:
         ]
 
     # --- callbacks (rospy threads) -------------------------------------------------------------
-    def on_sensor(self, msg: Any, topic: str) -> None:
-        sample = messages.sample_from_message(self.core.kind_of(topic), msg)
+    def on_sensor(self, msg: Any, topic_kind: tuple[str, str]) -> None:
+        arrival_s = rospy.get_time()  # (before waiting for the lock)
+        topic, kind = topic_kind
+        sample = messages.sample_from_message(kind, msg)
         with self.lock:
-            self.core.feed(topic, sample, rospy.get_time())
+            self.core.feed(topic, sample, arrival_s)
 
     def on_set_pose(self, msg: PoseWithCovarianceStamped) -> None:
         pose = messages.pose_from_message(msg)
