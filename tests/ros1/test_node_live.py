@@ -23,8 +23,7 @@ PARAMS = {
 }
 
 
-@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM])
-def test_bad_input_is_counted_and_the_node_stops_cleanly(ros1, tmp_path, stop_signal):
+def test_bad_input_is_logged_once_counted_and_the_output_goes_on(ros1, tmp_path):
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump(PARAMS))
     with ros_system(tmp_path) as ros:
@@ -34,10 +33,8 @@ def test_bad_input_is_counted_and_the_node_stops_cleanly(ros1, tmp_path, stop_si
         assert peer.wait(60) == 0, ros.log("peer")
         report = json.loads(ros.log("peer").strip().splitlines()[-1])
         assert node.poll() is None, ros.log("vinenav")
-        code = ros.stop(node, stop_signal)
+        assert ros.stop(node, signal.SIGINT) == 0, ros.log("vinenav")
         log = ros.log("vinenav")
-        assert code == 0, log
-    assert "stopped (signal-" in log
     received, diagnostics = report["received"], report["diagnostics"]
     assert received["all"] > 60
     assert received["after_imu_stopped"] > 20  # the output goes on without the IMU
@@ -53,7 +50,20 @@ def test_bad_input_is_counted_and_the_node_stops_cleanly(ros1, tmp_path, stop_si
             line for line in log.splitlines() if "said once" in line and kind_text(kind) in line
         ]
         assert len(lines) == 1, (kind, log)
-    assert subprocess.run(["pgrep", "-s", str(node.pid)], capture_output=True).stdout == b""
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_signals_stop_the_node_through_rospy_with_exit_0(ros1, tmp_path, stop_signal):
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(PARAMS))
+    with ros_system(tmp_path) as ros:
+        node = ros.start("vinenav", vinenav_node_args("--params", str(params)))
+        ros.wait_for_subscriber("/imu", "/vinenav_node")
+        assert ros.stop(node, stop_signal) == 0, ros.log("vinenav")
+        assert f"stopped (signal-{int(stop_signal)})" in ros.log("vinenav")
+        # nothing of the node's session is left running
+        left = subprocess.run(["pgrep", "-s", str(node.pid)], capture_output=True, text=True)
+        assert left.stdout == ""
 
 
 def kind_text(kind: str) -> str:

@@ -278,7 +278,7 @@ class Localizer:
         P = np.eye(STATE_SIZE) * 1e-6
         P[0:6, 0:6] = rot6 @ np.asarray(pose.pose_cov, dtype=np.float64).reshape(6, 6) @ rot6.T
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
-            self._warn(f"set_pose ignored: the pose or its covariance is not finite ({pose})")
+            self._warn(f"set_pose at {pose.stamp_s} s ignored: pose or covariance not finite")
             return
         self._queue.clear()
         self._history_states.clear()
