@@ -49,7 +49,8 @@ def test_publish_tf_false_allows_any_world_frame(tmp_path):
     path = tmp_path / "p.yaml"
     path.write_text(yaml.safe_dump({**GOOD, "world_frame": "earth", "publish_tf": False}))
     setup = prepare_node(NodeRequest(path))
-    assert setup.publish_tf is False and setup.config.world_frame == "earth"
+    (only,) = setup.filters
+    assert only.publish_tf is False and only.config.world_frame == "earth"
 
 
 def test_without_ros_the_node_command_says_so_in_one_line(tmp_path, monkeypatch):

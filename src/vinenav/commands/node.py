@@ -38,7 +38,11 @@ def register(app: typer.Typer) -> None:
             ),
         ] = None,
         node: Annotated[
-            str | None, typer.Option(help="Node of the YAML to use when it holds several.")
+            list[str] | None,
+            typer.Option(
+                help="Filter node of the YAML to run (repeatable; default: every filter node in "
+                "it, each publishing NODE/odometry/filtered when there are several)."
+            ),
         ] = None,
         rl_differential_covariance: Annotated[
             bool,
@@ -78,7 +82,7 @@ def register(app: typer.Typer) -> None:
         setup = prepare_node(
             NodeRequest(
                 params_path=params,
-                node=node,
+                nodes=tuple(node or ()),
                 static_transforms=transforms,
                 rl_differential_covariance=rl_differential_covariance,
                 rl_ukf_correction=rl_ukf_correction,

@@ -245,8 +245,8 @@ def _looks_like_filter(params: dict[str, Any]) -> bool:
     return any(key in params for key in _FILTER_HINTS)
 
 
-def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]]:
-    """The node name and its parameter mapping."""
+def _nodes(doc: Any) -> dict[str, dict[str, Any]]:
+    """Every node's parameter mapping by name (ROS 1 flat parameters: the node ``""``)."""
     nodes = _find_nodes(doc)
     if not nodes and isinstance(doc, dict):
         # ROS 1: flat parameters, or one level of node name.
@@ -254,6 +254,20 @@ def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]
             nodes = {"": doc}
         else:
             nodes = {str(k): v for k, v in doc.items() if isinstance(v, dict)}
+    return nodes
+
+
+def filter_node_names(path: str | Path) -> list[str]:
+    """The names of the robot_localization filter nodes a YAML file holds, in file order
+    (``[""]`` for ROS 1 flat parameters)."""
+    path = Path(path)
+    nodes = _nodes(load_yaml(path, "parameter file"))
+    return [name for name, params in nodes.items() if _looks_like_filter(params)]
+
+
+def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]]:
+    """The node name and its parameter mapping."""
+    nodes = _nodes(doc)
     if node is not None:
         matches = [n for n in nodes if n == node or n.rsplit("/", 1)[-1] == node.strip("/")]
         if len(matches) != 1:

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vinenav.errors import InputError
-from vinenav.io.rl_params import read_rl_params
+from vinenav.io.rl_params import filter_node_names, read_rl_params
 from vinenav.pipeline.fuse import localizer_config_from_params
-from vinenav.stream.core import NodeSetup, check_frames
+from vinenav.stream.core import FilterSetup, NodeSetup, check_frames
 from vinenav.types import StaticTransform
 
 
@@ -24,14 +24,14 @@ class NodeRequest:
 
     Attributes:
         params_path: robot_localization parameter YAML (ROS 1 flat or ROS 2 layout).
-        node: the node of the YAML to use when it holds several.
+        nodes: the filter nodes of the YAML to run (none: every filter node it holds).
         static_transforms: ``T_parent_child`` given by the user (``/tf_static`` adds more).
         rl_differential_covariance, rl_ukf_correction: as ``vinenav fuse``'s options.
         strict: unknown keys in the YAML are errors instead of warnings.
     """
 
     params_path: Path
-    node: str | None = None
+    nodes: Sequence[str] = ()
     static_transforms: Sequence[StaticTransform] = ()
     rl_differential_covariance: bool = False
     rl_ukf_correction: bool = False
@@ -42,22 +42,37 @@ def prepare_node(request: NodeRequest) -> NodeSetup:
     """The node's setup from its request.
 
     Raises:
-        InputError: bad parameters (see :func:`~vinenav.io.rl_params.read_rl_params`) or no
-            sensor configured.
+        InputError: bad parameters (see :func:`~vinenav.io.rl_params.read_rl_params`), a filter
+            without sensors, or two filters reading one topic as different message types.
         StreamConfigError: with ``publish_tf``, frames robot_localization refuses.
     """
-    params = read_rl_params(request.params_path, request.node, strict=request.strict)
-    config = localizer_config_from_params(
-        params, request.rl_differential_covariance, request.rl_ukf_correction
-    )
-    if not config.sensors:
-        raise InputError("no sensor inputs configured", path=request.params_path)
-    if params.publish_tf:
-        check_frames(config)
-    name = Path(request.params_path).name
+    names = list(request.nodes) or filter_node_names(request.params_path)
+    filters: list[FilterSetup] = []
+    warnings: list[str] = []
+    kinds: dict[str, str] = {}
+    file_name = Path(request.params_path).name
+    candidates: list[str | None] = list(names) if names else [None]
+    for name in candidates:
+        params = read_rl_params(request.params_path, name or None, strict=request.strict)
+        config = localizer_config_from_params(
+            params, request.rl_differential_covariance, request.rl_ukf_correction
+        )
+        if not config.sensors:
+            raise InputError(f"{params.node or 'the node'}: no sensor inputs configured",
+                             path=request.params_path)  # fmt: skip
+        for sensor in config.sensors:
+            if kinds.setdefault(sensor.topic, sensor.kind) != sensor.kind:
+                raise InputError(
+                    f"topic {sensor.topic} is read as {kinds[sensor.topic]} and as {sensor.kind}",
+                    path=request.params_path,
+                )
+        if params.publish_tf:
+            check_frames(config)
+        filters.append(FilterSetup(params.node, config, params.publish_tf))
+        prefix = f"{file_name}: {params.node}: " if len(names) > 1 else f"{file_name}: "
+        warnings += [prefix + warning for warning in params.warnings]
     return NodeSetup(
-        config=config,
+        filters=tuple(filters),
         transforms=tuple(request.static_transforms),
-        publish_tf=params.publish_tf,
-        warnings=tuple(f"{name}: {warning}" for warning in params.warnings),
+        warnings=tuple(warnings),
     )

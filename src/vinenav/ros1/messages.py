@@ -158,28 +158,34 @@ def tf_message(tf: StampedTransform) -> TFMessage:
 
 
 def diagnostics_message(
-    node_name: str, stamp_s: float, sensors: Sequence[SensorDiagnostics], published: int
+    node_name: str,
+    stamp_s: float,
+    filters: Sequence[tuple[str, Sequence[SensorDiagnostics], int]],
 ) -> DiagnosticArray:
-    """``diagnostic_msgs/DiagnosticArray``: one status per sensor (its counts as key-values) and
-    one for the filter (how many states it published)."""
+    """``diagnostic_msgs/DiagnosticArray``: per filter (label, its sensors, states published) one
+    status for the filter and one per sensor (its counts as key-values)."""
     msg = DiagnosticArray()
     msg.header.stamp = stamp_from_seconds(stamp_s)
-    filter_status = DiagnosticStatus(
-        level=DiagnosticStatus.OK,
-        name=f"{node_name}: filter",
-        message="publishing" if published else "waiting for a first measurement",
-        hardware_id="none",
-        values=[KeyValue("published_states", str(published))],
-    )
-    msg.status.append(filter_status)
-    for s in sensors:
+    prefix = len(filters) > 1
+    for label, sensors, published in filters:
+        name = f"{node_name}: {label}: " if prefix else f"{node_name}: "
         msg.status.append(
             DiagnosticStatus(
-                level=DiagnosticStatus.WARN if s.level else DiagnosticStatus.OK,
-                name=f"{node_name}: {s.name}",
-                message=f"{s.topic}: {s.message}",
+                level=DiagnosticStatus.OK,
+                name=name + "filter",
+                message="publishing" if published else "waiting for a first measurement",
                 hardware_id="none",
-                values=[KeyValue(k, str(v)) for k, v in s.values.items()],
+                values=[KeyValue("published_states", str(published))],
             )
         )
+        for s in sensors:
+            msg.status.append(
+                DiagnosticStatus(
+                    level=DiagnosticStatus.WARN if s.level else DiagnosticStatus.OK,
+                    name=name + s.name,
+                    message=f"{s.topic}: {s.message}",
+                    hardware_id="none",
+                    values=[KeyValue(k, str(v)) for k, v in s.values.items()],
+                )
+            )
     return msg

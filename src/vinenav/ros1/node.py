@@ -15,6 +15,7 @@ SIGTERM go to rospy's own shutdown (SIGHUP too); the node then returns and the p
 
 from __future__ import annotations
 
+import functools
 import signal
 import threading
 from collections.abc import Sequence
@@ -27,7 +28,7 @@ from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
 from vinenav.ros1 import messages
-from vinenav.stream.core import CoreOutput, NodeSetup, StreamCore
+from vinenav.stream.core import CoreOutput, FilterSetup, NodeSetup, StampedTransform, StreamCore
 
 OUTPUT_TOPIC = "odometry/filtered"
 """robot_localization's output topic (relative)."""
@@ -36,45 +37,72 @@ QUEUE_SIZE = 100
 """Messages each subscription buffers (a bag played faster than real time must not drop any)."""
 
 
+class _Filter:
+    """One filter's core, output topic and ``set_pose`` topic (names relative to the node's
+    namespace; with several filters each is prefixed by the filter's name in the YAML)."""
+
+    def __init__(self, node: _Node, setup: FilterSetup, prefix: str) -> None:
+        self.label = setup.name.rsplit("/", 1)[-1] or "filter"
+        self.config = setup.config
+        self.odometry_pub = rospy.Publisher(prefix + OUTPUT_TOPIC, Odometry, queue_size=QUEUE_SIZE)
+        self.core = StreamCore(
+            setup.config,
+            node.transforms,
+            publish_tf=setup.publish_tf,
+            on_output=lambda output: node.publish(self, output),
+            warn=lambda text: rospy.logwarn(f"{self.label}: {text}" if prefix else text),
+        )
+        self.set_pose_sub = rospy.Subscriber(
+            prefix + "set_pose", PoseWithCovarianceStamped, node.on_set_pose, callback_args=self
+        )
+
+
 class _Node:
-    """The subscriptions, publishers and timers around one :class:`StreamCore`."""
+    """The subscriptions, publishers and timers around the filters' :class:`StreamCore` s."""
 
     def __init__(self, setup: NodeSetup) -> None:
         self.lock = threading.Lock()
         self.name = rospy.get_name()
-        self.odometry_pub = rospy.Publisher(OUTPUT_TOPIC, Odometry, queue_size=QUEUE_SIZE)
+        self.transforms = tuple(setup.transforms)
         self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=QUEUE_SIZE)
         self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
-        self.core = StreamCore(
-            setup.config,
-            setup.transforms,
-            publish_tf=setup.publish_tf,
-            on_output=self.publish,
-            warn=rospy.logwarn,
-        )
-        config = setup.config
-        self.odom_frame, self.base_frame = config.odom_frame, config.base_link_frame
+        several = len(setup.filters) > 1
+        self.filters = [
+            _Filter(self, f, f"{f.name.rsplit('/', 1)[-1]}/" if several else "")
+            for f in setup.filters
+        ]
+        kinds = {t: f.core.kind_of(t) for f in self.filters for t in f.core.topics}
         self.subscribers = [
             rospy.Subscriber(
                 topic,
-                messages.MESSAGE_CLASSES[self.core.kind_of(topic)],
+                messages.MESSAGE_CLASSES[kind],
                 self.on_sensor,
-                callback_args=(topic, self.core.kind_of(topic)),
+                callback_args=(topic, kind),
                 queue_size=QUEUE_SIZE,
                 tcp_nodelay=True,
             )
-            for topic in self.core.topics
+            for topic, kind in kinds.items()
         ]
-        self.subscribers.append(
-            rospy.Subscriber("set_pose", PoseWithCovarianceStamped, self.on_set_pose)
-        )
         self.subscribers.append(rospy.Subscriber("/tf_static", TFMessage, self.on_tf_static))
-        if setup.publish_tf and config.world_frame == config.map_frame:
+        self.map_filters = [
+            f
+            for f in self.filters
+            if f.core.publish_tf and f.config.world_frame == f.config.map_frame
+        ]
+        if self.map_filters:
             self.subscribers.append(rospy.Subscriber("/tf", TFMessage, self.on_tf))
         self.timers = [
-            rospy.Timer(rospy.Duration(1.0 / config.frequency), self.on_cycle),
-            rospy.Timer(rospy.Duration(DIAGNOSTICS_PERIOD_S), self.on_diagnostics),
+            rospy.Timer(
+                rospy.Duration(1.0 / f.config.frequency), functools.partial(self.on_cycle, f)
+            )
+            for f in self.filters
         ]
+        self.timers.append(rospy.Timer(rospy.Duration(DIAGNOSTICS_PERIOD_S), self.on_diagnostics))
+
+    @property
+    def output_topics(self) -> list[str]:
+        """The resolved output topics."""
+        return [f.odometry_pub.resolved_name for f in self.filters]
 
     # --- callbacks (rospy threads) -------------------------------------------------------------
     def on_sensor(self, msg: Any, topic_kind: tuple[str, str]) -> None:
@@ -82,48 +110,57 @@ class _Node:
         topic, kind = topic_kind
         sample = messages.sample_from_message(kind, msg)
         with self.lock:
-            self.core.feed(topic, sample, arrival_s)
+            for f in self.filters:
+                f.core.feed(topic, sample, arrival_s)
 
-    def on_set_pose(self, msg: PoseWithCovarianceStamped) -> None:
+    def on_set_pose(self, msg: PoseWithCovarianceStamped, target: _Filter) -> None:
         pose = messages.pose_from_message(msg)
-        rospy.loginfo(f"set_pose: restarting the filter at {pose.position_xyz.tolist()}")
+        rospy.loginfo(f"{target.label}: set_pose, restarting at {pose.position_xyz.tolist()}")
         with self.lock:
-            self.core.set_pose(pose, rospy.get_time())
+            target.core.set_pose(pose, rospy.get_time())
 
     def on_tf_static(self, msg: TFMessage) -> None:
         with self.lock:
             for tf in messages.transforms_from_message(msg):
-                self.core.add_transform(messages.static_from_stamped(tf))
+                for f in self.filters:
+                    f.core.add_transform(messages.static_from_stamped(tf))
 
     def on_tf(self, msg: TFMessage) -> None:
         for tf in messages.transforms_from_message(msg):
-            parent, child = tf.parent_frame.lstrip("/"), tf.child_frame.lstrip("/")
-            if (parent, child) == (self.odom_frame, self.base_frame):
-                with self.lock:
-                    self.core.feed_odom_transform(tf)
+            with self.lock:
+                self._odom_transform(tf)
 
-    def on_cycle(self, _event: Any) -> None:
+    def on_cycle(self, target: _Filter, _event: Any) -> None:
         with self.lock:
-            self.core.tick(rospy.get_time())
+            target.core.tick(rospy.get_time())
 
     def on_diagnostics(self, _event: Any) -> None:
         with self.lock:
-            sensors = self.core.diagnostics()
-            published = self.core.localizer.outputs_published
+            report = [
+                (f.label, f.core.diagnostics(), f.core.localizer.outputs_published)
+                for f in self.filters
+            ]
         self.diagnostics_pub.publish(
-            messages.diagnostics_message(self.name, rospy.get_time(), sensors, published)
+            messages.diagnostics_message(self.name, rospy.get_time(), report)
         )
 
-    def publish(self, output: CoreOutput) -> None:
-        """Publish one output of the core (called with the lock held)."""
-        self.odometry_pub.publish(messages.odometry_message(output.state))
+    def publish(self, source: _Filter, output: CoreOutput) -> None:
+        """Publish one output of a filter's core (called with the lock held)."""
+        source.odometry_pub.publish(messages.odometry_message(output.state))
         if output.transform is not None:
             self.tf_pub.publish(messages.tf_message(output.transform))
+            self._odom_transform(output.transform)  # a local filter feeds the global ones
+
+    def _odom_transform(self, tf: StampedTransform) -> None:
+        parent, child = tf.parent_frame.lstrip("/"), tf.child_frame.lstrip("/")
+        for f in self.map_filters:
+            if (parent, child) == (f.config.odom_frame, f.config.base_link_frame):
+                f.core.feed_odom_transform(tf)
 
     def stop(self) -> None:
         for timer in self.timers:
             timer.shutdown()
-        for sub in self.subscribers:
+        for sub in [*self.subscribers, *(f.set_pose_sub for f in self.filters)]:
             sub.unregister()
 
 
@@ -148,10 +185,11 @@ def run_node(setup: NodeSetup, argv: Sequence[str]) -> str:
     for warning in setup.warnings:
         rospy.logwarn(warning)
     node = _Node(setup)
-    rospy.loginfo(
-        f"{node.name}: {setup.config.filter_type} at {setup.config.frequency:g} Hz on "
-        f"{', '.join(node.core.topics)}; publishing {rospy.resolve_name(OUTPUT_TOPIC)}"
-    )
+    for f, topic in zip(node.filters, node.output_topics, strict=True):
+        rospy.loginfo(
+            f"{node.name}: {f.label}: {f.config.filter_type} at {f.config.frequency:g} Hz on "
+            f"{', '.join(f.core.topics)}; publishing {topic}"
+        )
     rospy.spin()
     node.stop()
     return reasons[0] if reasons else "shutdown"

@@ -139,20 +139,34 @@ def _covariances(sample: Sample) -> tuple[Array, ...]:
 
 
 @dataclass(frozen=True)
+class FilterSetup:
+    """One filter of a node.
+
+    Attributes:
+        name: its node name in the YAML (``""`` for ROS 1 flat parameters).
+        config: the filter settings.
+        publish_tf: broadcast its transform (robot_localization's ``publish_tf``).
+    """
+
+    name: str
+    config: LocalizerConfig
+    publish_tf: bool = True
+
+
+@dataclass(frozen=True)
 class NodeSetup:
     """Everything the node runs with, read and checked before ROS starts.
 
     Attributes:
-        config: the filter settings.
+        filters: the filters, one :class:`StreamCore` each (several: the dual-EKF pattern, a
+            local ``odom`` filter feeding its ``odom → base_link`` to a global ``map`` one).
         transforms: static transforms given on the command line (``T_parent_child``).
-        publish_tf: broadcast the transform (robot_localization's ``publish_tf``).
         warnings: texts about the configuration, logged once at start.
         name: the node's default name (a ROS 1 ``__name:=`` overrides it).
     """
 
-    config: LocalizerConfig
+    filters: tuple[FilterSetup, ...]
     transforms: Sequence[StaticTransform] = ()
-    publish_tf: bool = True
     warnings: Sequence[str] = field(default_factory=tuple)
     name: str = "vinenav_node"
 
