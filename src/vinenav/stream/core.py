@@ -8,7 +8,9 @@ published state to ``on_output`` as a :class:`CoreOutput`: the filtered odometry
 
 * ``world_frame == odom_frame``: ``odom → base_link`` (``T_odom_base``, the filtered pose);
 * ``world_frame == map_frame``: ``map → odom``, ``T_map_odom = T_map_base · T_odom_base⁻¹``, with
-  ``T_odom_base`` the latest one given to :meth:`StreamCore.feed_odom_transform` (from ``/tf``).
+  ``T_odom_base`` the one given to :meth:`StreamCore.feed_odom_transform` (from ``/tf``, or a
+  local filter in the same process) whose stamp is nearest the state's (of the last
+  :data:`ODOM_TRANSFORMS_KEPT`; robot_localization looks it up in tf at the stamp).
 
 Bad live input never stops the core; each kind is reported once per sensor through ``warn`` and
 counted (:data:`BAD_INPUT_KINDS`, in :meth:`StreamCore.diagnostics`):
@@ -24,6 +26,7 @@ Times are float seconds on the arrival clock (ROS time, simulated under ``/use_s
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -36,6 +39,8 @@ from vinenav.fusion.model import Array, quat_from_rpy, rotation_from_quat, rpy_f
 from vinenav.fusion.prepare import Sample
 from vinenav.types import ImuSample, OdometrySample, PoseSample, StaticTransform, TwistSample
 
+ODOM_TRANSFORMS_KEPT = 200
+"""How many recent ``odom → base_link`` transforms are kept to match a state's stamp."""
 BAD_INPUT_KINDS = ("nan_covariance", "stamp_backwards", "leading_slash_frame", "stopped")
 """The kinds of bad live input the core counts per sensor."""
 
@@ -209,7 +214,7 @@ class StreamCore:
         )
         self.health: dict[str, SensorHealth] = {s.name: SensorHealth() for s in config.sensors}
         self._warned: set[tuple[str, str]] = set()
-        self._odom_base: StampedTransform | None = None
+        self._odom_base: deque[StampedTransform] = deque(maxlen=ODOM_TRANSFORMS_KEPT)
         self._warned_no_odom_tf = False
 
     # --- input ---------------------------------------------------------------------------------
@@ -227,8 +232,8 @@ class StreamCore:
         self.localizer.add_transform(self._clean_static(tf))
 
     def feed_odom_transform(self, tf: StampedTransform) -> None:
-        """The latest ``odom → base_link`` (needed to publish ``map → odom``)."""
-        self._odom_base = tf
+        """An ``odom → base_link`` (needed to publish ``map → odom``), in stamp order."""
+        self._odom_base.append(tf)
 
     def feed(self, topic: str, sample: Sample, receive_s: float) -> None:
         """Feed one message of ``topic`` that arrived at ``receive_s`` (s) to its sensors."""
@@ -311,8 +316,7 @@ class StreamCore:
             return StampedTransform(
                 state.stamp_s, config.odom_frame, state.child_frame_id, position, state.quat_xyzw
             )
-        odom_base = self._odom_base
-        if odom_base is None:
+        if not self._odom_base:
             if not self._warned_no_odom_tf:
                 self._warned_no_odom_tf = True
                 self._warn(
@@ -320,6 +324,7 @@ class StreamCore:
                     f"{config.map_frame} -> {config.odom_frame} is not published until one arrives"
                 )
             return None
+        odom_base = min(self._odom_base, key=lambda tf: abs(tf.stamp_s - state.stamp_s))
         R_map_base = rotation_from_quat(state.quat_xyzw)
         R_odom_base = rotation_from_quat(odom_base.quat_xyzw)
         R_map_odom = R_map_base @ R_odom_base.T
