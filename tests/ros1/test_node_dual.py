@@ -56,7 +56,8 @@ def test_local_and_global_filters_in_one_node(ros1, test_data, tmp_path):
                 )
     assert set(pairs) == {("odom", "base_link"), ("map", "odom")}
     assert len(pairs[("map", "odom")]) > 500
-    # the same data in both filters: the map and odom frames coincide (to a cycle's motion)
+    # the same data, at the same times, in both filters (the map filter ticks after the local
+    # one and takes its odom -> base_link of the same stamp): map and odom coincide
     offsets = np.linalg.norm(np.array(pairs[("map", "odom")]), axis=1)
     print(f"map -> odom translation: median {np.median(offsets):.4f} m, max {offsets.max():.4f} m")
-    assert np.median(offsets) < 0.005
+    assert offsets.max() < 1e-9

@@ -2,11 +2,12 @@
 
 test2.bag (robot_localization's own regression bag, a Jackal: wheel odometry 50 Hz, IMU 50 Hz)
 plays once, at ``RATE`` times real time, against a roscore of the test's own; the real
-``ekf_localization_node`` / ``ukf_localization_node`` (from ../shared/oracles) and ``vinenav node``
-read the same ROS 1 YAML (robot_localization's test parameters) and the same static transform,
-publish on remapped topics, and one ``rosbag record`` keeps both. The two live trajectories must
-agree within robot_localization's own run-to-run spread (bound 0.02 m RMSE: its two real-time
-EKF runs end 0.0095 m apart), and the node must equal offline ``vinenav fuse`` to 0.01 m RMSE.
+``ekf_localization_node`` / ``ukf_localization_node`` (two of them, from ../shared/oracles) and
+``vinenav node`` read the same ROS 1 YAML (robot_localization's test parameters) and the same
+static transform, publish on remapped topics, and one ``rosbag record`` keeps them all. The node
+must agree with robot_localization within its run-to-run spread (bound 0.02 m RMSE: two of its
+real-time EKF runs end 0.0095 m apart) and with offline ``vinenav fuse`` within
+:data:`OFFLINE_BOUND_M` (why not 0.01 m: see there). The numbers of each run are printed.
 """
 
 from __future__ import annotations

@@ -15,7 +15,6 @@ SIGTERM go to rospy's own shutdown (SIGHUP too); the node then returns and the p
 
 from __future__ import annotations
 
-import functools
 import signal
 import threading
 from collections.abc import Sequence
@@ -91,12 +90,11 @@ class _Node:
         ]
         if self.map_filters:
             self.subscribers.append(rospy.Subscriber("/tf", TFMessage, self.on_tf))
-        self.timers = [
-            rospy.Timer(
-                rospy.Duration(1.0 / f.config.frequency), functools.partial(self.on_cycle, f)
-            )
-            for f in self.filters
-        ]
+        # One timer at the highest frequency ticks every core (each runs the cycles of its own
+        # period), the map filters last: they see the odom -> base_link of the same cycle.
+        self.tick_order = sorted(self.filters, key=lambda f: f in self.map_filters)
+        fastest = max(f.config.frequency for f in self.filters)
+        self.timers = [rospy.Timer(rospy.Duration(1.0 / fastest), self.on_cycle)]
         self.timers.append(rospy.Timer(rospy.Duration(DIAGNOSTICS_PERIOD_S), self.on_diagnostics))
 
     @property
@@ -110,7 +108,7 @@ class _Node:
         topic, kind = topic_kind
         sample = messages.sample_from_message(kind, msg)
         with self.lock:
-            for f in self.filters:
+            for f in self.tick_order:  # (a feed may run due cycles too: local filters first)
                 f.core.feed(topic, sample, arrival_s)
 
     def on_set_pose(self, msg: PoseWithCovarianceStamped, target: _Filter) -> None:
@@ -130,9 +128,11 @@ class _Node:
             with self.lock:
                 self._odom_transform(tf)
 
-    def on_cycle(self, target: _Filter, _event: Any) -> None:
+    def on_cycle(self, _event: Any) -> None:
+        now_s = rospy.get_time()
         with self.lock:
-            target.core.tick(rospy.get_time())
+            for f in self.tick_order:
+                f.core.tick(now_s)
 
     def on_diagnostics(self, _event: Any) -> None:
         with self.lock:
