@@ -191,6 +191,7 @@ INPUT_OPTIONS = {
     ("vo", "input_path"), ("vo", "--association"), ("groundtruth", "bag"),
     ("groundtruth", "--landmarks"), ("simulate", "scenario"), ("experiment", "experiment"),
     ("experiment", "--bag"), ("sweep", "experiment"), ("tune", "bags"), ("tune", "--params"),
+    ("node", "--params"),
 }  # fmt: skip
 """Path parameters that are read, never written (arguments by name, options by flag)."""
 CASES = sorted(OUTPUTS)

@@ -336,6 +336,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "simulate",
     "experiment",
     "tune",
+    "node",
 )
 for _module in COMMAND_MODULES:
     importlib.import_module(f"vinenav.commands.{_module}").register(app)

@@ -46,7 +46,7 @@ _FILTER_HINTS = (
 _IGNORED = frozenset(
     {
         "use_sim_time", "clear_params", "print_diagnostics", "debug", "debug_out_file",
-        "publish_tf", "publish_acceleration", "transform_time_offset", "transform_timeout",
+        "publish_acceleration", "transform_time_offset", "transform_timeout",
         "reset_on_time_jump", "disabled_at_startup", "tf_prefix", "stamped_control",
         "diagnostic_updater", "qos_overrides",
     }
@@ -67,7 +67,7 @@ _FLOATS = {
 _BOOLS = {
     "two_d_mode": False, "smooth_lagged_data": False, "dynamic_process_noise_covariance": False,
     "use_control": False, "predict_to_current_time": False,
-    "permit_corrected_publication": False,
+    "permit_corrected_publication": False, "publish_tf": True,
 }  # fmt: skip
 _STRINGS = {
     "filter_type": "ekf", "map_frame": "map", "odom_frame": "odom",
@@ -116,6 +116,7 @@ class RlParams:
     history_length: float = 0.0
     predict_to_current_time: bool = False
     permit_corrected_publication: bool = False
+    publish_tf: bool = True
     dynamic_process_noise_covariance: bool = False
     process_noise_covariance: Array | None = None
     initial_estimate_covariance: Array | None = None
@@ -253,8 +254,8 @@ def _looks_like_filter(params: dict[str, Any]) -> bool:
     return any(key in params for key in _FILTER_HINTS)
 
 
-def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]]:
-    """The node name and its parameter mapping."""
+def _nodes(doc: Any) -> dict[str, dict[str, Any]]:
+    """Every node's parameter mapping by name (ROS 1 flat parameters: the node ``""``)."""
     nodes = _find_nodes(doc)
     if not nodes and isinstance(doc, dict):
         # ROS 1: flat parameters, or one level of node name.
@@ -262,6 +263,20 @@ def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]
             nodes = {"": doc}
         else:
             nodes = {str(k): v for k, v in doc.items() if isinstance(v, dict)}
+    return nodes
+
+
+def filter_node_names(path: str | Path) -> list[str]:
+    """The names of the robot_localization filter nodes a YAML file holds, in file order
+    (``[""]`` for ROS 1 flat parameters)."""
+    path = Path(path)
+    nodes = _nodes(load_yaml(path, "parameter file"))
+    return [name for name, params in nodes.items() if _looks_like_filter(params)]
+
+
+def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]]:
+    """The node name and its parameter mapping."""
+    nodes = _nodes(doc)
     if node is not None:
         matches = [n for n in nodes if n == node or n.rsplit("/", 1)[-1] == node.strip("/")]
         if len(matches) != 1:

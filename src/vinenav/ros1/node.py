@@ -1,0 +1,195 @@
+"""``vinenav node``: the streaming core as a live ROS 1 node (the only module importing rospy).
+
+Like robot_localization's ``ekf_localization_node``: subscribes to the configured sensor topics
+(``odomN``/``imuN``/``poseN``/``twistN``, names resolved in the node's namespace as rospy does),
+``set_pose`` (``geometry_msgs/PoseWithCovarianceStamped``), ``/tf_static`` (static transforms
+between sensor frames and base_link) and, when the world frame is the map, ``/tf`` (for
+``odom → base_link``); runs a filter cycle at ``frequency`` Hz of ROS time (simulated under
+``/use_sim_time``, which rospy honours); publishes ``odometry/filtered`` (a relative name:
+``ROS_NAMESPACE``, ``__ns:=`` and ``odometry/filtered:=…`` apply), the transform on ``/tf`` with
+``publish_tf``, and ``/diagnostics`` at 1 Hz (per-sensor counts, bad input included).
+
+Callbacks run on rospy's threads; one lock serialises every call into the core. SIGINT and
+SIGTERM go to rospy's own shutdown (SIGHUP too); the node then returns and the process exits.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from nav_msgs.msg import Odometry
+from tf2_msgs.msg import TFMessage
+
+from vinenav.ros1 import messages
+from vinenav.stream.core import CoreOutput, FilterSetup, NodeSetup, StampedTransform, StreamCore
+
+OUTPUT_TOPIC = "odometry/filtered"
+"""robot_localization's output topic (relative)."""
+DIAGNOSTICS_PERIOD_S = 1.0
+QUEUE_SIZE = 100
+"""Messages each subscription buffers (a bag played faster than real time must not drop any)."""
+
+
+class _Filter:
+    """One filter's core, output topic and ``set_pose`` topic (names relative to the node's
+    namespace; with several filters each is prefixed by the filter's name in the YAML)."""
+
+    def __init__(self, node: _Node, setup: FilterSetup, prefix: str) -> None:
+        self.label = setup.name.rsplit("/", 1)[-1] or "filter"
+        self.config = setup.config
+        self.odometry_pub = rospy.Publisher(prefix + OUTPUT_TOPIC, Odometry, queue_size=QUEUE_SIZE)
+        self.core = StreamCore(
+            setup.config,
+            node.transforms,
+            publish_tf=setup.publish_tf,
+            on_output=lambda output: node.publish(self, output),
+            warn=lambda text: rospy.logwarn(f"{self.label}: {text}" if prefix else text),
+        )
+        self.set_pose_sub = rospy.Subscriber(
+            prefix + "set_pose", PoseWithCovarianceStamped, node.on_set_pose, callback_args=self
+        )
+
+
+class _Node:
+    """The subscriptions, publishers and timers around the filters' :class:`StreamCore` s."""
+
+    def __init__(self, setup: NodeSetup) -> None:
+        self.lock = threading.Lock()
+        self.name = rospy.get_name()
+        self.transforms = tuple(setup.transforms)
+        self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=QUEUE_SIZE)
+        self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        several = len(setup.filters) > 1
+        self.filters = [
+            _Filter(self, f, f"{f.name.rsplit('/', 1)[-1]}/" if several else "")
+            for f in setup.filters
+        ]
+        kinds = {t: f.core.kind_of(t) for f in self.filters for t in f.core.topics}
+        self.subscribers = [
+            rospy.Subscriber(
+                topic,
+                messages.MESSAGE_CLASSES[kind],
+                self.on_sensor,
+                callback_args=(topic, kind),
+                queue_size=QUEUE_SIZE,
+                tcp_nodelay=True,
+            )
+            for topic, kind in kinds.items()
+        ]
+        self.subscribers.append(rospy.Subscriber("/tf_static", TFMessage, self.on_tf_static))
+        self.map_filters = [
+            f
+            for f in self.filters
+            if f.core.publish_tf and f.config.world_frame == f.config.map_frame
+        ]
+        if self.map_filters:
+            self.subscribers.append(rospy.Subscriber("/tf", TFMessage, self.on_tf))
+        # One timer at the highest frequency ticks every core (each runs the cycles of its own
+        # period), the map filters last: they see the odom -> base_link of the same cycle.
+        self.tick_order = sorted(self.filters, key=lambda f: f in self.map_filters)
+        fastest = max(f.config.frequency for f in self.filters)
+        self.timers = [rospy.Timer(rospy.Duration(1.0 / fastest), self.on_cycle)]
+        self.timers.append(rospy.Timer(rospy.Duration(DIAGNOSTICS_PERIOD_S), self.on_diagnostics))
+
+    @property
+    def output_topics(self) -> list[str]:
+        """The resolved output topics."""
+        return [f.odometry_pub.resolved_name for f in self.filters]
+
+    # --- callbacks (rospy threads) -------------------------------------------------------------
+    def on_sensor(self, msg: Any, topic_kind: tuple[str, str]) -> None:
+        arrival_s = rospy.get_time()  # (before waiting for the lock)
+        topic, kind = topic_kind
+        sample = messages.sample_from_message(kind, msg)
+        with self.lock:
+            for f in self.tick_order:  # (a feed may run due cycles too: local filters first)
+                f.core.feed(topic, sample, arrival_s)
+
+    def on_set_pose(self, msg: PoseWithCovarianceStamped, target: _Filter) -> None:
+        pose = messages.pose_from_message(msg)
+        rospy.loginfo(f"{target.label}: set_pose, restarting at {pose.position_xyz.tolist()}")
+        with self.lock:
+            target.core.set_pose(pose, rospy.get_time())
+
+    def on_tf_static(self, msg: TFMessage) -> None:
+        with self.lock:
+            for tf in messages.transforms_from_message(msg):
+                for f in self.filters:
+                    f.core.add_transform(messages.static_from_stamped(tf))
+
+    def on_tf(self, msg: TFMessage) -> None:
+        for tf in messages.transforms_from_message(msg):
+            with self.lock:
+                self._odom_transform(tf)
+
+    def on_cycle(self, _event: Any) -> None:
+        now_s = rospy.get_time()
+        with self.lock:
+            for f in self.tick_order:
+                f.core.tick(now_s)
+
+    def on_diagnostics(self, _event: Any) -> None:
+        with self.lock:
+            report = [
+                (f.label, f.core.diagnostics(), f.core.localizer.outputs_published)
+                for f in self.filters
+            ]
+        self.diagnostics_pub.publish(
+            messages.diagnostics_message(self.name, rospy.get_time(), report)
+        )
+
+    def publish(self, source: _Filter, output: CoreOutput) -> None:
+        """Publish one output of a filter's core (called with the lock held)."""
+        source.odometry_pub.publish(messages.odometry_message(output.state))
+        if output.transform is not None:
+            self.tf_pub.publish(messages.tf_message(output.transform))
+            self._odom_transform(output.transform)  # a local filter feeds the global ones
+
+    def _odom_transform(self, tf: StampedTransform) -> None:
+        parent, child = tf.parent_frame.lstrip("/"), tf.child_frame.lstrip("/")
+        for f in self.map_filters:
+            if (parent, child) == (f.config.odom_frame, f.config.base_link_frame):
+                f.core.feed_odom_transform(tf)
+
+    def stop(self) -> None:
+        for timer in self.timers:
+            timer.shutdown()
+        for sub in [*self.subscribers, *(f.set_pose_sub for f in self.filters)]:
+            sub.unregister()
+
+
+def run_node(setup: NodeSetup, argv: Sequence[str]) -> str:
+    """Run the node until ROS shuts it down (Ctrl-C, SIGTERM, SIGHUP, ``rosnode kill``).
+
+    Args:
+        setup: the filter and its inputs.
+        argv: the program name and ROS remapping arguments (``__name:=…``, ``__ns:=…``,
+            ``odometry/filtered:=…``, ``_param:=…``), as rospy reads them from ``sys.argv``.
+
+    Returns:
+        Why the node stopped (rospy's shutdown reason).
+    """
+    # rospy chains to the handlers it replaces: leave it none, so that a signal is its shutdown.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    rospy.init_node(setup.name, argv=list(argv))
+    signal.signal(signal.SIGHUP, lambda signum, _frame: rospy.signal_shutdown("signal-1"))
+    reasons: list[str] = []
+    rospy.core.add_preshutdown_hook(reasons.append)
+    for warning in setup.warnings:
+        rospy.logwarn(warning)
+    node = _Node(setup)
+    for f, topic in zip(node.filters, node.output_topics, strict=True):
+        rospy.loginfo(
+            f"{node.name}: {f.label}: {f.config.filter_type} at {f.config.frequency:g} Hz on "
+            f"{', '.join(f.core.topics)}; publishing {topic}"
+        )
+    rospy.spin()
+    node.stop()
+    return reasons[0] if reasons else "shutdown"
