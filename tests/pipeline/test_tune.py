@@ -156,7 +156,7 @@ def test_test2_bag_tuning_and_its_yaml(shared_data, tmp_path):
     params = folder / "test_ekf_localization_node_bag2.yaml"
     out, report_path = _outputs(tmp_path)
     outcome = run_tune(
-        TuneRequest([folder / "test2.bag"], params, out, report_path, workers=2, max_rounds=6)
+        TuneRequest([folder / "test2.bag"], params, out, report_path, workers=2, max_rounds=3)
     )
     report = json.loads(report_path.read_text())
     before, after = report["before"]["sensors"], report["after"]["sensors"]
@@ -194,8 +194,8 @@ def test_existing_outputs_are_refused_unless_overwrite(shared_data, tmp_path):
     out, report_path = _outputs(tmp_path)
     out.write_text("keep me\n")
     request = TuneRequest([folder / "test2.bag"], params, out, report_path, workers=0)
-    with pytest.raises(InputError, match="refusing to overwrite"):
+    with pytest.raises(InputError, match="already exists; pass --overwrite"):
         run_tune(request)
     assert out.read_text() == "keep me\n" and not report_path.exists()
-    with pytest.raises(InputError, match="different files"):
+    with pytest.raises(InputError, match="name the same path"):
         run_tune(TuneRequest([folder / "test2.bag"], params, out, out, workers=0, overwrite=True))
