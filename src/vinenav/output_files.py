@@ -52,11 +52,14 @@ class Output:
         kind: for a folder output, the kind of vinenav output it is (``vinenav gnss bag``,
             ``vinenav evaluate report``): an existing folder is replaced only if the same kind
             wrote it. ``None`` for a file output.
+        within: the flag of a folder output this file may lie in (``evaluate --json`` inside its
+            ``--out`` report: the command writes it after the folder is in place).
     """
 
     flag: str
     path: Path | None
     kind: str | None = None
+    within: str | None = None
 
     @property
     def folder(self) -> bool:
@@ -146,7 +149,12 @@ def check_outputs(
         for other_target, other in seen:
             if target == other_target:
                 raise _error(out, f"{out.flag} and {other.flag} name the same path")
-            if target.is_relative_to(other_target) or other_target.is_relative_to(target):
+            allowed = (out.within == other.flag and target.is_relative_to(other_target)) or (
+                other.within == out.flag and other_target.is_relative_to(target)
+            )
+            if not allowed and (
+                target.is_relative_to(other_target) or other_target.is_relative_to(target)
+            ):
                 raise _error(out, f"{out.flag} and {other.flag} lie one inside the other")
         seen.append((target, out))
         for source in sources:

@@ -128,11 +128,6 @@ def test_reference_files_load(test_data):
     [
         ("thesis_ekf_gps.yaml", SPEC_GPS_Q, {"/odometry/wheel", "/odometry/gps", "/imu/data"}),
         ("thesis_ekf_vo.yaml", SPEC_VO_Q, {"/odometry/wheel", "/odometry/vo", "/imu/data"}),
-        (
-            "fused.yaml",
-            SPEC_GPS_Q,
-            {"/odometry/wheel", "/odometry/gps", "/odometry/vo", "/imu/data"},
-        ),
     ],
 )
 def test_presets_hold_the_thesis_matrices(name, q, topics):
@@ -143,6 +138,24 @@ def test_presets_hold_the_thesis_matrices(name, q, topics):
     assert params.warnings == ()
     imu = next(s for s in params.sensors if s.kind == "imu")
     assert imu.config[3:6] == (True, True, True) and not any(imu.config[6:])
+
+
+def test_the_fused_preset_holds_its_tuned_noise():
+    """configs/fused.yaml: the thesis' Q except where the simulator's truth said otherwise (x, y,
+    yaw, vyaw), and the covariance scales written beside each sensor."""
+    params = read_rl_params(CONFIGS / "fused.yaml")
+    q = list(SPEC_GPS_Q)
+    q[0] = q[1] = 1e-5
+    q[5], q[11] = 1e-6, 1e-3
+    np.testing.assert_array_equal(params.process_noise_covariance, np.diag(q))
+    scales = {s.topic: s.covariance_scale for s in params.sensors}
+    assert scales == {
+        "/odometry/wheel": (1.0, 0.01, 1.0),
+        "/odometry/gps": (16.0, 1.0, 1.0),
+        "/odometry/vo": (1.0, 2.0, 1.0),
+        "/imu/data": (1e5, 1.0, 1.0),
+    }
+    assert params.warnings == ()
 
 
 FLAT = """frequency: 30

@@ -54,7 +54,7 @@ class EvaluateRequest:
         """The files and folders this request writes."""
         return [
             Output("--out", self.out_dir, kind=report_kind("evaluate")),
-            Output("--json", self.json_path),
+            Output("--json", self.json_path, within="--out"),
         ]
 
 
