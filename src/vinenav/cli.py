@@ -14,7 +14,15 @@ import typer
 from rich.table import Table
 
 from vinenav import __version__, interrupts
-from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.commands.common import (
+    Overwrite,
+    RlDifferentialCovariance,
+    RlUkfCorrection,
+    StrictParams,
+    console,
+    exit_interrupted,
+    reports_errors,
+)
 from vinenav.errors import VinenavError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.association import AssociationMode
@@ -254,26 +262,9 @@ def fuse_command(
     final_pose: Annotated[
         bool, typer.Option("--final-pose", help="End with the line 'final_position x y z'.")
     ] = False,
-    rl_differential_covariance: Annotated[
-        bool,
-        typer.Option(
-            "--rl-differential-covariance",
-            help="Differential velocity covariance as robot_localization computes it (x dt).",
-        ),
-    ] = False,
-    rl_ukf_correction: Annotated[
-        bool,
-        typer.Option(
-            "--rl-ukf-correction",
-            help="UKF correction as robot_localization 2.7.5 computes it: the predicted sigma "
-            "points before the process noise, P -= K Pzz K^T (its UKF ends ~6 cm from its EKF on "
-            "test2.bag; the default textbook UKF stays with the EKF).",
-        ),
-    ] = False,
-    strict: Annotated[
-        bool,
-        typer.Option(help="Unknown keys in the parameter YAML are errors, not warnings."),
-    ] = False,
+    rl_differential_covariance: RlDifferentialCovariance = False,
+    rl_ukf_correction: RlUkfCorrection = False,
+    strict: StrictParams = False,
     overwrite: Overwrite = False,
 ) -> None:
     """Fuse bag sensor topics with a robot_localization EKF/UKF configuration.

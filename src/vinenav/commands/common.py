@@ -29,6 +29,31 @@ Overwrite = Annotated[
 ]
 """The one ``--overwrite`` flag of every command that writes files."""
 
+RlDifferentialCovariance = Annotated[
+    bool,
+    typer.Option(
+        "--rl-differential-covariance",
+        help="Differential velocity covariance as robot_localization computes it (x dt).",
+    ),
+]
+"""robot_localization's differential covariance (``vinenav fuse`` and ``vinenav node``)."""
+
+RlUkfCorrection = Annotated[
+    bool,
+    typer.Option(
+        "--rl-ukf-correction",
+        help="UKF correction as robot_localization 2.7.5 computes it: the predicted sigma points "
+        "before the process noise, P -= K Pzz K^T (its UKF ends ~6 cm from its EKF on test2.bag; "
+        "the default textbook UKF stays with the EKF).",
+    ),
+]
+"""robot_localization's UKF correction (``vinenav fuse`` and ``vinenav node``)."""
+
+StrictParams = Annotated[
+    bool, typer.Option(help="Unknown keys in the parameter YAML are errors, not warnings.")
+]
+"""Refuse unknown robot_localization keys (``vinenav fuse`` and ``vinenav node``)."""
+
 
 def reports_errors(func: F) -> F:
     """Turn a :class:`VinenavError` into one line on stderr and exit code 2, and an interrupt

@@ -8,7 +8,13 @@ from typing import Annotated
 
 import typer
 
-from vinenav.commands.common import console, reports_errors
+from vinenav.commands.common import (
+    RlDifferentialCovariance,
+    RlUkfCorrection,
+    StrictParams,
+    console,
+    reports_errors,
+)
 from vinenav.errors import InputError
 
 REMAP = ":="
@@ -44,23 +50,9 @@ def register(app: typer.Typer) -> None:
                 "it, each publishing NODE/odometry/filtered when there are several)."
             ),
         ] = None,
-        rl_differential_covariance: Annotated[
-            bool,
-            typer.Option(
-                "--rl-differential-covariance",
-                help="Differential velocity covariance as robot_localization computes it (x dt).",
-            ),
-        ] = False,
-        rl_ukf_correction: Annotated[
-            bool,
-            typer.Option(
-                "--rl-ukf-correction",
-                help="UKF correction as robot_localization 2.7.5 computes it (see vinenav fuse).",
-            ),
-        ] = False,
-        strict: Annotated[
-            bool, typer.Option(help="Unknown keys in the parameter YAML are errors, not warnings.")
-        ] = False,
+        rl_differential_covariance: RlDifferentialCovariance = False,
+        rl_ukf_correction: RlUkfCorrection = False,
+        strict: StrictParams = False,
     ) -> None:
         """Run the filter live as a ROS 1 node, like robot_localization's ekf_localization_node.
 
