@@ -17,49 +17,41 @@ label (``odom0_twist``, ``imu0_pose``…), as the ``on_innovation`` hook of a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from vinenav.fusion.localizer import nis_band
+from vinenav.fusion.localizer import InnovationStats
 from vinenav.fusion.model import Array
 
 _LOG_2PI = math.log(2.0 * math.pi)
 
 
 @dataclass
-class PartConsistency:
-    """Sums over the corrections of one measurement label (constant memory).
+class PartConsistency(InnovationStats):
+    """The NIS sums of :class:`~vinenav.fusion.localizer.InnovationStats` for one measurement
+    label, and what the likelihood needs besides (constant memory).
 
     Attributes:
-        n: corrections (fused or gated out).
-        dof_sum: measured components summed over them (the ideal NIS sum).
-        nis_sum: ``Σ νᵀ S⁻¹ ν``.
         log_det_sum: ``Σ log det S`` (S in the measurement's units squared).
-        in_band: NIS values inside the two-sided 95 % χ² band of their dimension.
         size_sum: ``Σ m``, the sizes of the innovations (for the likelihood's constant).
     """
 
-    n: int = 0
-    dof_sum: int = 0
-    nis_sum: float = 0.0
     log_det_sum: float = 0.0
-    in_band: int = 0
     size_sum: int = 0
 
     def log_likelihood(self) -> float:
         """``-½ Σ (log det S + NIS + m log 2π)`` of these corrections."""
         return -0.5 * (self.log_det_sum + self.nis_sum + self.size_sum * _LOG_2PI)
 
+    def merge(self, other: PartConsistency) -> None:
+        """Add ``other``'s sums to these."""
+        for f in fields(self):
+            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
+
     def summary(self) -> dict[str, float]:
         """``n``, ``mean_nis``, ``mean_dof`` (ideal mean), ``in_band_pct``, ``log_likelihood``."""
-        return {
-            "n": float(self.n),
-            "mean_nis": self.nis_sum / self.n,
-            "mean_dof": self.dof_sum / self.n,
-            "in_band_pct": 100.0 * self.in_band / self.n,
-            "log_likelihood": self.log_likelihood(),
-        }
+        return {**super().summary(), "log_likelihood": self.log_likelihood()}
 
 
 class InnovationLog:
@@ -77,14 +69,9 @@ class InnovationLog:
         if part is None:
             part = self.parts[label] = PartConsistency()
         m = S.shape[0]
-        dof = m if dof is None else dof
-        low, high = nis_band(max(dof, 1))
-        part.n += 1
-        part.dof_sum += dof
+        part.add(nis, m if dof is None else dof)
         part.size_sum += m
-        part.nis_sum += nis
         part.log_det_sum += float(log_det) if sign > 0 else math.inf
-        part.in_band += int(low <= nis <= high)
 
     def log_likelihood(self) -> float:
         """The innovations' log-likelihood over every label (``-inf`` if an S was singular)."""
@@ -95,13 +82,7 @@ class InnovationLog:
         """The summaries with the labels of each sensor merged (``odom0_twist`` → ``odom0``)."""
         merged: dict[str, PartConsistency] = {}
         for label, part in self.parts.items():
-            into = merged.setdefault(label.rsplit("_", 1)[0], PartConsistency())
-            into.n += part.n
-            into.dof_sum += part.dof_sum
-            into.nis_sum += part.nis_sum
-            into.log_det_sum += part.log_det_sum
-            into.in_band += part.in_band
-            into.size_sum += part.size_sum
+            merged.setdefault(label.rsplit("_", 1)[0], PartConsistency()).merge(part)
         return {name: part.summary() for name, part in sorted(merged.items())}
 
     def by_label(self) -> dict[str, dict[str, float]]:
