@@ -17,17 +17,7 @@ if dpkg -s "${PACKAGES[@]}" >/dev/null 2>&1; then
     exit 0
 fi
 
-if [ "$(id -u)" -eq 0 ]; then
-    SUDO=()
-elif command -v sudo >/dev/null 2>&1; then
-    SUDO=(sudo)
-else
-    echo "install_ros1: ROS 1 is missing and this user can neither run apt-get nor sudo" >&2
-    exit 1
-fi
-
-APT=("${SUDO[@]}" env DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=300)
-echo "install_ros1: installing Debian's ROS 1 runtime with apt-get"
-"${APT[@]}" update -qq
-"${APT[@]}" install -y -qq --no-install-recommends "${PACKAGES[@]}" >/dev/null
+# shellcheck source=apt_install.sh
+source "$(dirname "$0")/apt_install.sh"
+apt_install ros1 "${PACKAGES[@]}"
 echo "install_ros1: installed: ROS 1 (rospy $(dpkg-query -W -f='${Version}' python3-rospy))"
