@@ -32,11 +32,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks._common import BIN, run_timed
 from tests.groundtruth.scans import THESIS_LANDMARKS, laser_pose, ray_trace, vine_trunks, world
 
-from vinenav.groundtruth.landmark_map import LandmarkMap, write_landmark_map
+from vinenav.groundtruth.landmark_map import LandmarkMap
 from vinenav.groundtruth.range_offset import estimate_range_offset
 from vinenav.groundtruth.reflectors import ReflectorOptions, extract_reflectors, with_range_offset
 from vinenav.groundtruth.scan_localizer import localize_scans, relocalize
 from vinenav.groundtruth.thesis_method import thesis_trajectory
+from vinenav.io.landmarks import LandmarkTable, landmarks_text
 from vinenav.io.raw_bags import BagWriter
 from vinenav.types import LaserScanSample, StaticTransform
 
@@ -106,7 +107,8 @@ def end_to_end(scans: list[LaserScanSample], folder: Path) -> float:
         )
         for scan in scans:
             writer.write("/scan", scan)
-    write_landmark_map(LANDMARKS, bag / "landmarks.csv")
+    table = LandmarkTable(LANDMARKS.ids, LANDMARKS.positions_xy, LANDMARKS.radii_m)
+    (bag / "landmarks.csv").write_text(landmarks_text(table), encoding="utf-8")
     cmd = [str(BIN / "vinenav"), "groundtruth", str(bag), "--initial-pose", "3", "0", "0",
            "--tum", str(folder / "gt.tum")]  # fmt: skip
     walls = [run_timed(cmd)[0] for _ in range(3)]

@@ -35,9 +35,10 @@ FORBIDDEN = {
              "commands", "cli"},
     "output_files": ALL - {"errors"},
     "interrupts": ALL,
+    "recording": ALL,  # the recording contract is names only
 }  # fmt: skip
 for _package, _forbidden in FORBIDDEN.items():
-    if _package not in ("commands", "ros1", "interrupts", "output_files"):
+    if _package not in ("commands", "ros1", "interrupts", "output_files", "recording"):
         _forbidden.add("ros1")  # only the node command imports the ROS adapter
 
 ROS1_PACKAGES = {

@@ -11,7 +11,7 @@ import pytest
 
 from tests.groundtruth.scans import THESIS_LANDMARKS, laser_pose, ray_trace, vine_trunks, world
 from vinenav.errors import InputError
-from vinenav.groundtruth.landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
+from vinenav.io.landmarks import LandmarkTable, landmarks_text, read_landmarks
 from vinenav.io.raw_bags import BagWriter, read_samples
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.groundtruth import GroundTruthMethod, GroundTruthRequest, run_groundtruth
@@ -64,10 +64,8 @@ def write_bag(
             bag.write("/scan", scan)
     rows = landmarks if map_rows is None else map_rows
     ids = tuple(f"lm{k}" for k in range(len(rows)))
-    write_landmark_map(
-        LandmarkMap(ids, rows, np.full(len(rows), 0.05), np.zeros((len(rows), 2, 2))),
-        path / "landmarks.csv",
-    )
+    table = LandmarkTable(ids, np.asarray(rows, dtype=np.float64), np.full(len(rows), 0.05))
+    (path / "landmarks.csv").write_text(landmarks_text(table), encoding="utf-8")
     return path
 
 
@@ -126,7 +124,7 @@ def test_on_the_fly_map_is_written_beside_the_poses(tmp_path):
     outcome = run_groundtruth(GroundTruthRequest(bag, out_bag=tmp_path / "out"))
     assert outcome.map_source.startswith("mapped on the fly")
     assert len(outcome.trajectory) > 50
-    mapped = read_landmark_map(tmp_path / "out" / "landmarks.csv")
+    mapped = read_landmarks(tmp_path / "out" / "landmarks.csv")
     assert len(mapped) >= 3
 
 

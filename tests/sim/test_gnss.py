@@ -9,11 +9,11 @@ import pymap3d
 import pytest
 
 from vinenav.io.raw_bags import read_samples
+from vinenav.recording import SIM_TOPICS
 from vinenav.sim.runner import run_scenario
 from vinenav.sim.scenario import Datum, Gnss
 from vinenav.sim.scenario_files import scenario_from_dict
 from vinenav.sim.sensors.gnss import GnssReceiver, Solution
-from vinenav.sim.streams import TOPIC_GNSS, TOPIC_GROUND_TRUTH
 
 
 def _run(receiver: GnssReceiver, visible: list[int], t0: float = 0.0) -> list:
@@ -83,8 +83,8 @@ def test_fix_drops_under_the_canopy_and_returns_in_the_headland(tmp_path: Path):
     })  # fmt: skip
     run_scenario(scenario, tmp_path / "run")
     fixes, xs = [], []
-    for topic, sample in read_samples(tmp_path / "run", [TOPIC_GNSS, TOPIC_GROUND_TRUTH]):
-        if topic == TOPIC_GNSS:
+    for topic, sample in read_samples(tmp_path / "run", [SIM_TOPICS.gnss, SIM_TOPICS.ground_truth]):
+        if topic == SIM_TOPICS.gnss:
             fixes.append(sample.fix_quality)
         else:
             xs.append(sample.position_xyz[0])

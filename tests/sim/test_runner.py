@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from vinenav.io.raw_bags import read_bag_metadata, read_samples, read_static_transforms, topic_types
-from vinenav.sim import runner, streams
+from vinenav.recording import SIM_TOPICS
+from vinenav.sim import runner
 from vinenav.sim.presets import preset
 from vinenav.sim.scenario import Scenario
 from vinenav.sim.scenario_files import scenario_from_dict
@@ -40,9 +41,9 @@ def recorded(tmp_path_factory):
 
 
 RATES = {
-    streams.TOPIC_GROUND_TRUTH: 100.0, streams.TOPIC_IMU: 100.0, streams.TOPIC_WHEELS: 50.0,
-    streams.TOPIC_SCAN: 25.0, streams.TOPIC_GNSS: 5.0, streams.TOPIC_COLOR: 15.0,
-    streams.TOPIC_DEPTH: 15.0, streams.TOPIC_CAMERA_INFO: 15.0,
+    SIM_TOPICS.ground_truth: 100.0, SIM_TOPICS.imu: 100.0, SIM_TOPICS.joint_states: 50.0,
+    SIM_TOPICS.scan: 25.0, SIM_TOPICS.gnss: 5.0, SIM_TOPICS.colour: 15.0,
+    SIM_TOPICS.depth: 15.0, SIM_TOPICS.camera_info: 15.0,
 }  # fmt: skip
 
 
@@ -62,22 +63,22 @@ def test_every_topic_at_its_rate_with_monotonic_stamps(recorded):
 def test_topic_types_frames_and_static_transforms(recorded):
     bag, _, messages = recorded
     types = topic_types(bag)
-    assert types[streams.TOPIC_IMU] == "sensor_msgs/msg/Imu"
-    assert types[streams.TOPIC_GNSS] == "sensor_msgs/msg/NavSatFix"
-    assert types[streams.TOPIC_SCAN] == "sensor_msgs/msg/LaserScan"
-    assert types[streams.TOPIC_WHEELS] == "sensor_msgs/msg/JointState"
-    assert types[streams.TOPIC_COLOR] == "sensor_msgs/msg/Image"
-    assert types[streams.TOPIC_CAMERA_INFO] == "sensor_msgs/msg/CameraInfo"
-    assert types[streams.TOPIC_GROUND_TRUTH] == "nav_msgs/msg/Odometry"
+    assert types[SIM_TOPICS.imu] == "sensor_msgs/msg/Imu"
+    assert types[SIM_TOPICS.gnss] == "sensor_msgs/msg/NavSatFix"
+    assert types[SIM_TOPICS.scan] == "sensor_msgs/msg/LaserScan"
+    assert types[SIM_TOPICS.joint_states] == "sensor_msgs/msg/JointState"
+    assert types[SIM_TOPICS.colour] == "sensor_msgs/msg/Image"
+    assert types[SIM_TOPICS.camera_info] == "sensor_msgs/msg/CameraInfo"
+    assert types[SIM_TOPICS.ground_truth] == "nav_msgs/msg/Odometry"
     assert types["/tf_static"] == "tf2_msgs/msg/TFMessage"
     children = {t.child_frame for t in read_static_transforms(bag)}
     assert children == {"imu_link", "gps_link", "laser", "camera_link",
                         "camera_color_optical_frame"}  # fmt: skip
-    assert messages[streams.TOPIC_COLOR][0].encoding == "rgb8"
-    assert messages[streams.TOPIC_COLOR][0].data.shape == (48, 64, 3)
-    assert messages[streams.TOPIC_DEPTH][0].encoding == "16UC1"
-    assert messages[streams.TOPIC_WHEELS][0].names[0] == "front_left_wheel"
-    gt = messages[streams.TOPIC_GROUND_TRUTH][-1]
+    assert messages[SIM_TOPICS.colour][0].encoding == "rgb8"
+    assert messages[SIM_TOPICS.colour][0].data.shape == (48, 64, 3)
+    assert messages[SIM_TOPICS.depth][0].encoding == "16UC1"
+    assert messages[SIM_TOPICS.joint_states][0].names[0] == "front_left_wheel"
+    gt = messages[SIM_TOPICS.ground_truth][-1]
     assert (gt.frame_id, gt.child_frame_id) == ("map", "base_link")
     assert gt.linear_velocity[0] == pytest.approx(0.4 * 0.98, abs=0.06)
 
@@ -122,8 +123,8 @@ def test_same_seed_same_messages_other_seed_other_noise(recorded, tmp_path):
     data["duration_s"] = 1.0
     runner.run_scenario(scenario_from_dict(data), tmp_path / "other")
     other = _messages(tmp_path / "other")
-    imu_a = np.array([m.angular_velocity for m in first[streams.TOPIC_IMU][:101]])
-    imu_b = np.array([m.angular_velocity for m in other[streams.TOPIC_IMU]])
+    imu_a = np.array([m.angular_velocity for m in first[SIM_TOPICS.imu][:101]])
+    imu_b = np.array([m.angular_velocity for m in other[SIM_TOPICS.imu]])
     assert imu_a.shape == imu_b.shape and not np.allclose(imu_a, imu_b)
 
 
@@ -137,7 +138,7 @@ def test_interrupted_run_leaves_a_valid_shorter_bag(tmp_path, jobs):
     summary = runner.run_scenario(_short(), bag, on_progress=stop, jobs=jobs)
     assert summary.interrupted
     assert 1.0 <= summary.duration_s < 1.5
-    gt = [s for _, s in read_samples(bag, [streams.TOPIC_GROUND_TRUTH])]
+    gt = [s for _, s in read_samples(bag, [SIM_TOPICS.ground_truth])]
     # with render workers, what followed the frames still in flight is dropped too
     held_back_s = 0.0 if jobs == 0 else (2 * jobs + 1) / 15.0
     assert 100 * (summary.duration_s - held_back_s) <= len(gt) <= 100 * summary.duration_s + 1
@@ -151,7 +152,7 @@ def test_camera_at_30_fps(tmp_path):
         data["sensors"][name]["enabled"] = False
     data["duration_s"] = 2.0
     runner.run_scenario(scenario_from_dict(data), tmp_path / "cam")
-    stamps = np.array([s.stamp_s for _, s in read_samples(tmp_path / "cam", [streams.TOPIC_COLOR])])
+    stamps = np.array([s.stamp_s for _, s in read_samples(tmp_path / "cam", [SIM_TOPICS.colour])])
     assert stamps.size == 61
     np.testing.assert_allclose(np.diff(stamps), 1.0 / 30.0, atol=1e-9)
 
@@ -160,6 +161,6 @@ def test_render_workers_give_the_same_bag(recorded, tmp_path):
     _, _, first = recorded
     runner.run_scenario(_short(), tmp_path / "pooled", jobs=1)
     pooled = _messages(tmp_path / "pooled")
-    for topic in (streams.TOPIC_COLOR, streams.TOPIC_DEPTH, streams.TOPIC_IMU):
+    for topic in (SIM_TOPICS.colour, SIM_TOPICS.depth, SIM_TOPICS.imu):
         assert len(pooled[topic]) == len(first[topic])
         assert all(_same(a, b) for a, b in zip(first[topic], pooled[topic], strict=True)), topic

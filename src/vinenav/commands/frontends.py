@@ -11,6 +11,7 @@ import typer
 from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.recording import FILTERED_TOPIC, GNSS_ODOM_TOPIC, SIM_TOPICS, WHEEL_ODOM_TOPIC
 
 if TYPE_CHECKING:
     from vinenav.io.gnss_fixes import LogStats
@@ -45,8 +46,8 @@ def register(app: typer.Typer) -> None:
         ] = None,
         joint_topic: Annotated[
             str, typer.Option(help="sensor_msgs/JointState topic.")
-        ] = "/wheel/joint_states",
-        out_topic: Annotated[str, typer.Option(help="Odometry topic written.")] = "/odometry/wheel",
+        ] = SIM_TOPICS.joint_states,
+        out_topic: Annotated[str, typer.Option(help="Odometry topic written.")] = WHEEL_ODOM_TOPIC,
         overwrite: Overwrite = False,
     ) -> None:
         """Wheel odometry (exact arc integration, skid-steer track) from joint states."""
@@ -114,9 +115,9 @@ def register(app: typer.Typer) -> None:
         no_bag_datum: Annotated[
             bool, typer.Option("--no-bag-datum", help="Ignore the recording's metadata datum.")
         ] = False,
-        fix_topic: Annotated[str, typer.Option(help="NavSatFix topic (bags).")] = "/gps/fix",
-        imu_topic: Annotated[str, typer.Option(help="IMU topic for the heading.")] = "/imu/data",
-        out_topic: Annotated[str, typer.Option(help="Odometry topic written.")] = "/odometry/gps",
+        fix_topic: Annotated[str, typer.Option(help="NavSatFix topic (bags).")] = SIM_TOPICS.gnss,
+        imu_topic: Annotated[str, typer.Option(help="IMU topic for the heading.")] = SIM_TOPICS.imu,
+        out_topic: Annotated[str, typer.Option(help="Odometry topic written.")] = GNSS_ODOM_TOPIC,
         overwrite: Overwrite = False,
         filtered: Annotated[
             Path | None,
@@ -124,7 +125,7 @@ def register(app: typer.Typer) -> None:
         ] = None,
         filtered_topic: Annotated[
             str, typer.Option(help="Odometry topic of --filtered.")
-        ] = "/odometry/filtered",
+        ] = FILTERED_TOPIC,
     ) -> None:
         """GNSS fixes to world-frame odometry with robot_localization navsat_transform semantics."""
         from rich.progress import Progress

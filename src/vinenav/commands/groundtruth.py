@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, reports_errors
+from vinenav.recording import LIDAR_POSE_TOPIC, SIM_TOPICS
 
 
 def register(app: typer.Typer) -> None:
@@ -33,7 +34,9 @@ def register(app: typer.Typer) -> None:
         intensity: Annotated[
             float, typer.Option(help="Reflective beams have an intensity above this.")
         ] = 1500.0,
-        scan_topic: Annotated[str, typer.Option(help="sensor_msgs/LaserScan topic.")] = "/scan",
+        scan_topic: Annotated[
+            str, typer.Option(help="sensor_msgs/LaserScan topic.")
+        ] = SIM_TOPICS.scan,
         base_frame: Annotated[str, typer.Option(help="The robot's body frame.")] = "base_link",
         radius: Annotated[
             float | None,
@@ -48,7 +51,7 @@ def register(app: typer.Typer) -> None:
         ] = None,
         gnss_topic: Annotated[
             str, typer.Option(help="NavSatFix topic for the rough start.")
-        ] = "/gps/fix",
+        ] = SIM_TOPICS.gnss,
         no_range_offset: Annotated[
             bool,
             typer.Option(
@@ -77,7 +80,7 @@ def register(app: typer.Typer) -> None:
         ] = None,
         joint_states_topic: Annotated[
             str, typer.Option(help="Wheel JointState topic for --smooth.")
-        ] = "/wheel/joint_states",
+        ] = SIM_TOPICS.joint_states,
         tum: Annotated[Path | None, typer.Option("--tum", help="Write a TUM trajectory.")] = None,
         out_bag: Annotated[
             Path | None,
@@ -85,7 +88,7 @@ def register(app: typer.Typer) -> None:
         ] = None,
         out_topic: Annotated[
             str, typer.Option(help="Topic of the poses in --out-bag.")
-        ] = "/groundtruth/pose",
+        ] = LIDAR_POSE_TOPIC,
         overwrite: Overwrite = False,
     ) -> None:
         """Ground truth of base_link in the map frame from reflectors seen by the 2-D LiDAR.

@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.recording import TF_STATIC_TOPIC
 
 
 def register(app: typer.Typer) -> None:
@@ -86,7 +87,9 @@ def register(app: typer.Typer) -> None:
         table.add_column("rate (Hz)", justify="right")
         for topic, count in sorted(summary.counts.items()):
             rate = (count - 1) / summary.duration_s if summary.duration_s > 0 else 0.0
-            table.add_row(topic, str(count), "latched" if topic == "/tf_static" else f"{rate:.2f}")
+            table.add_row(
+                topic, str(count), "latched" if topic == TF_STATIC_TOPIC else f"{rate:.2f}"
+            )
         console.print(table)
         console.print(
             f"simulated {summary.duration_s:.2f} s in {summary.wall_s:.2f} s "

@@ -11,6 +11,7 @@ import typer
 from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.recording import SIM_TOPICS, VO_ODOM_TOPIC
 
 if TYPE_CHECKING:
     from vinenav.pipeline.vo import VoOutcome
@@ -73,16 +74,16 @@ def register(app: typer.Typer) -> None:
         ] = False,
         colour_topic: Annotated[
             str, typer.Option("--color-topic", help="Colour image topic.")
-        ] = "/camera/color/image_raw",
+        ] = SIM_TOPICS.colour,
         depth_topic: Annotated[
             str, typer.Option(help="Registered depth topic (16UC1 mm or 32FC1 m).")
-        ] = "/camera/aligned_depth_to_color/image_raw",
+        ] = SIM_TOPICS.depth,
         info_topic: Annotated[
             str, typer.Option(help="CameraInfo topic of the colour camera.")
-        ] = "/camera/color/camera_info",
+        ] = SIM_TOPICS.camera_info,
         odom_topic: Annotated[
             str, typer.Option(help="Topic of the odometry written to --out-bag.")
-        ] = "/odometry/vo",
+        ] = VO_ODOM_TOPIC,
         base_frame: Annotated[str, typer.Option(help="Body frame of the output.")] = "base_link",
         odom_frame: Annotated[str, typer.Option(help="Fixed frame of the output.")] = "odom",
         association: Annotated[

@@ -1,4 +1,5 @@
-"""Landmark maps: the CSV file (``id,x_m,y_m,radius_m``) and mapping on the fly from scans.
+"""Landmark maps: surveyed (``landmarks.csv``, read by :mod:`vinenav.io.landmarks`) or mapped on
+the fly from scans.
 
 A map holds the centres of the cylindrical reflectors in the fixed frame (``map``, ENU for the
 simulator's ``RUN/landmarks.csv``), metres, and their radii. A map built on the fly is expressed
@@ -8,20 +9,12 @@ position is the weighted mean of its first observations placed with the poses so
 
 from __future__ import annotations
 
-import csv
-import math
-import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vinenav.errors import InputError
-from vinenav.output_files import write_text
-
 Array = NDArray[np.float64]
-CSV_COLUMNS = ("id", "x_m", "y_m", "radius_m")
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +35,16 @@ class LandmarkMap:
     covs: Array
     frame_id: str = "map"
 
+    @classmethod
+    def surveyed(
+        cls, ids: tuple[str, ...], positions_xy: Array, radii_m: Array, frame_id: str = "map"
+    ) -> LandmarkMap:
+        """A surveyed map: exact centres (zero covariance)."""
+        covs = np.zeros((len(ids), 2, 2))
+        return cls(
+            ids, np.asarray(positions_xy, dtype=np.float64), np.asarray(radii_m), covs, frame_id
+        )
+
     def __len__(self) -> int:
         return len(self.ids)
 
@@ -56,73 +59,6 @@ class LandmarkMap:
         dist = np.linalg.norm(diffs, axis=-1)
         upper = np.triu_indices(len(self), k=1)
         return np.sort(dist[upper])
-
-
-def read_landmark_map(path: str | os.PathLike[str], frame_id: str = "map") -> LandmarkMap:
-    """Read ``id,x_m,y_m,radius_m`` (header required, one landmark per line).
-
-    Raises:
-        InputError: missing file or header, a non-numeric or non-finite field, a radius ≤ 0,
-            duplicate ids, or fewer than two landmarks (naming the file, line and field).
-    """
-    source = Path(path)
-    try:
-        text = source.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read the landmark map: {exc.strerror}", path=source) from None
-    rows = list(csv.reader(text.splitlines()))
-    if not rows or tuple(cell.strip() for cell in rows[0]) != CSV_COLUMNS:
-        raise InputError(f"the header must be '{','.join(CSV_COLUMNS)}'", path=source, line=1)
-    ids: list[str] = []
-    values: list[tuple[float, float, float]] = []
-    for line, row in enumerate(rows[1:], start=2):
-        if not row or all(not cell.strip() for cell in row):
-            continue
-        if len(row) != len(CSV_COLUMNS):
-            raise InputError(
-                f"expected {len(CSV_COLUMNS)} fields, got {len(row)}", path=source, line=line
-            )
-        ident = row[0].strip()
-        if ident in ids:
-            raise InputError(f"duplicate landmark id '{ident}'", path=source, line=line, field="id")
-        numbers = []
-        for name, cell in zip(CSV_COLUMNS[1:], row[1:], strict=True):
-            try:
-                number = float(cell)
-            except ValueError:
-                raise InputError(
-                    f"'{cell.strip()}' is not a number", path=source, line=line, field=name
-                ) from None
-            if not math.isfinite(number):
-                raise InputError("value is not finite", path=source, line=line, field=name)
-            numbers.append(number)
-        if numbers[2] <= 0.0:
-            raise InputError("radius must be > 0", path=source, line=line, field="radius_m")
-        ids.append(ident)
-        values.append((numbers[0], numbers[1], numbers[2]))
-    if len(ids) < 2:
-        raise InputError(
-            f"{len(ids)} landmark(s): a pose needs at least two landmarks", path=source
-        )
-    table = np.array(values)
-    return LandmarkMap(
-        tuple(ids), table[:, :2].copy(), table[:, 2].copy(), np.zeros((len(ids), 2, 2)), frame_id
-    )
-
-
-def landmark_map_text(landmarks: LandmarkMap) -> str:
-    """The map as CSV text ``id,x_m,y_m,radius_m`` (shortest round-trip floats)."""
-    lines = [",".join(CSV_COLUMNS)]
-    for ident, (x, y), radius in zip(
-        landmarks.ids, landmarks.positions_xy, landmarks.radii_m, strict=True
-    ):
-        lines.append(f"{ident},{float(x)!r},{float(y)!r},{float(radius)!r}")
-    return "\n".join(lines) + "\n"
-
-
-def write_landmark_map(landmarks: LandmarkMap, path: str | os.PathLike[str]) -> None:
-    """Write the map as :func:`landmark_map_text`, atomically."""
-    write_text(Path(path), landmark_map_text(landmarks))
 
 
 @dataclass

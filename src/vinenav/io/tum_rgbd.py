@@ -18,12 +18,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.errors import InputError
+from vinenav.recording import FRAMES
 from vinenav.types import ImageSample
 
 PathLike = str | os.PathLike[str]
 TUM_DEPTH_FACTOR = 5000.0
 ASSOCIATION_NAMES = ("rgbd_assoc.txt", "associations.txt", "association.txt", "assoc.txt")
-CAMERA_FRAME = "camera_color_optical_frame"
 
 
 @dataclass(frozen=True)
@@ -147,7 +147,7 @@ def _imread(path: Path, flags: int) -> NDArray[np.generic]:
 def read_rgb(entry: TumRgbdEntry) -> ImageSample:
     """The colour image of ``entry`` as an ``rgb8`` :class:`ImageSample`."""
     bgr = _imread(entry.rgb_path, cv2.IMREAD_COLOR)
-    return ImageSample(entry.rgb_stamp_s, CAMERA_FRAME, "rgb8", bgr[:, :, ::-1].copy())
+    return ImageSample(entry.rgb_stamp_s, FRAMES.camera_optical, "rgb8", bgr[:, :, ::-1].copy())
 
 
 def read_depth(entry: TumRgbdEntry, depth_factor: float = TUM_DEPTH_FACTOR) -> ImageSample | None:
@@ -165,4 +165,4 @@ def read_depth(entry: TumRgbdEntry, depth_factor: float = TUM_DEPTH_FACTOR) -> I
             path=entry.depth_path,
         )
     depth = (raw.astype(np.float32) / np.float32(depth_factor)).astype(np.float32)
-    return ImageSample(entry.depth_stamp_s, CAMERA_FRAME, "32FC1", depth)
+    return ImageSample(entry.depth_stamp_s, FRAMES.camera_optical, "32FC1", depth)

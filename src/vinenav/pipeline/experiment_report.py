@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -11,13 +10,13 @@ import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.io.bags import list_topics
+from vinenav.io.landmarks import read_landmarks
 from vinenav.io.raw_bags import read_samples
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.stage_files import FILTER_COUNTS, VO_FRAMES
+from vinenav.recording import LANDMARKS_FILE, SIM_TOPICS
 from vinenav.report.experiment_data import ExperimentReportData, Series
 from vinenav.types import NavSatFixSample, Trajectory
-
-LANDMARKS_FILE = "landmarks.csv"
 
 
 def landmarks_xy(bag: Path) -> np.ndarray:
@@ -25,17 +24,15 @@ def landmarks_xy(bag: Path) -> np.ndarray:
     path = bag / LANDMARKS_FILE
     if not path.is_file():
         return np.zeros((0, 2))
-    with path.open(encoding="utf-8") as handle:
-        rows = [(float(r["x_m"]), float(r["y_m"])) for r in csv.DictReader(handle)]
-    return np.asarray(rows, dtype=np.float64).reshape(-1, 2)
+    return read_landmarks(path).positions_xy
 
 
 def gnss_quality(bag: Path, topics: set[str]) -> Series | None:
-    """Fix quality over time from the recording's ``/gps/fix``."""
-    if "/gps/fix" not in topics:
+    """Fix quality over time from the recording's GNSS topic."""
+    if SIM_TOPICS.gnss not in topics:
         return None
     stamps, quality = [], []
-    for _, sample in read_samples(bag, ["/gps/fix"]):
+    for _, sample in read_samples(bag, [SIM_TOPICS.gnss]):
         if isinstance(sample, NavSatFixSample):
             stamps.append(sample.stamp_s)
             quality.append(float(sample.fix_quality))

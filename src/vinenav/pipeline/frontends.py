@@ -41,6 +41,14 @@ from vinenav.odometry.config_files import read_navsat_config, read_wheel_config
 from vinenav.odometry.gnss import NavsatConfig, NavsatTransform
 from vinenav.odometry.wheel import WheelOdometry, WheelOdometryConfig
 from vinenav.output_files import Output, bag_kind, check_outputs
+from vinenav.recording import (
+    DATUM_KEYS,
+    FILTERED_TOPIC,
+    GNSS_FILTERED_TOPIC,
+    GNSS_ODOM_TOPIC,
+    SIM_TOPICS,
+    WHEEL_ODOM_TOPIC,
+)
 from vinenav.types import (
     ImuSample,
     JointStateSample,
@@ -52,7 +60,6 @@ from vinenav.types import (
 
 Progress = Callable[[float, float], None]
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
-DATUM_KEYS = ("datum_lat_deg", "datum_lon_deg", "datum_alt_m")
 
 
 @dataclass(frozen=True)
@@ -63,8 +70,8 @@ class WheelOdomRequest:
     out_bag: Path | None = None
     tum_path: Path | None = None
     config_path: Path | None = None
-    joint_topic: str = "/wheel/joint_states"
-    out_topic: str = "/odometry/wheel"
+    joint_topic: str = SIM_TOPICS.joint_states
+    out_topic: str = WHEEL_ODOM_TOPIC
     overwrite: bool = False
 
     def outputs(self) -> list[Output]:
@@ -217,18 +224,18 @@ class GnssRequest:
     params_path: Path | None = None
     tum_path: Path | None = None
     out_bag: Path | None = None
-    fix_topic: str = "/gps/fix"
-    imu_topic: str = "/imu/data"
-    out_topic: str = "/odometry/gps"
-    log_fix_topic: str = "/gps/fix"
+    fix_topic: str = SIM_TOPICS.gnss
+    imu_topic: str = SIM_TOPICS.imu
+    out_topic: str = GNSS_ODOM_TOPIC
+    log_fix_topic: str = SIM_TOPICS.gnss
     use_bag_datum: bool = True
     cartesian: str | None = None
     reject_single: bool = False
     frame_id: str = "gps_link"
     overwrite: bool = False
     filtered_bag: Path | None = None
-    filtered_topic: str = "/odometry/filtered"
-    filtered_out_topic: str = "/gps/filtered"
+    filtered_topic: str = FILTERED_TOPIC
+    filtered_out_topic: str = GNSS_FILTERED_TOPIC
 
     def outputs(self) -> list[Output]:
         """The files this request writes."""

@@ -30,11 +30,9 @@ from vinenav.io.ros_messages import (
 )
 from vinenav.io.trajectories import write_tum
 from vinenav.output_files import Output, bag_kind, check_outputs
+from vinenav.recording import FILTERED_TOPIC
 from vinenav.stream.core import CoreOutput, StreamCore
 from vinenav.types import OdometrySample, StaticTransform, Trajectory
-
-FILTERED_TOPIC = "/odometry/filtered"
-"""Topic of the filtered odometry in the output bag (robot_localization's name)."""
 
 
 @dataclass(frozen=True)

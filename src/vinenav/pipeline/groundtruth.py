@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from vinenav import interrupts
 from vinenav.errors import InputError
-from vinenav.groundtruth.landmark_map import LandmarkMap, landmark_map_text, read_landmark_map
+from vinenav.groundtruth.landmark_map import LandmarkMap
 from vinenav.groundtruth.map_check import MapFit, check_map_fit
 from vinenav.groundtruth.mount import scanner_mount
 from vinenav.groundtruth.planar_poses import PlanarPoses, gaps
@@ -38,6 +38,7 @@ from vinenav.groundtruth.scan_localizer import ScanPoses, localize_scans, reloca
 from vinenav.groundtruth.smoothing import odometry_motions, smooth_poses
 from vinenav.groundtruth.thesis_method import THESIS_ASSUMPTIONS, thesis_trajectory
 from vinenav.groundtruth.tracking import LocalizerOptions
+from vinenav.io.landmarks import LandmarkTable, landmarks_text, read_landmarks
 from vinenav.io.raw_bags import (
     BagWriter,
     read_bag_metadata,
@@ -47,6 +48,7 @@ from vinenav.io.raw_bags import (
 )
 from vinenav.io.trajectories import write_tum
 from vinenav.output_files import Output, bag_kind, check_outputs
+from vinenav.recording import FRAMES, LANDMARKS_FILE, LIDAR_POSE_TOPIC, SIM_TOPICS
 from vinenav.types import (
     JointStateSample,
     LaserScanSample,
@@ -58,7 +60,6 @@ from vinenav.types import (
 
 Array = NDArray[np.float64]
 CHUNK_SCANS = 2000
-MAP_FILE = "landmarks.csv"
 DEFAULT_RADIUS_M = 0.05
 MIN_OFFSET_SCANS = 20
 _PRIOR_WINDOW_S = 5.0
@@ -106,21 +107,21 @@ class GroundTruthRequest:
     method: GroundTruthMethod = GroundTruthMethod.LSQ
     landmarks_path: Path | None = None
     intensity_threshold: float = 1500.0
-    scan_topic: str = "/scan"
-    base_frame: str = "base_link"
+    scan_topic: str = SIM_TOPICS.scan
+    base_frame: str = FRAMES.base_link
     radius_m: float | None = None
     initial_pose: tuple[float, float, float] | None = None
-    gnss_topic: str = "/gps/fix"
+    gnss_topic: str = SIM_TOPICS.gnss
     range_offset: bool = True
     tilt_sigma_rad: float = math.radians(1.0)
     smooth: bool = False
     odometry_topic: str | None = None
-    joint_states_topic: str = "/wheel/joint_states"
+    joint_states_topic: str = SIM_TOPICS.joint_states
     odometry_sigma_m_per_sqrt_m: float = 0.02
     odometry_yaw_sigma_rad_per_sqrt_m: float = 0.02
     tum_path: Path | None = None
     out_bag: Path | None = None
-    out_topic: str = "/groundtruth/pose"
+    out_topic: str = LIDAR_POSE_TOPIC
     overwrite: bool = False
 
     def outputs(self) -> list[Output]:
@@ -202,7 +203,7 @@ def run_groundtruth(
         if map_fit.localized_scans == 0 and map_fit.candidate_scans and landmarks is not None:
             raise InputError(
                 "the landmark map localizes no scan: " + "; ".join(map_fit.problems),
-                path=request.landmarks_path or request.bag / MAP_FILE,
+                path=request.landmarks_path or request.bag / LANDMARKS_FILE,
             )
         notes.extend(map_fit.problems)
         ok = result.ok
@@ -285,16 +286,21 @@ def _thesis(
     ok = np.isfinite(thesis.poses[:, 0])
     counts = Counter({"ok": int(ok.sum()), "no_root": thesis.no_root,
                       "no_match": thesis.no_match})  # fmt: skip
-    frame = "map" if start is not None else "thesis_start"
+    frame = FRAMES.map if start is not None else "thesis_start"
     return PlanarPoses(thesis.stamps_s[ok], thesis.poses[ok], None, "thesis", frame), counts
 
 
 def _landmark_map(request: GroundTruthRequest) -> tuple[LandmarkMap | None, str]:
-    if request.landmarks_path is not None:
-        return read_landmark_map(request.landmarks_path), str(request.landmarks_path)
-    beside = request.bag / MAP_FILE
-    if beside.is_file():
-        return read_landmark_map(beside), str(beside)
+    path = request.landmarks_path
+    if path is None and (request.bag / LANDMARKS_FILE).is_file():
+        path = request.bag / LANDMARKS_FILE
+    if path is not None:
+        table = read_landmarks(path)
+        if len(table) < 2:
+            raise InputError(
+                f"{len(table)} landmark(s): a pose needs at least two landmarks", path=path
+            )
+        return LandmarkMap.surveyed(table.ids, table.positions_xy, table.radii_m), str(path)
     return None, "mapped on the fly (frame: base_link at the first scan seeing two reflectors)"
 
 
@@ -466,4 +472,6 @@ def _write_files(
                 ),
             )
         if mapped is not None and mapped.mapped_on_the_fly:
-            writer.add_file(MAP_FILE, landmark_map_text(mapped.landmarks))
+            landmarks = mapped.landmarks
+            table = LandmarkTable(landmarks.ids, landmarks.positions_xy, landmarks.radii_m)
+            writer.add_file(LANDMARKS_FILE, landmarks_text(table))

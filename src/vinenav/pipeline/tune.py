@@ -43,9 +43,9 @@ from vinenav.io.rl_params import read_rl_params, tuned_params_text
 from vinenav.io.ros_messages import read_sensor_messages, read_static_transforms
 from vinenav.output_files import Output, check_outputs, json_text, write_text
 from vinenav.pipeline.fuse import localizer_config_from_params
+from vinenav.recording import SIM_TOPICS
 from vinenav.types import StaticTransform, Trajectory
 
-TRUTH_TOPIC = "/ground_truth/odom"
 PROCESS_BLOCKS: dict[str, tuple[int, ...]] = {
     "position": (0, 1, 2),
     "orientation": (3, 4, 5),
@@ -106,7 +106,7 @@ class TuneRequest:
     process_noise: bool = True
     measurement_noise: bool = True
     overwrite: bool = False
-    truth_topic: str = TRUTH_TOPIC
+    truth_topic: str = SIM_TOPICS.ground_truth
 
 
 @dataclass(frozen=True)

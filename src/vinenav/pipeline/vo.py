@@ -38,6 +38,7 @@ from vinenav.odometry.visual.inputs import (
 from vinenav.odometry.visual.options import VoOptions
 from vinenav.odometry.visual.tracker import FrameToMapTracker, TrackResult, TrackStatus
 from vinenav.output_files import Output, bag_kind, check_outputs
+from vinenav.recording import FRAMES, SIM_TOPICS, VO_ODOM_TOPIC
 from vinenav.types import CameraInfoSample, ImageSample, OdometrySample, Trajectory
 
 Array = NDArray[np.float64]
@@ -50,10 +51,10 @@ TIMING_PERCENTILES = (50, 90, 95, 99)
 class VoTopics:
     """Topics of a bag's camera and of the odometry written."""
 
-    colour: str = "/camera/color/image_raw"
-    depth: str = "/camera/aligned_depth_to_color/image_raw"
-    camera_info: str = "/camera/color/camera_info"
-    odometry: str = "/odometry/vo"
+    colour: str = SIM_TOPICS.colour
+    depth: str = SIM_TOPICS.depth
+    camera_info: str = SIM_TOPICS.camera_info
+    odometry: str = VO_ODOM_TOPIC
 
 
 @dataclass(frozen=True)
@@ -87,8 +88,8 @@ class VoRequest:
     association: Path | None = None
     depth_factor: float = tum_rgbd.TUM_DEPTH_FACTOR
     max_pair_diff_s: float = 0.02
-    base_frame: str = "base_link"
-    odom_frame: str = "odom"
+    base_frame: str = FRAMES.base_link
+    odom_frame: str = FRAMES.odom
     camera_frame: str = ""
     max_frames: int | None = None
     overwrite: bool = False
@@ -354,7 +355,7 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
             path=path,
         )
     warnings: list[str] = []
-    camera_frame = request.camera_frame or seen.frame_id or tum_rgbd.CAMERA_FRAME
+    camera_frame = request.camera_frame or seen.frame_id or FRAMES.camera_optical
     T_base_cam = np.eye(4) if is_tum else _mount(request, camera_frame, warnings)
     odometry = odometry_samples(
         results, T_base_cam, request.odom_frame, request.base_frame, request.options.lost_variance

@@ -21,8 +21,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.io.landmarks import LandmarkTable, landmarks_text
 from vinenav.io.raw_bags import STATIC_TF_TOPIC, BagWriter
 from vinenav.output_files import bag_kind
+from vinenav.recording import DATUM_KEYS, LANDMARKS_FILE, SCENARIO_FILE
 from vinenav.sim.plans import PathFollower, plan_path
 from vinenav.sim.render_pool import RenderPool, usable_jobs
 from vinenav.sim.scenario import Scenario
@@ -35,8 +37,6 @@ from vinenav.sim.vehicle import SkidSteerVehicle, interpolate_state
 STEP_S = 0.01
 PROGRESS_EVERY_S = 0.25
 FRAMES_IN_FLIGHT_PER_JOB = 2
-LANDMARKS_FILE = "landmarks.csv"
-SCENARIO_FILE = "scenario.yaml"
 ProgressCallback = Callable[[float, float], None]
 
 
@@ -193,9 +193,7 @@ def _metadata(scenario: Scenario) -> dict[str, str]:
         "generator": "vinenav simulate",
         "scenario_name": scenario.name,
         "seed": str(scenario.seed),
-        "datum_lat_deg": repr(d.lat_deg),
-        "datum_lon_deg": repr(d.lon_deg),
-        "datum_alt_m": repr(d.alt_m),
+        **dict(zip(DATUM_KEYS, (repr(d.lat_deg), repr(d.lon_deg), repr(d.alt_m)), strict=True)),
         "scenario": scenario_yaml(scenario),
     }
 
@@ -204,6 +202,6 @@ def _side_files(
     scenario: Scenario, landmarks_xy: NDArray[np.float64], radius: float
 ) -> list[tuple[str, str]]:
     """``landmarks.csv`` (map frame) and ``scenario.yaml``, which go inside the bag folder."""
-    lines = ["id,x_m,y_m,radius_m"]
-    lines += [f"{i},{x!r},{y!r},{radius!r}" for i, (x, y) in enumerate(landmarks_xy.tolist())]
-    return [(LANDMARKS_FILE, "\n".join(lines) + "\n"), (SCENARIO_FILE, scenario_yaml(scenario))]
+    ids = tuple(str(k) for k in range(len(landmarks_xy)))
+    table = LandmarkTable(ids, landmarks_xy, np.full(len(ids), radius))
+    return [(LANDMARKS_FILE, landmarks_text(table)), (SCENARIO_FILE, scenario_yaml(scenario))]

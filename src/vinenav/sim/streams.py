@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vinenav.recording import FRAMES, SIM_TOPICS
 from vinenav.sim.render_pool import Frame, RenderPool
 from vinenav.sim.scenario import Scenario
 from vinenav.sim.scene import Scene, component_rng
@@ -26,14 +27,6 @@ from vinenav.sim.vehicle import VehicleState
 from vinenav.sim.world import MATERIALS, pose_husky
 from vinenav.types import ImageSample, OdometrySample
 
-TOPIC_WHEELS = "/wheel/joint_states"
-TOPIC_IMU = "/imu/data"
-TOPIC_GNSS = "/gps/fix"
-TOPIC_SCAN = "/scan"
-TOPIC_COLOR = "/camera/color/image_raw"
-TOPIC_DEPTH = "/camera/aligned_depth_to_color/image_raw"
-TOPIC_CAMERA_INFO = "/camera/color/camera_info"
-TOPIC_GROUND_TRUTH = "/ground_truth/odom"
 Output = list[tuple[str, object]]
 
 
@@ -72,10 +65,12 @@ def sensor_streams(scenario: Scenario, scene: Scene, pool: RenderPool | None) ->
         streams.append(Stream(sensors.ground_truth.rate_hz, _ground_truth))
     if sensors.imu.enabled:
         imu = ImuModel(sensors.imu, component_rng(seed, "imu"))
-        streams.append(Stream(sensors.imu.rate_hz, lambda s: [(TOPIC_IMU, imu.sample(s))]))
+        streams.append(Stream(sensors.imu.rate_hz, lambda s: [(SIM_TOPICS.imu, imu.sample(s))]))
     if sensors.wheels.enabled:
         wheels = WheelEncoderModel(sensors.wheels, component_rng(seed, "wheels"))
-        streams.append(Stream(sensors.wheels.rate_hz, lambda s: [(TOPIC_WHEELS, wheels.sample(s))]))
+        streams.append(
+            Stream(sensors.wheels.rate_hz, lambda s: [(SIM_TOPICS.joint_states, wheels.sample(s))])
+        )
     if sensors.lidar.enabled:
         rng = component_rng(seed, "lidar")
         lidar = LidarModel(sensors.lidar, MATERIALS, world.material_of, rng)
@@ -83,7 +78,7 @@ def sensor_streams(scenario: Scenario, scene: Scene, pool: RenderPool | None) ->
 
         def scan(s: VehicleState) -> Output:
             T = mounts.base_matrix(s) @ T_base_laser
-            return [(TOPIC_SCAN, lidar.scan(client, s.stamp_s, T))]
+            return [(SIM_TOPICS.scan, lidar.scan(client, s.stamp_s, T))]
 
         streams.append(Stream(sensors.lidar.rate_hz, scan))
     if sensors.gnss.enabled:
@@ -94,7 +89,7 @@ def sensor_streams(scenario: Scenario, scene: Scene, pool: RenderPool | None) ->
         def fix(s: VehicleState) -> Output:
             antenna = (mounts.base_matrix(s) @ T_base_gps)[:3, 3]
             n_visible = visible_satellites(client, antenna, directions)
-            return [(TOPIC_GNSS, receiver.sample(s.stamp_s, antenna, n_visible))]
+            return [(SIM_TOPICS.gnss, receiver.sample(s.stamp_s, antenna, n_visible))]
 
         streams.append(Stream(sensors.gnss.rate_hz, fix))
     if sensors.camera.enabled:
@@ -115,10 +110,10 @@ def _camera_emitter(scenario: Scenario, scene: Scene, pool: RenderPool | None) -
 
         def finish(frame: Frame) -> Output:
             rgb, z = frame
-            colour = ImageSample(stamp, mounts.OPTICAL_FRAME, "rgb8", rgb)
-            depth = ImageSample(stamp, mounts.OPTICAL_FRAME, "16UC1", camera.measure_depth(z))
-            return [(TOPIC_CAMERA_INFO, camera.info(stamp)), (TOPIC_COLOR, colour),
-                    (TOPIC_DEPTH, depth)]  # fmt: skip
+            colour = ImageSample(stamp, FRAMES.camera_optical, "rgb8", rgb)
+            depth = ImageSample(stamp, FRAMES.camera_optical, "16UC1", camera.measure_depth(z))
+            return [(SIM_TOPICS.camera_info, camera.info(stamp)), (SIM_TOPICS.colour, colour),
+                    (SIM_TOPICS.depth, depth)]  # fmt: skip
 
         if pool is not None:
             future = pool.submit(T_map_base, T_map_optical, s.quat_xyzw, s.wheel_angles_rad)
@@ -133,8 +128,8 @@ def _camera_emitter(scenario: Scenario, scene: Scene, pool: RenderPool | None) -
 def _ground_truth(s: VehicleState) -> Output:
     sample = OdometrySample(
         stamp_s=s.stamp_s,
-        frame_id="map",
-        child_frame_id=mounts.BASE_FRAME,
+        frame_id=FRAMES.map,
+        child_frame_id=FRAMES.base_link,
         position_xyz=s.position_xyz,
         quat_xyzw=s.quat_xyzw,
         pose_cov=np.zeros((6, 6)),
@@ -142,4 +137,4 @@ def _ground_truth(s: VehicleState) -> Output:
         angular_velocity=s.omega_body,
         twist_cov=np.zeros((6, 6)),
     )
-    return [(TOPIC_GROUND_TRUTH, sample)]
+    return [(SIM_TOPICS.ground_truth, sample)]

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.recording import FRAMES
 from vinenav.sim.bullet import pybullet
 from vinenav.sim.scenario import Camera
-from vinenav.sim.sensors.mounts import OPTICAL_FRAME
 from vinenav.types import CameraInfoSample
 
 Array = NDArray[np.float64]
@@ -58,7 +58,7 @@ class CameraModel:
     def info(self, stamp_s: float) -> CameraInfoSample:
         """The ``CameraInfo`` of the colour (and registered depth) stream."""
         return CameraInfoSample(
-            stamp_s, OPTICAL_FRAME, self.width, self.height, self.K.copy(), np.zeros(5)
+            stamp_s, FRAMES.camera_optical, self.width, self.height, self.K.copy(), np.zeros(5)
         )
 
     def render(self, client: int, T_map_optical: Array) -> tuple[NDArray[np.uint8], Array]:

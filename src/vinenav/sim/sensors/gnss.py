@@ -26,9 +26,9 @@ import numpy as np
 import pymap3d
 from numpy.typing import NDArray
 
+from vinenav.recording import FRAMES
 from vinenav.sim.bullet import pybullet
 from vinenav.sim.scenario import Datum, Gnss
-from vinenav.sim.sensors.mounts import GPS_FRAME
 from vinenav.types import NavSatFixSample
 
 Array = NDArray[np.float64]
@@ -116,7 +116,7 @@ class GnssReceiver:
             offset = self.error_enu
         if solution is Solution.NO_FIX:
             return NavSatFixSample(
-                stamp_s, GPS_FRAME, math.nan, math.nan, math.nan, STATUS_NO_FIX,
+                stamp_s, FRAMES.gnss, math.nan, math.nan, math.nan, STATUS_NO_FIX,
                 np.zeros((3, 3)), 0, int(Solution.NO_FIX),
             )  # fmt: skip
         e, n, u = antenna_xyz + offset
@@ -124,6 +124,6 @@ class GnssReceiver:
         lat, lon, alt = pymap3d.enu2geodetic(e, n, u, d.lat_deg, d.lon_deg, d.alt_m)
         status = STATUS_FIX if solution is Solution.SINGLE else STATUS_GBAS_FIX
         return NavSatFixSample(
-            stamp_s, GPS_FRAME, float(lat), float(lon), float(alt), status,
+            stamp_s, FRAMES.gnss, float(lat), float(lon), float(alt), status,
             np.diag(sigma**2), COV_TYPE_DIAGONAL_KNOWN, int(solution),
         )  # fmt: skip

@@ -16,9 +16,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.recording import FRAMES
 from vinenav.sim.rotations import quat_from_matrix, quat_from_rpy, quat_multiply
 from vinenav.sim.scenario import Imu
-from vinenav.sim.sensors.mounts import IMU_FRAME, mount_matrix
+from vinenav.sim.sensors.mounts import mount_matrix
 from vinenav.sim.vehicle import VehicleState
 from vinenav.types import ImuSample
 
@@ -78,7 +79,7 @@ class ImuModel:
         quat = quat_multiply(quat_from_rpy(roll, pitch, yaw), quat_from_matrix(R_map_imu))
         return ImuSample(
             stamp_s=state.stamp_s,
-            frame_id=IMU_FRAME,
+            frame_id=FRAMES.imu,
             quat_xyzw=quat,
             orientation_cov=np.diag(self.orientation_std**2),
             angular_velocity=gyro + self.gyro_bias + self.gyro_sigma * rng.standard_normal(3),

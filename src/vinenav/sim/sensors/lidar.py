@@ -17,9 +17,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.recording import FRAMES
 from vinenav.sim.bullet import pybullet
 from vinenav.sim.scenario import Lidar
-from vinenav.sim.sensors.mounts import LASER_FRAME
 from vinenav.types import LaserScanSample
 
 Array = NDArray[np.float64]
@@ -97,7 +97,7 @@ class LidarModel:
         intensity = np.where(np.isfinite(ranges), intensity, 0.0)
         return LaserScanSample(
             stamp_s=stamp_s,
-            frame_id=LASER_FRAME,
+            frame_id=FRAMES.laser,
             angle_min_rad=float(self.angles[0]),
             angle_increment_rad=spec.resolution_rad,
             range_min_m=spec.range_min_m,

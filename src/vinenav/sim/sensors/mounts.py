@@ -6,17 +6,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from vinenav.recording import FRAMES
 from vinenav.sim.scenario import Mount, Sensors
 from vinenav.sim.vehicle import VehicleState
 from vinenav.types import StaticTransform
 
 Array = NDArray[np.float64]
-BASE_FRAME = "base_link"
-IMU_FRAME = "imu_link"
-GPS_FRAME = "gps_link"
-LASER_FRAME = "laser"
-CAMERA_LINK_FRAME = "camera_link"
-OPTICAL_FRAME = "camera_color_optical_frame"
 # camera_link (x forward, y left, z up) -> optical frame (z forward, x right, y down)
 R_LINK_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
@@ -47,14 +42,14 @@ def base_matrix(state: VehicleState) -> Array:
 def static_transforms(sensors: Sensors) -> list[StaticTransform]:
     """``base_link`` → every sensor frame, as recorded on ``/tf_static``."""
     frames = [
-        (IMU_FRAME, mount_matrix(sensors.imu.mount)),
-        (GPS_FRAME, mount_matrix(sensors.gnss.mount)),
-        (LASER_FRAME, mount_matrix(sensors.lidar.mount)),
-        (CAMERA_LINK_FRAME, mount_matrix(sensors.camera.mount)),
-        (OPTICAL_FRAME, optical_matrix(sensors.camera.mount)),
+        (FRAMES.imu, mount_matrix(sensors.imu.mount)),
+        (FRAMES.gnss, mount_matrix(sensors.gnss.mount)),
+        (FRAMES.laser, mount_matrix(sensors.lidar.mount)),
+        (FRAMES.camera_link, mount_matrix(sensors.camera.mount)),
+        (FRAMES.camera_optical, optical_matrix(sensors.camera.mount)),
     ]
     out = []
     for child, T in frames:
         quat = Rotation.from_matrix(T[:3, :3]).as_quat()
-        out.append(StaticTransform(BASE_FRAME, child, T[:3, 3].copy(), np.asarray(quat)))
+        out.append(StaticTransform(FRAMES.base_link, child, T[:3, 3].copy(), np.asarray(quat)))
     return out
