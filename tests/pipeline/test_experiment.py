@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from vinenav.errors import InputError
-from vinenav.pipeline.experiment import ExperimentRequest, degraded_intervals, run_experiment
+from vinenav.evaluation.intervals import degraded_intervals
+from vinenav.evaluation.result import SCHEMA_VERSION, ExperimentResult
+from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import (
     DEFAULT_EXPERIMENT,
     apply_settings,
@@ -38,7 +40,7 @@ def thesis_run(tmp_path_factory: pytest.TempPathFactory, cache_dir: Path):
 
 def test_thesis_replica_meets_the_accuracy_bounds(thesis_run):
     _, outcome, statuses = thesis_run
-    estimates = outcome.summary["estimates"]
+    estimates = outcome.result.to_json()["estimates"]
     ate = {name: entry["vs_truth"]["ate"]["rmse"] for name, entry in estimates.items()}
     assert ate["ekf_gps"] <= 0.05
     assert ate["ekf_vo"] <= 0.15
@@ -57,7 +59,13 @@ def test_report_folder_holds_page_summary_and_trajectories(thesis_run):
     _, outcome, _ = thesis_run
     out = outcome.out_dir
     assert outcome.report_path == out / "index.html"
-    assert json.loads((out / "summary.json").read_text()) == outcome.summary
+    saved = json.loads((out / "summary.json").read_text())
+    assert saved == outcome.result.to_json()
+    assert saved["schema_version"] == SCHEMA_VERSION
+    assert ExperimentResult.from_json(saved) == outcome.result
+    rmse = outcome.result.ate_rmse("ekf_gps", "truth")
+    assert rmse == saved["estimates"]["ekf_gps"]["vs_truth"]["ate"]["rmse"]
+    assert outcome.result.references()[0] == "truth"
     for name in ("truth", "lidar_lsq", "lidar_thesis", "ekf_gps", "ekf_vo", "ekf_fused", "vo"):
         assert (out / f"{name}.tum").stat().st_size > 100, name
     html = (out / "index.html").read_text()
@@ -73,7 +81,7 @@ def test_rerun_takes_every_stage_from_the_cache(thesis_run, cache_dir, tmp_path)
     )
     stages = {k: v for k, v in statuses.items() if k not in ("evaluate", "report")}
     assert set(stages.values()) == {"cached"}, statuses
-    assert again.summary["estimates"] == first.summary["estimates"]
+    assert again.result.estimates == first.result.estimates
     # A changed filter parameter reruns that filter, and only it.
     original = config.filters["ekf_gps"]
     params = tmp_path / "ekf_gps_changed.yaml"
@@ -88,7 +96,7 @@ def test_rerun_takes_every_stage_from_the_cache(thesis_run, cache_dir, tmp_path)
     )
     rerun = {k for k, v in statuses.items() if v != "cached"} - {"evaluate", "report"}
     assert rerun == {"ekf_gps"}, statuses
-    new, old = third.summary["estimates"], first.summary["estimates"]
+    new, old = third.result.to_json()["estimates"], first.result.to_json()["estimates"]
     assert new["ekf_gps"] != old["ekf_gps"]
     assert {k: v for k, v in new.items() if k != "ekf_gps"} == {
         k: v for k, v in old.items() if k != "ekf_gps"
@@ -106,7 +114,7 @@ def test_users_recording_skips_stages_whose_topics_are_missing(test_data, cache_
     notes = " ".join(outcome.notes)
     for stage in ("wheel", "gnss", "vo", "lidar_lsq", "ekf_gps"):
         assert f"{stage} skipped" in notes, stage
-    assert outcome.summary["estimates"] == {}
+    assert outcome.result.estimates == {}
     assert (tmp_path / "user" / "index.html").is_file()
 
 
@@ -150,7 +158,7 @@ def test_bag_without_any_usable_topic_is_an_error(tmp_path, cache_dir):
 def test_degraded_intervals_cover_float_fixes_and_silence():
     stamps = np.array([0.0, 0.2, 0.4, 0.6, 2.0, 2.2, 2.4])
     quality = np.array([4, 5, 5, 4, 4, 4, 0])
-    intervals = degraded_intervals(stamps, quality, 0.2)
+    intervals = degraded_intervals(stamps, quality != 4, 0.2)
     # Float at 0.2-0.6 s, silence from 0.6 to 2.0 s (merged: one span), no fix at 2.4 s.
     assert len(intervals) == 2
     assert intervals[0] == pytest.approx([0.2, 2.0])
@@ -175,7 +183,8 @@ def test_gnss_outage_keeps_the_fused_error_bounded(tmp_path, cache_dir):
     outcome = run_experiment(
         ExperimentRequest(config=config, out_dir=tmp_path / "outage", cache_dir=cache_dir)
     )
-    degraded = outcome.summary["gnss_degraded"]
-    assert degraded["seconds"] >= 10.0
-    assert degraded["max_error_m"]["ekf_fused"] <= 0.5
-    assert "ekf_gps" in degraded["max_error_m"]
+    degraded = outcome.result.gnss_degraded
+    assert degraded is not None
+    assert degraded.seconds >= 10.0
+    assert degraded.max_error_m["ekf_fused"] <= 0.5
+    assert "ekf_gps" in degraded.max_error_m

@@ -13,6 +13,7 @@ from scipy import stats as scipy_stats
 
 from vinenav.commands.experiment import parse_seeds
 from vinenav.errors import InputError
+from vinenav.evaluation.result import SCHEMA_VERSION, ExperimentResult
 from vinenav.pipeline.experiment_config import DEFAULT_EXPERIMENT, apply_settings, load_experiment
 from vinenav.pipeline.sweep import SweepRequest, aggregate, confidence_interval, run_sweep
 from vinenav.report.sweep_page import sweep_rows
@@ -53,13 +54,13 @@ class _Rows(HTMLParser):
 
 
 def _ate(outcome, seed: int, name: str) -> float:
-    return outcome.runs[seed]["estimates"][name]["vs_truth"]["ate"]["rmse"]
+    return outcome.runs[seed].ate_rmse(name, "truth")
 
 
 def _check_sweep(outcome, seeds: list[int], out: Path) -> None:
     assert sorted(outcome.runs) == seeds
     for seed in seeds:
-        estimates = outcome.runs[seed]["estimates"]
+        estimates = outcome.runs[seed].estimates
         assert set(FILTERS) | {"vo", "gnss"} <= set(estimates)  # the camera ran: VO exists
         assert (out / f"seed_{seed}" / "summary.json").is_file()
     # 2 s of the thesis drive (0.8 m): RTK GNSS ~2 cm, VO and the filters a few millimetres.
@@ -130,7 +131,18 @@ def test_confidence_interval_and_aggregate_by_hand():
     # t(0.975, 2) = 4.302653, s = 1, n = 3
     assert (mean, high - mean) == pytest.approx((2.0, 4.302653 / np.sqrt(3)), rel=1e-6)
     assert low == pytest.approx(2 * mean - high)
-    runs = {s: {"estimates": {"a": {"vs_truth": {"ate": {"rmse": float(s)}}}}} for s in (1, 2, 3)}
+    runs = {
+        s: ExperimentResult.from_json(
+            {
+                "schema_version": SCHEMA_VERSION,
+                "experiment": "by hand",
+                "primary_alignment": "posyaw",
+                "estimates": {"a": {"vs_truth": {"ate": {"rmse": float(s)}, "re": {}, "re_pct": {},
+                                                 "n": 3}}},
+            }
+        )
+        for s in (1, 2, 3)
+    }  # fmt: skip
     assert aggregate(runs)["a"]["vs_truth"]["mean"] == 2.0
 
 

@@ -16,12 +16,13 @@ from tests.synthetic import noisy, transformed
 from vinenav import geometry
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
+from vinenav.evaluation.result import reference_key
 from vinenav.evaluation.stats import Statistics
 from vinenav.report.conclusion import RTK_LEVEL_BOUND_M, conclusion_sentences, most_accurate_filter
 from vinenav.report.experiment_data import ExperimentReportData, Series
 from vinenav.report.experiment_figures import fix_state_fractions
 from vinenav.report.experiment_page import write_experiment_report
-from vinenav.report.thesis_tables import THESIS_ATE, THESIS_RE, ordered_estimates, reference_label
+from vinenav.report.thesis_tables import THESIS_ATE, THESIS_RE, ordered_estimates
 from vinenav.types import Trajectory
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -176,7 +177,6 @@ def synthetic_experiment(
         estimates=estimates,
         evaluations=evaluations,
         primary_alignment="posyaw",
-        summary={"estimates": {}},
         gnss_fix_quality=_gnss_series() if gnss else None,
         vo_inliers=vo_series,
         vo_lost_stamps_s=lost,
@@ -319,7 +319,7 @@ def test_table2_holds_every_evaluation_with_6_decimals(full) -> None:
     data, _, page = full
     for reference, by_align in data.evaluations.items():
         for name, ev in by_align["posyaw"].items():
-            row = page.row("table2", reference_label(reference), estimate=name)
+            row = page.row("table2", reference_key(reference), estimate=name)
             assert row.cells[1] == str(ev.ate.trans_m.size)
             assert row.cells[2:8] == _stats_cells(_ate(ev)), (reference, name)
     groups = [r.group for r in page.rows if r.table == "table2" and r.attrs.get("data-estimate")]
@@ -346,7 +346,7 @@ def test_table3_holds_the_re_at_each_length(full) -> None:
     for length in ("0.5", "1", "1.5"):
         for reference, by_align in data.evaluations.items():
             for name, ev in by_align["posyaw"].items():
-                row = page.row(f"table3-{length}", reference_label(reference), estimate=name)
+                row = page.row(f"table3-{length}", reference_key(reference), estimate=name)
                 expected = _stats_cells(Statistics.of(ev.re[length].trans_m))
                 assert row.cells[2:8] == expected, (length, reference, name)
 
@@ -496,7 +496,6 @@ def test_re_length_missing_for_one_estimate_is_explained(tmp_path: Path) -> None
         estimates={"wheel": short},
         evaluations=evaluations,
         primary_alignment="posyaw",
-        summary={},
         vo_inliers=Series(np.zeros(0), np.zeros(0)),
     )
     page = read_page(write_experiment_report(tmp_path, record))

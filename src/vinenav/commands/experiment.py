@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 import yaml
@@ -12,6 +12,9 @@ from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, reports_errors
 from vinenav.errors import InputError
+
+if TYPE_CHECKING:
+    from vinenav.pipeline.experiment import ExperimentOutcome
 
 
 def parse_settings(words: list[str] | None) -> dict[str, Any]:
@@ -120,24 +123,23 @@ def register_experiment(app: typer.Typer) -> None:
                 ),
                 on_stage=on_stage,
             )
-        print_summary(outcome.summary)
+        print_summary(outcome)
         for note in outcome.notes:
             console.print(f"[yellow]note:[/yellow] {note}", highlight=False)
         console.print(f"report: {outcome.report_path}", highlight=False)
 
 
-def print_summary(summary: dict[str, Any]) -> None:
+def print_summary(outcome: ExperimentOutcome) -> None:
     """ATE RMSE of every estimate against every reference (primary alignment)."""
-    found = {k for entry in summary["estimates"].values() for k in entry if k.startswith("vs_")}
-    keys = sorted(found, key=lambda k: (k != "vs_truth", k))
-    table = Table(
-        title=f"ATE RMSE (m), {summary['primary_alignment']} alignment", title_justify="left"
-    )
+    result = outcome.result
+    references = result.references()
+    table = Table(title=f"ATE RMSE (m), {result.primary_alignment} alignment", title_justify="left")
     table.add_column("estimate")
-    for key in keys:
-        table.add_column(key, justify="right")
-    for name, entry in summary["estimates"].items():
-        cells = [f"{entry[k]['ate']['rmse']:.4f}" if k in entry else "–" for k in keys]
+    for reference in references:
+        table.add_column(result.key_of(reference), justify="right")
+    for name in result.estimates:
+        values = [result.ate_rmse(name, reference) for reference in references]
+        cells = ["–" if v is None else f"{v:.4f}" for v in values]
         table.add_row(name, *cells)
     console.print(table)
 

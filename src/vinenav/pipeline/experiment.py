@@ -28,6 +28,8 @@ import yaml
 from vinenav.errors import EvaluationError, InputError, VinenavError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
+from vinenav.evaluation.intervals import degraded_intervals, max_error_inside
+from vinenav.evaluation.result import EstimateScores, ExperimentResult, GnssDegraded, Score
 from vinenav.io.bags import list_topics, read_pose_topic
 from vinenav.io.trajectories import read_tum, write_tum
 from vinenav.output_files import (
@@ -40,10 +42,11 @@ from vinenav.output_files import (
 )
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.stage_cache import StageCache, default_cache_dir, file_fingerprint
-from vinenav.pipeline.stage_files import FILTER_COUNTS, FILTERED, REFERENCE, VO_FRAMES
+from vinenav.pipeline.stage_files import FILTER_COUNTS, FILTERED, REFERENCE, SUMMARY_FILE, VO_FRAMES
+from vinenav.recording import SCENARIO_FILE, SIM_TOPICS, STAGES
 from vinenav.types import Trajectory
 
-TRUTH_TOPIC = "/ground_truth/odom"
+RTK_FIXED = 4  # NMEA GGA quality of an RTK fixed solution
 StageCallback = Callable[[str, str, float], None]
 Outcome = TypeVar("Outcome", bound="Interruptible")
 
@@ -102,7 +105,7 @@ class ExperimentRequest:
 class ExperimentOutcome:
     """Everything measured, and where the report went."""
 
-    summary: dict[str, Any]
+    result: ExperimentResult
     report_path: Path | None
     out_dir: Path
     stage_seconds: dict[str, float] = field(default_factory=dict)
@@ -178,7 +181,7 @@ def _simulate(run: _Run) -> Path:
     scenario_from_dict(data, "experiment scenario")  # validate before anything runs
 
     def produce(folder: Path) -> None:
-        path = folder / "scenario.yaml"
+        path = folder / SCENARIO_FILE
         write_text(path, yaml.safe_dump(data, sort_keys=False))
         completed(run_simulate(SimulateRequest(out=folder / "run", scenario_path=path)))
 
@@ -230,9 +233,9 @@ def _front_ends(run: _Run, bag: Path, topics: dict[str, str]) -> dict[str, Path]
 
     gnss_key = {"params": gnss_params.read_text(encoding="utf-8") if gnss_params else None}
     stages: tuple[tuple[str, str, Callable[[Path], None], dict[str, Any]], ...] = (
-        ("wheel", "/wheel/joint_states", produce_wheel, {}),
-        ("gnss", "/gps/fix", produce_gnss, gnss_key),
-        ("vo", "/camera/color/image_raw", produce_vo, {}),
+        (STAGES.wheel, SIM_TOPICS.joint_states, produce_wheel, {}),
+        (STAGES.gnss, SIM_TOPICS.gnss, produce_gnss, gnss_key),
+        (STAGES.vo, SIM_TOPICS.colour, produce_vo, {}),
     )
     out: dict[str, Path] = {}
     for name, topic, produce, params in stages:
@@ -306,9 +309,9 @@ def _lidar_producer(bag: Path, method: str) -> Callable[[Path], None]:
 def _ground_truth(run: _Run, bag: Path, topics: dict[str, str]) -> dict[str, Path]:
     out: dict[str, Path] = {}
     for method in run.config.groundtruth_methods:
-        name = f"lidar_{method}"
-        if "/scan" not in topics:
-            run.skip(name, "no /scan in the recording")
+        name = STAGES.lidar(method)
+        if SIM_TOPICS.scan not in topics:
+            run.skip(name, f"no {SIM_TOPICS.scan} in the recording")
             continue
         try:
             out[name] = run.stage(
@@ -323,18 +326,18 @@ def _trajectories(
     run: _Run, bag: Path, topics: dict[str, str], folders: dict[str, Path]
 ) -> tuple[dict[str, Trajectory], dict[str, Trajectory]]:
     """References (truth, LiDAR) and estimates, read from the stage folders."""
-    files = {"wheel": "wheel.tum", "gnss": "gnss.tum", "vo": "vo.tum"}
+    files = {STAGES.wheel: "wheel.tum", STAGES.gnss: "gnss.tum", STAGES.vo: "vo.tum"}
     references: dict[str, Trajectory] = {}
     estimates: dict[str, Trajectory] = {}
-    if TRUTH_TOPIC in topics:
-        references["truth"] = read_pose_topic(bag, TRUTH_TOPIC, name="truth")
+    if SIM_TOPICS.ground_truth in topics:
+        references[STAGES.truth] = read_pose_topic(bag, SIM_TOPICS.ground_truth, name=STAGES.truth)
     for name, folder in folders.items():
-        default = REFERENCE if name.startswith("lidar_") else FILTERED
+        default = REFERENCE if STAGES.is_lidar(name) else FILTERED
         path = folder / files.get(name, default)
         if not path.is_file():
             run.notes.append(f"{name} produced no trajectory")
             continue
-        target = references if name.startswith("lidar_") else estimates
+        target = references if STAGES.is_lidar(name) else estimates
         target[name] = read_tum(path, name=name)
     return references, estimates
 
@@ -347,8 +350,8 @@ def _score(
     out: dict[str, dict[str, dict[str, EstimateEvaluation]]] = {}
     for ref_name, ref in references.items():
         candidates = dict(estimates)
-        if ref_name == "truth":
-            candidates |= {k: v for k, v in references.items() if k != "truth"}
+        if ref_name == STAGES.truth:
+            candidates |= {k: v for k, v in references.items() if k != STAGES.truth}
         for align in config.alignments:
             options = EvaluationOptions(
                 align=align,
@@ -365,58 +368,27 @@ def _score(
     return out
 
 
-def _block(evaluation: EstimateEvaluation) -> dict[str, Any]:
-    full = evaluation.summary()
-    return {"ate": full["ate"], "re": full["re"], "re_pct": full["re_pct"], "n": full["n"]}
-
-
-def summarise(
-    evaluations: dict[str, dict[str, dict[str, EstimateEvaluation]]], alignments: list[AlignMethod]
-) -> dict[str, Any]:
-    """``summary.json``: per estimate ``vs_truth`` / ``vs_lidar`` (primary alignment) and
-    ``by_alignment`` for the others."""
-    primary = alignments[0].value
-    ref_keys = {"truth": "vs_truth", "lidar_lsq": "vs_lidar", "lidar_thesis": "vs_lidar_thesis"}
-    estimates: dict[str, Any] = {}
+def result_of(
+    name: str,
+    evaluations: dict[str, dict[str, dict[str, EstimateEvaluation]]],
+    alignments: list[AlignMethod],
+    notes: list[str],
+    gnss_degraded: GnssDegraded | None,
+) -> ExperimentResult:
+    """The typed result of ``evaluations[reference][alignment][estimate]`` (the first
+    alignment is the primary one)."""
+    estimates: dict[str, EstimateScores] = {}
     for ref_name, by_align in evaluations.items():
-        key = ref_keys.get(ref_name, f"vs_{ref_name}")
         for align, by_est in by_align.items():
-            for name, evaluation in by_est.items():
-                entry = estimates.setdefault(name, {})
-                if align == primary:
-                    entry[key] = _block(evaluation)
-                else:
-                    entry.setdefault("by_alignment", {}).setdefault(align, {})[key] = _block(
-                        evaluation
-                    )
-    return {"primary_alignment": primary, "estimates": estimates}
-
-
-def degraded_intervals(
-    stamps_s: np.ndarray, quality: np.ndarray, period_s: float
-) -> list[list[float]]:
-    """Time intervals ``[start, end]`` (s) without an RTK fixed solution (quality != 4),
-    including gaps longer than two fix periods where the receiver reported nothing."""
-    intervals: list[list[float]] = []
-    bad = quality != 4
-    for k, stamp in enumerate(stamps_s):
-        gap = k > 0 and stamp - stamps_s[k - 1] > 2.0 * period_s
-        if gap:
-            intervals.append([float(stamps_s[k - 1]), float(stamp)])
-        if bad[k]:
-            intervals.append([float(stamp), float(stamp) + period_s])
-    merged: list[list[float]] = []
-    for start, end in sorted(intervals):
-        if merged and start <= merged[-1][1] + 1e-9:
-            merged[-1][1] = max(merged[-1][1], end)
-        else:
-            merged.append([start, end])
-    return merged
+            for est_name, evaluation in by_est.items():
+                scores = estimates.setdefault(est_name, EstimateScores())
+                scores.by_alignment.setdefault(align, {})[ref_name] = Score.of(evaluation)
+    return ExperimentResult(name, alignments[0].value, estimates, list(notes), gnss_degraded)
 
 
 def degraded_gnss_errors(
     bag: Path, topics: dict[str, str], vs_truth: dict[str, dict[str, EstimateEvaluation]]
-) -> dict[str, Any] | None:
+) -> GnssDegraded | None:
     """Max position error of each estimate (primary alignment vs the truth) while GNSS had no
     RTK fix; ``None`` when GNSS was fixed throughout or there is no truth or no GNSS."""
     from vinenav.pipeline.experiment_report import gnss_quality
@@ -425,25 +397,17 @@ def degraded_gnss_errors(
     if series is None or series.stamps_s.size < 2 or not vs_truth:
         return None
     period = float(np.median(np.diff(series.stamps_s)))
-    intervals = degraded_intervals(series.stamps_s, series.values, period)
+    intervals = degraded_intervals(series.stamps_s, series.values != RTK_FIXED, period)
     if not intervals:
         return None
     by_est = next(iter(vs_truth.values()))
     max_error: dict[str, float] = {}
     for name, evaluation in by_est.items():
-        stamps = evaluation.ate.stamps_s
-        if stamps is None:
-            continue
-        inside = np.zeros(stamps.size, dtype=bool)
-        for start, end in intervals:
-            inside |= (stamps >= start) & (stamps <= end)
-        if inside.any():
-            max_error[name] = float(evaluation.ate.trans_m[inside].max())
-    return {
-        "intervals_s": intervals,
-        "seconds": float(sum(end - start for start, end in intervals)),
-        "max_error_m": max_error,
-    }
+        worst = max_error_inside(evaluation, intervals)
+        if worst is not None:
+            max_error[name] = worst
+    seconds = float(sum(end - start for start, end in intervals))
+    return GnssDegraded(intervals, seconds, max_error)
 
 
 @contextmanager
@@ -476,7 +440,8 @@ def run_experiment(
         bag = _simulate(run)
         run.keys["recording"] = run.keys["simulate"]
     topics = list_topics(bag)
-    usable = {"/wheel/joint_states", "/gps/fix", "/camera/color/image_raw", "/scan", "/imu/data"}
+    usable = {SIM_TOPICS.joint_states, SIM_TOPICS.gnss, SIM_TOPICS.colour, SIM_TOPICS.scan,
+              SIM_TOPICS.imu}  # fmt: skip
     if not usable & set(topics):
         raise InputError(
             f"no usable topic (expected some of {sorted(usable)}); it has {sorted(topics)}",
@@ -488,25 +453,21 @@ def run_experiment(
     with _timed(run, "evaluate"):
         references, estimates = _trajectories(run, bag, topics, {**odometry, **filters, **lidar})
         evaluations = _score(run, references, estimates)
-        summary = summarise(evaluations, config.alignments)
-        degraded = degraded_gnss_errors(bag, topics, evaluations.get("truth", {}))
-        if degraded is not None:
-            summary["gnss_degraded"] = degraded
-        summary["experiment"] = config.name
-        summary["notes"] = run.notes
+        degraded = degraded_gnss_errors(bag, topics, evaluations.get(STAGES.truth, {}))
+        result = result_of(config.name, evaluations, config.alignments, run.notes, degraded)
     kind = report_kind("experiment")
     staged = staged_folder(request.out_dir, kind=kind, replace=request.overwrite)
     with _timed(run, "report"), staged as out_dir:
         for traj in (*references.values(), *estimates.values()):
             write_tum(traj, out_dir / f"{traj.name}.tum")
-        write_json(out_dir / "summary.json", summary)
+        write_json(out_dir / SUMMARY_FILE, result.to_json())
         page = (
-            _write_report(run, out_dir, bag, references, estimates, evaluations, summary)
+            _write_report(run, out_dir, bag, references, estimates, evaluations)
             if request.write_report
             else None
         )
     report_path = None if page is None else request.out_dir / page.name
-    return ExperimentOutcome(summary, report_path, request.out_dir, dict(run.seconds), run.notes)
+    return ExperimentOutcome(result, report_path, request.out_dir, dict(run.seconds), run.notes)
 
 
 def _write_report(
@@ -516,7 +477,6 @@ def _write_report(
     references: dict[str, Trajectory],
     estimates: dict[str, Trajectory],
     evaluations: dict[str, dict[str, dict[str, EstimateEvaluation]]],
-    summary: dict[str, Any],
 ) -> Path:
     from vinenav.pipeline.experiment_report import report_data
     from vinenav.report.experiment_page import write_experiment_report
@@ -528,7 +488,6 @@ def _write_report(
         references,
         estimates,
         evaluations,
-        summary,
         dict(run.seconds),
         list(run.notes),
     )

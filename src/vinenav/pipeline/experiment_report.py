@@ -100,7 +100,6 @@ def report_data(
     references: dict[str, Trajectory],
     estimates: dict[str, Trajectory],
     evaluations: dict[str, dict[str, dict[str, EstimateEvaluation]]],
-    summary: dict[str, Any],
     stage_seconds: dict[str, float],
     notes: list[str],
 ) -> ExperimentReportData:
@@ -114,7 +113,6 @@ def report_data(
         estimates=estimates,
         evaluations=evaluations,
         primary_alignment=config.alignments[0].value,
-        summary=summary,
         gnss_fix_quality=gnss_quality(bag, set(list_topics(bag))),
         vo_inliers=inliers,
         vo_lost_stamps_s=lost,

@@ -18,6 +18,7 @@ import numpy as np
 from scipy import stats as scipy_stats
 
 from vinenav.errors import InputError
+from vinenav.evaluation.result import ExperimentResult
 from vinenav.output_files import Output, check_outputs, report_kind, staged_folder, write_json
 from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import ExperimentConfig, experiment_from_dict
@@ -52,9 +53,9 @@ class SweepRequest:
 
 @dataclass(frozen=True)
 class SweepOutcome:
-    """Per-seed summaries, the aggregate, and where the page is."""
+    """Per-seed results, the aggregate, and where the page is."""
 
-    runs: dict[int, dict[str, Any]]
+    runs: dict[int, ExperimentResult]
     aggregate: dict[str, Any]
     report_path: Path
 
@@ -68,7 +69,7 @@ def run_one(config_data: dict[str, Any], seed: int, out_dir: str, cache_dir: str
         cache_dir=Path(cache_dir),
         write_report=False,
     )
-    return run_experiment(request).summary
+    return run_experiment(request).result.to_json()
 
 
 def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
@@ -84,14 +85,17 @@ def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[float,
     return mean, mean - half, mean + half
 
 
-def aggregate(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
-    """``{estimate: {vs_key: {mean, ci95_low, ci95_high, std, min, max, n_runs}}}`` of ATE RMSE."""
+def aggregate(runs: dict[int, ExperimentResult]) -> dict[str, Any]:
+    """``{estimate: {vs_key: {mean, ci95_low, ci95_high, std, min, max, n_runs}}}`` of ATE RMSE
+    (primary alignment)."""
     values: dict[str, dict[str, list[float]]] = {}
-    for summary in runs.values():
-        for name, entry in summary["estimates"].items():
-            for key, block in entry.items():
-                if key.startswith("vs_"):
-                    values.setdefault(name, {}).setdefault(key, []).append(block["ate"]["rmse"])
+    for result in runs.values():
+        for name in result.estimates:
+            for reference in result.references():
+                rmse = result.ate_rmse(name, reference)
+                if rmse is not None:
+                    key = result.key_of(reference)
+                    values.setdefault(name, {}).setdefault(key, []).append(rmse)
     out: dict[str, Any] = {}
     for name, by_key in values.items():
         for key, series in by_key.items():
@@ -139,7 +143,7 @@ def run_sweep(
             "experiment": request.config.name,
             "seeds": list(runs),
             "aggregate": aggregate(runs),
-            "runs": {str(seed): summary["estimates"] for seed, summary in runs.items()},
+            "runs": {str(seed): result.to_json()["estimates"] for seed, result in runs.items()},
         }
         write_json(work / "sweep.json", summary)
         page = write_sweep_report(work, request.config.name, runs, summary["aggregate"])
@@ -148,8 +152,8 @@ def run_sweep(
 
 def _run_seeds(
     request: SweepRequest, work: Path, on_done: Callable[[int, int], None] | None
-) -> dict[int, dict[str, Any]]:
-    """Every seed's experiment summary, run on the cluster into ``work/seed_<n>``."""
+) -> dict[int, ExperimentResult]:
+    """Every seed's experiment result, run on the cluster into ``work/seed_<n>``."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     cache = str(request.cache_dir or default_cache_dir())
@@ -168,7 +172,7 @@ def _run_seeds(
             client = Client(request.scheduler, timeout="10s")  # type: ignore[no-untyped-call]
     except OSError as exc:
         raise InputError(f"cannot reach the Dask scheduler ({exc})", field="--scheduler") from None
-    runs: dict[int, dict[str, Any]] = {}
+    runs: dict[int, ExperimentResult] = {}
     try:
         futures = {
             client.submit(run_one, data, seed, str(work / f"seed_{seed}"), cache, pure=False): seed
@@ -178,7 +182,7 @@ def _run_seeds(
         for done, future in enumerate(completed, start=1):
             seed = futures[future]
             try:
-                runs[seed] = future.result()
+                runs[seed] = ExperimentResult.from_json(future.result(), f"seed {seed}")
             except InputError as exc:
                 raise InputError(f"seed {seed}: {exc}") from None
             if on_done is not None:

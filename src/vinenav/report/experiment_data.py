@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,7 +36,6 @@ class ExperimentReportData:
         evaluations: ``evaluations[reference][alignment][estimate]`` — alignment is ``posyaw``
             (the primary one) and ``se3`` etc.
         primary_alignment: the alignment the tables use.
-        summary: the content of ``summary.json``.
         gnss_fix_quality: NMEA fix quality over time (0 invalid, 1 single, 2 DGPS, 4 RTK fixed,
             5 RTK float), or ``None`` without GNSS.
         vo_inliers: PnP inliers per frame over time (0 for lost frames), or ``None`` without VO.
@@ -56,7 +54,6 @@ class ExperimentReportData:
     estimates: dict[str, Trajectory]
     evaluations: dict[str, dict[str, dict[str, EstimateEvaluation]]]
     primary_alignment: str
-    summary: dict[str, Any]
     gnss_fix_quality: Series | None = None
     vo_inliers: Series | None = None
     vo_lost_stamps_s: Array = field(default_factory=lambda: np.zeros(0))

@@ -24,6 +24,7 @@ from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
+from vinenav.evaluation.result import reference_key
 from vinenav.report.experiment_data import ExperimentReportData, Series
 from vinenav.report.figures import (
     REFERENCE_COLOUR,
@@ -40,7 +41,6 @@ from vinenav.report.thesis_tables import (
     ordered_estimates,
     ordered_references,
     reference_description,
-    reference_label,
 )
 from vinenav.types import Trajectory
 
@@ -343,7 +343,7 @@ def write_thesis_figures(
             per_reference[reference] = [evs[n] for n in ordered_estimates(evs)]
     later: list[FigureInfo] = []
     for reference, evaluations in per_reference.items():
-        stem, label = safe_stem(reference), reference_label(reference)
+        stem, label = safe_stem(reference), reference_key(reference)
         against = reference_description(reference)
         ref_traj = _reference_trajectory(data, reference, evaluations)
         aligned = f"exp_aligned_{stem}.png"
@@ -370,7 +370,7 @@ def write_thesis_figures(
             )
         )
     for reference, evaluations in per_reference.items():
-        stem, label = safe_stem(reference), reference_label(reference)
+        stem, label = safe_stem(reference), reference_key(reference)
         ate_time = f"exp_ate_time_{stem}.png"
         plot_ate_over_time(evaluations, out_dir / ate_time)
         later.append(

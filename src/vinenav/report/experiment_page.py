@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
+from vinenav.evaluation.result import reference_key
 from vinenav.evaluation.stats import Statistics
 from vinenav.output_files import write_bytes
 from vinenav.report.conclusion import conclusion_sentences
@@ -43,7 +44,6 @@ from vinenav.report.thesis_tables import (
     ordered_estimates,
     ordered_references,
     reference_description,
-    reference_label,
     thesis_group,
     vinenav_groups,
 )
@@ -86,7 +86,7 @@ class _AlignmentTable:
     def spans(self) -> list[tuple[str, int]]:
         """Each reference and how many alignment columns it has, in column order."""
         groups = itertools.groupby(self.columns, key=_first)
-        return [(reference_label(ref), len(list(cols))) for ref, cols in groups]
+        return [(reference_key(ref), len(list(cols))) for ref, cols in groups]
 
 
 def _first(column: tuple[str, str]) -> str:
@@ -252,7 +252,7 @@ def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
         "total_seconds": float(sum(data.stage_seconds.values())),
         "notes": list(data.notes),
         "primary_alignment": data.primary_alignment,
-        "group_descriptions": {reference_label(r): reference_description(r) for r in evaluated},
+        "group_descriptions": {reference_key(r): reference_description(r) for r in evaluated},
         "has_truth": "truth" in evaluated,
         "table2": table2,
         "table3": table3,

@@ -5,27 +5,31 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from vinenav.evaluation.result import ExperimentResult, reference_of_key
 from vinenav.output_files import write_bytes
 from vinenav.report.html import template_environment
 
 TEMPLATE = "sweep.html.j2"
 
 
-def sweep_rows(runs: dict[int, dict[str, Any]], key: str) -> tuple[list[str], list[list[str]]]:
-    """Estimate names and one row per seed of ATE RMSE (m) against reference ``key``."""
-    names = sorted({n for s in runs.values() for n, e in s["estimates"].items() if key in e})
+def sweep_rows(runs: dict[int, ExperimentResult], key: str) -> tuple[list[str], list[list[str]]]:
+    """Estimate names and one row per seed of ATE RMSE (m) against the reference of ``key``
+    (``vs_truth``…)."""
+    reference = reference_of_key(key)
+    rmse = {
+        seed: {name: result.ate_rmse(name, reference) for name in result.estimates}
+        for seed, result in runs.items()
+    }
+    names = sorted({n for by_name in rmse.values() for n, v in by_name.items() if v is not None})
     rows = []
-    for seed, summary in runs.items():
-        cells = []
-        for name in names:
-            entry = summary["estimates"].get(name, {})
-            cells.append(f"{entry[key]['ate']['rmse']:.4f}" if key in entry else "–")
-        rows.append([str(seed), *cells])
+    for seed, by_name in rmse.items():
+        values = [by_name.get(name) for name in names]
+        rows.append([str(seed), *("–" if v is None else f"{v:.4f}" for v in values)])
     return names, rows
 
 
 def write_sweep_report(
-    out_dir: Path, name: str, runs: dict[int, dict[str, Any]], aggregate: dict[str, Any]
+    out_dir: Path, name: str, runs: dict[int, ExperimentResult], aggregate: dict[str, Any]
 ) -> Path:
     """Write ``out_dir/index.html`` for a sweep (static, no external resources)."""
     keys = sorted({k for by_key in aggregate.values() for k in by_key})

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
+from vinenav.evaluation.result import reference_key
 from vinenav.evaluation.stats import Statistics
 
 STAT_COLUMNS = ("rmse", "mean", "median", "std", "min", "max")
@@ -77,12 +78,6 @@ THESIS_RE: dict[str, dict[str, StatValues]] = {
 """Table 3 of the thesis: RE by sub-trajectory length label (metres), then by filter, metres."""
 
 Metric = Literal["ate", "re"]
-
-
-def reference_label(reference: str) -> str:
-    """The key of a reference in ``summary.json``: ``vs_truth``, ``vs_lidar`` (the LiDAR
-    least-squares reference), ``vs_<name>`` for any other."""
-    return "vs_lidar" if reference == "lidar_lsq" else f"vs_{reference}"
 
 
 REFERENCE_DESCRIPTIONS = {
@@ -210,7 +205,7 @@ def vinenav_groups(
                     is_reference=name in REFERENCE_ORDER,
                 )
             )
-        groups.append(RowGroup(reference_label(reference), reference, rows, missing))
+        groups.append(RowGroup(reference_key(reference), reference, rows, missing))
     return groups
 
 
