@@ -41,6 +41,19 @@ class SensorTopics:
 SIM_TOPICS = SensorTopics()
 """The simulator's topics (what ``vinenav simulate`` records)."""
 
+ROLE_TYPES = {
+    "wheel_odom": "nav_msgs/msg/Odometry",
+    "joint_states": "sensor_msgs/msg/JointState",
+    "imu": "sensor_msgs/msg/Imu",
+    "gnss": "sensor_msgs/msg/NavSatFix",
+    "rgb": "sensor_msgs/msg/Image",
+    "depth": "sensor_msgs/msg/Image",
+    "camera_info": "sensor_msgs/msg/CameraInfo",
+    "scan": "sensor_msgs/msg/LaserScan",
+    "ground_truth": "nav_msgs/msg/Odometry",
+}
+"""The message type of each sensor role (ROS 2 names; ROS 1 bags read as the same)."""
+
 TF_TOPIC = "/tf"
 TF_STATIC_TOPIC = "/tf_static"
 """``tf2_msgs/TFMessage`` topics; ``/tf_static`` is latched (transient local)."""

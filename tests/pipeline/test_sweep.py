@@ -137,6 +137,8 @@ def test_confidence_interval_and_aggregate_by_hand():
                 "schema_version": SCHEMA_VERSION,
                 "experiment": "by hand",
                 "primary_alignment": "posyaw",
+                "reference": "truth",
+                "plan": {},
                 "estimates": {"a": {"vs_truth": {"ate": {"rmse": float(s)}, "re": {}, "re_pct": {},
                                                  "n": 3}}},
             }

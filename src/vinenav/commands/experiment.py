@@ -15,6 +15,7 @@ from vinenav.errors import InputError
 
 if TYPE_CHECKING:
     from vinenav.pipeline.experiment import ExperimentOutcome
+    from vinenav.pipeline.recording_plan import RecordingPlan
 
 
 def parse_settings(words: list[str] | None) -> dict[str, Any]:
@@ -50,7 +51,12 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def _experiment_config(
-    experiment: Path | None, bag: Path | None, seed: int | None, settings: list[str] | None
+    experiment: Path | None,
+    bag: Path | None,
+    seed: int | None,
+    settings: list[str] | None,
+    robot: Path | None = None,
+    reference: Path | None = None,
 ) -> Any:
     from vinenav.pipeline.experiment_config import (
         DEFAULT_EXPERIMENT,
@@ -63,6 +69,13 @@ def _experiment_config(
     extra = parse_settings(settings)
     if bag is not None:
         extra |= {"bag": str(bag.resolve()), "scenario": None}
+        if experiment is None:  # the default experiment's robot is the simulator's
+            extra["robot"] = None
+    if robot is not None:
+        named = robot.parent == Path() and robot.suffix == "" and not robot.exists()
+        extra["robot"] = str(robot if named else robot.resolve())
+    if reference is not None:
+        extra["reference"] = str(reference.resolve())
     if seed is not None:
         extra["seed"] = seed
     return apply_settings(config, extra) if extra else config
@@ -99,13 +112,34 @@ def register_experiment(app: typer.Typer) -> None:
             list[str] | None,
             typer.Option("--set", help="Override a setting: --set duration_s=5 (repeatable)."),
         ] = None,
+        robot: Annotated[
+            Path | None,
+            typer.Option(
+                help="Robot description YAML (topics by role, mounts, filters), or a shipped "
+                "one by name: husky_sim, jackal_test2. Without it every role is detected from "
+                "the recording's message types; --set topics.ROLE=TOPIC names one."
+            ),
+        ] = None,
+        reference: Annotated[
+            Path | None,
+            typer.Option(help="TUM trajectory to score against when the recording has no truth."),
+        ] = None,
         overwrite: Overwrite = False,
     ) -> None:
         """Run the thesis experiment end to end (or yours): simulate, odometries, filters, LiDAR
-        ground truth, scores against the truth and the LiDAR reference, and an HTML report."""
+        ground truth, scores against the truth and the LiDAR reference, and an HTML report.
+
+        On your own recording (``--bag``): each sensor role (wheel_odom or joint_states, imu,
+        gnss, rgb/depth/camera_info, scan) takes the topic the ``--robot`` description names,
+        else the only topic of its message type. The plan (role -> topic -> stages, and why a
+        stage is skipped) is printed before anything runs. Without a robot's own filters the
+        dual-EKF pattern runs: ``ekf_local`` (odom: wheels + IMU) and ``ekf_global`` (map:
+        wheels + IMU + GNSS). Estimates are scored against the truth, a ``--reference`` file,
+        RTK-fixed GNSS, all GNSS fixes (a weak reference), or nothing: the report says which.
+        """
         from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 
-        config = _experiment_config(experiment, bag, seed, settings)
+        config = _experiment_config(experiment, bag, seed, settings, robot, reference)
         with Progress(*_columns(), console=console, transient=True) as progress:
             task = progress.add_task("experiment", total=None)
 
@@ -113,6 +147,10 @@ def register_experiment(app: typer.Typer) -> None:
                 progress.update(task, description=f"{stage}: {status}")
                 if status != "running":
                     console.print(f"  {stage:<14} {status:<8} {seconds:7.1f} s", highlight=False)
+
+            def on_plan(plan: RecordingPlan) -> None:
+                for line in plan.lines():
+                    console.print(line, highlight=False, markup=False)
 
             outcome = run_experiment(
                 ExperimentRequest(
@@ -122,6 +160,7 @@ def register_experiment(app: typer.Typer) -> None:
                     inputs=tuple(p for p in (experiment,) if p is not None),
                 ),
                 on_stage=on_stage,
+                on_plan=on_plan,
             )
         print_summary(outcome)
         for note in outcome.notes:
@@ -133,7 +172,14 @@ def print_summary(outcome: ExperimentOutcome) -> None:
     """ATE RMSE of every estimate against every reference (primary alignment)."""
     result = outcome.result
     references = result.references()
-    table = Table(title=f"ATE RMSE (m), {result.primary_alignment} alignment", title_justify="left")
+    if not references:
+        console.print("nothing was scored: no reference and no filter ran", highlight=False)
+        return
+    title = f"ATE RMSE (m), {result.primary_alignment} alignment, reference: {result.reference}"
+    if result.reference == "none":
+        title = (f"no ground truth: difference (m, RMSE after {result.primary_alignment} "
+                 f"alignment) from {references[0]}, not an error")  # fmt: skip
+    table = Table(title=title, title_justify="left")
     table.add_column("estimate")
     for reference in references:
         table.add_column(result.key_of(reference), justify="right")

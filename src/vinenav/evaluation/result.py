@@ -103,6 +103,10 @@ class ExperimentResult:
         notes: what was skipped and why.
         gnss_degraded: see :class:`GnssDegraded`; ``None`` when GNSS was fixed throughout, or
             there was no truth or no GNSS.
+        reference: what the estimates were scored against: ``truth`` (the simulator's pose),
+            ``file`` (a TUM file), ``rtk_gnss`` (RTK-fixed GNSS), ``gnss`` (every fix, a weak
+            reference) or ``none`` (no ground truth); the LiDAR references come on top.
+        plan: the run's plan (roles, topics, frames, stages) as plain data.
     """
 
     experiment: str
@@ -110,6 +114,8 @@ class ExperimentResult:
     estimates: dict[str, EstimateScores]
     notes: list[str] = field(default_factory=list)
     gnss_degraded: GnssDegraded | None = None
+    reference: str = "truth"
+    plan: dict[str, Any] = field(default_factory=dict)
 
     def primary(self, estimate: str, reference: str) -> Score | None:
         """The score of ``estimate`` against ``reference`` with the primary alignment."""
@@ -153,6 +159,8 @@ class ExperimentResult:
             "schema_version": SCHEMA_VERSION,
             "experiment": self.experiment,
             "primary_alignment": self.primary_alignment,
+            "reference": self.reference,
+            "plan": self.plan,
             "estimates": estimates,
             "notes": list(self.notes),
         }
@@ -191,6 +199,8 @@ class ExperimentResult:
                 primary_alignment=primary,
                 estimates=estimates,
                 notes=[str(n) for n in data.get("notes", [])],
+                reference=str(data["reference"]),
+                plan=dict(data["plan"]),
                 gnss_degraded=None if degraded is None else GnssDegraded(
                     [list(map(float, pair)) for pair in degraded["intervals_s"]],
                     float(degraded["seconds"]),

@@ -7,10 +7,12 @@ Stages (each cached by content hash, see :mod:`.stage_cache`):
               ├─ vo ─────┘                                            ├─ evaluate ─ report
               └─ lidar_lsq, lidar_thesis (LiDAR ground truth) ────────┘
 
-With a user's recording (``bag``) the ``simulate`` stage is replaced by the bag; a stage whose
-input topics are missing is skipped and the report says so. Every estimate is scored against the
-simulator's true pose (when the recording has ``/ground_truth/odom``) and against the LiDAR
-reference, with every configured alignment (the first is the primary one).
+With a user's recording (``bag``) the ``simulate`` stage is replaced by the bag. The robot
+description says which topic carries each role (:mod:`.experiment_setup`); the plan of what runs
+on which topics, and why a stage is skipped, is made before anything runs and saved in
+``summary.json``. Every estimate is scored against the reference (the simulator's true pose, a
+given TUM file, RTK-fixed GNSS, all GNSS fixes, or none) and against the LiDAR references, with
+every configured alignment (the first is the primary one).
 """
 
 from __future__ import annotations
@@ -20,12 +22,12 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, TypeVar
+from typing import Any
 
 import numpy as np
 import yaml
 
-from vinenav.errors import EvaluationError, InputError, VinenavError
+from vinenav.errors import EvaluationError, InputError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
 from vinenav.evaluation.intervals import degraded_intervals, max_error_inside
@@ -41,33 +43,28 @@ from vinenav.output_files import (
     write_text,
 )
 from vinenav.pipeline.experiment_config import ExperimentConfig
+from vinenav.pipeline.experiment_setup import (
+    RTK_FIXED,
+    Setup,
+    fix_qualities,
+    plan_recording,
+    reference_trajectory,
+    resolve_setup,
+)
+from vinenav.pipeline.experiment_stages import (
+    FRONT_END_FILES,
+    StageCallback,
+    StageRunner,
+    completed,
+    run_filters,
+    run_front_ends,
+    run_lidar,
+)
+from vinenav.pipeline.recording_plan import RecordingPlan
 from vinenav.pipeline.stage_cache import StageCache, default_cache_dir, file_fingerprint
-from vinenav.pipeline.stage_files import FILTER_COUNTS, FILTERED, REFERENCE, SUMMARY_FILE, VO_FRAMES
-from vinenav.recording import SCENARIO_FILE, SIM_TOPICS, STAGES
+from vinenav.pipeline.stage_files import FILTERED, REFERENCE, SUMMARY_FILE
+from vinenav.recording import SCENARIO_FILE, STAGES
 from vinenav.types import Trajectory
-
-RTK_FIXED = 4  # NMEA GGA quality of an RTK fixed solution
-StageCallback = Callable[[str, str, float], None]
-Outcome = TypeVar("Outcome", bound="Interruptible")
-
-
-class Interruptible(Protocol):
-    """An outcome that says whether the run was cut short by Ctrl-C or SIGTERM."""
-
-    @property
-    def interrupted(self) -> bool:
-        """True when the outputs hold only what was computed before the interrupt."""
-
-
-def completed(outcome: Outcome) -> Outcome:
-    """``outcome``, unless its stage was interrupted: then the interrupt goes on, so that the
-    stage cache keeps nothing (a shortened stage must never pass for the whole one)."""
-    if outcome.interrupted:
-        raise KeyboardInterrupt
-    return outcome
-
-
-"""``on_stage(stage, status, seconds)``; status is running, done, cached or skipped."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +95,9 @@ class ExperimentRequest:
         """Every file the run reads: the given inputs, the recording and the parameter files."""
         config = self.config
         scenario = config.scenario.path if config.scenario is not None else None
-        return [*self.inputs, config.bag, config.gnss_params, scenario, *config.filters.values()]
+        robot = config.robot if config.robot is not None and config.robot.is_file() else None
+        return [*self.inputs, config.bag, config.gnss_params, scenario, robot, config.reference,
+                *config.filters.values(), *resolve_setup(config).inputs()]  # fmt: skip
 
 
 @dataclass
@@ -110,39 +109,7 @@ class ExperimentOutcome:
     out_dir: Path
     stage_seconds: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
-
-
-class _Run:
-    """Shared state of one experiment run: cache, stage bookkeeping, outputs so far."""
-
-    def __init__(self, request: ExperimentRequest, on_stage: StageCallback | None) -> None:
-        self.request = request
-        self.config = request.config
-        self.cache = StageCache(request.cache_dir or default_cache_dir())
-        self.on_stage = on_stage or (lambda _s, _st, _t: None)
-        self.seconds: dict[str, float] = {}
-        self.notes: list[str] = []
-        self.keys: dict[str, str] = {}
-        self.folders: dict[str, Path] = {}
-
-    def stage(
-        self, name: str, params: dict[str, Any], inputs: list[str], produce: Callable[[Path], None]
-    ) -> Path:
-        """Run (or fetch) one stage and record its timing."""
-        self.on_stage(name, "running", 0.0)
-        start = time.perf_counter()
-        result = self.cache.run(name, params, [self.keys.get(i, i) for i in inputs], produce)
-        elapsed = time.perf_counter() - start
-        self.seconds[name] = elapsed
-        self.keys[name] = result.key
-        self.folders[name] = result.folder
-        self.on_stage(name, "cached" if result.cached else "done", elapsed)
-        return result.folder
-
-    def skip(self, name: str, why: str) -> None:
-        """Record that a stage could not run."""
-        self.notes.append(f"{name} skipped: {why}")
-        self.on_stage(name, "skipped", 0.0)
+    plan: RecordingPlan | None = None
 
 
 def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
@@ -173,7 +140,7 @@ def scenario_data(config: ExperimentConfig) -> dict[str, Any]:
     return data
 
 
-def _simulate(run: _Run) -> Path:
+def _simulate(run: StageRunner) -> Path:
     from vinenav.pipeline.simulate import SimulateRequest, run_simulate
     from vinenav.sim.scenario_files import scenario_from_dict
 
@@ -188,170 +155,56 @@ def _simulate(run: _Run) -> Path:
     return run.stage("simulate", {"scenario": data}, [], produce) / "run"
 
 
-def _front_ends(run: _Run, bag: Path, topics: dict[str, str]) -> dict[str, Path]:
-    """Wheel, GNSS and visual odometry bags (those whose input topics exist)."""
-    from vinenav.pipeline.frontends import (
-        GnssRequest,
-        WheelOdomRequest,
-        run_gnss,
-        run_wheel_odometry,
-    )
-    from vinenav.pipeline.vo import VoRequest, run_vo
-
-    def produce_wheel(folder: Path) -> None:
-        completed(
-            run_wheel_odometry(
-                WheelOdomRequest(bag=bag, out_bag=folder / "bag", tum_path=folder / "wheel.tum")
-            )
-        )
-
-    gnss_params = run.config.gnss_params
-
-    def produce_gnss(folder: Path) -> None:
-        completed(
-            run_gnss(
-                GnssRequest(
-                    source=bag,
-                    params_path=gnss_params,
-                    out_bag=folder / "bag",
-                    tum_path=folder / "gnss.tum",
-                )
-            )
-        )
-
-    def produce_vo(folder: Path) -> None:
-        outcome = completed(
-            run_vo(VoRequest(input_path=bag, out_bag=folder / "bag", tum_path=folder / "vo.tum"))
-        )
-        frames = np.array(
-            [[r.stamp_s, r.n_inliers, r.status.value == "lost"] for r in outcome.results],
-            dtype=np.float64,
-        ).reshape(-1, 3)
-        np.savetxt(
-            folder / VO_FRAMES, frames, delimiter=",", header="stamp_s,inliers,lost", comments=""
-        )
-
-    gnss_key = {"params": gnss_params.read_text(encoding="utf-8") if gnss_params else None}
-    stages: tuple[tuple[str, str, Callable[[Path], None], dict[str, Any]], ...] = (
-        (STAGES.wheel, SIM_TOPICS.joint_states, produce_wheel, {}),
-        (STAGES.gnss, SIM_TOPICS.gnss, produce_gnss, gnss_key),
-        (STAGES.vo, SIM_TOPICS.colour, produce_vo, {}),
-    )
-    out: dict[str, Path] = {}
-    for name, topic, produce, params in stages:
-        if topic not in topics:
-            run.skip(name, f"no {topic} in the recording")
-            continue
-        try:
-            out[name] = run.stage(name, params, ["recording"], produce)
-        except VinenavError as exc:  # e.g. a recording whose fixes are all unusable
-            run.skip(name, str(exc))
-    return out
-
-
-def _filters(run: _Run, bag: Path, odometry: dict[str, Path]) -> dict[str, Path]:
-    from vinenav.io.rl_params import read_rl_params
-
-    available = set(list_topics(bag))
-    for folder in odometry.values():
-        available |= set(list_topics(folder / "bag"))
-    bags = [bag, *(folder / "bag" for folder in odometry.values())]
-    out: dict[str, Path] = {}
-    for name, params_path in run.config.filters.items():
-        params = read_rl_params(params_path)
-        missing = sorted(s.topic for s in params.sensors if s.topic not in available)
-        if missing:
-            run.skip(name, f"its topics {missing} are in no input")
-            continue
-        out[name] = run.stage(
-            name,
-            {"params": params_path.read_text(encoding="utf-8")},
-            ["recording", *odometry],
-            _fuse_producer(bags, params_path),
-        )
-    return out
-
-
-def _fuse_producer(bags: list[Path], params_path: Path) -> Callable[[Path], None]:
-    from vinenav.pipeline.fuse import FuseRequest, run_fuse
-
-    def produce(folder: Path) -> None:
-        request = FuseRequest(bag_paths=bags, params_path=params_path, tum_path=folder / FILTERED)
-        outcome = completed(run_fuse(request))
-        write_json(
-            folder / FILTER_COUNTS,
-            {
-                "counts": outcome.counts,
-                "innovations": outcome.innovations,
-                "warnings": outcome.warnings,
-            },
-        )
-
-    return produce
-
-
-def _lidar_producer(bag: Path, method: str) -> Callable[[Path], None]:
-    from vinenav.pipeline.groundtruth import (
-        GroundTruthMethod,
-        GroundTruthRequest,
-        run_groundtruth,
-    )
-
-    def produce(folder: Path) -> None:
-        request = GroundTruthRequest(
-            bag=bag, method=GroundTruthMethod(method), tum_path=folder / REFERENCE
-        )
-        run_groundtruth(request)
-
-    return produce
-
-
-def _ground_truth(run: _Run, bag: Path, topics: dict[str, str]) -> dict[str, Path]:
-    out: dict[str, Path] = {}
-    for method in run.config.groundtruth_methods:
-        name = STAGES.lidar(method)
-        if SIM_TOPICS.scan not in topics:
-            run.skip(name, f"no {SIM_TOPICS.scan} in the recording")
-            continue
-        try:
-            out[name] = run.stage(
-                name, {"method": method}, ["recording"], _lidar_producer(bag, method)
-            )
-        except VinenavError as exc:
-            run.skip(name, str(exc))
-    return out
-
-
 def _trajectories(
-    run: _Run, bag: Path, topics: dict[str, str], folders: dict[str, Path]
+    run: StageRunner,
+    bag: Path,
+    plan: RecordingPlan,
+    folders: dict[str, Path],
+    filters: list[str],
 ) -> tuple[dict[str, Trajectory], dict[str, Trajectory]]:
-    """References (truth, LiDAR) and estimates, read from the stage folders."""
-    files = {STAGES.wheel: "wheel.tum", STAGES.gnss: "gnss.tum", STAGES.vo: "vo.tum"}
+    """References (the plan's reference, LiDAR) and estimates, read from the stage folders
+    (and the recording, for wheel odometry it carries). Without any reference the first
+    filter that ran is the base the others are compared with (differences, not errors)."""
     references: dict[str, Trajectory] = {}
     estimates: dict[str, Trajectory] = {}
-    if SIM_TOPICS.ground_truth in topics:
-        references[STAGES.truth] = read_pose_topic(bag, SIM_TOPICS.ground_truth, name=STAGES.truth)
     for name, folder in folders.items():
         default = REFERENCE if STAGES.is_lidar(name) else FILTERED
-        path = folder / files.get(name, default)
+        path = folder / FRONT_END_FILES.get(name, default)
         if not path.is_file():
             run.notes.append(f"{name} produced no trajectory")
             continue
         target = references if STAGES.is_lidar(name) else estimates
         target[name] = read_tum(path, name=name)
+    wheel = plan.planned(STAGES.wheel)
+    if wheel is not None and wheel.runs and wheel.note:
+        estimates[STAGES.wheel] = read_pose_topic(bag, wheel.inputs[0], name=STAGES.wheel)
+    reference = reference_trajectory(plan, run.config, bag, estimates.get(STAGES.gnss))
+    if reference is not None:
+        references = {reference.name: reference, **references}
+        if plan.reference in ("rtk_gnss", "gnss"):
+            run.notes.append(f"reference: {plan.reference} (no ground truth in the recording; "
+                             "the GNSS estimate is not scored against itself)")  # fmt: skip
+            estimates.pop(STAGES.gnss, None)
+    elif plan.reference == "none":
+        base = next((name for name in filters if name in estimates), None)
+        compared = f"compared with {base} (differences, not errors)" if base else "not scored"
+        run.notes.append("no ground truth: the recording has no true pose, GNSS or reference "
+                         f"file; the estimates are {compared}")  # fmt: skip
+        if base is not None:
+            references = {base: estimates[base], **references}
     return references, estimates
 
 
 def _score(
-    run: _Run, references: dict[str, Trajectory], estimates: dict[str, Trajectory]
+    run: StageRunner, references: dict[str, Trajectory], estimates: dict[str, Trajectory]
 ) -> dict[str, dict[str, dict[str, EstimateEvaluation]]]:
     """``evaluations[reference][alignment][estimate]``; the LiDAR references vs the truth too."""
     config = run.config
     out: dict[str, dict[str, dict[str, EstimateEvaluation]]] = {}
     for ref_name, ref in references.items():
         candidates = dict(estimates)
-        if ref_name == STAGES.truth:
-            candidates |= {k: v for k, v in references.items() if k != STAGES.truth}
+        if not STAGES.is_lidar(ref_name):
+            candidates |= {k: v for k, v in references.items() if STAGES.is_lidar(k)}
         for align in config.alignments:
             options = EvaluationOptions(
                 align=align,
@@ -359,6 +212,8 @@ def _score(
                 re_lengths_m=tuple(config.re_lengths_m),
             )
             for name, est in candidates.items():
+                if name == ref_name:
+                    continue
                 try:
                     result = evaluate(ref, est, options)
                 except EvaluationError as exc:
@@ -374,6 +229,7 @@ def result_of(
     alignments: list[AlignMethod],
     notes: list[str],
     gnss_degraded: GnssDegraded | None,
+    plan: RecordingPlan,
 ) -> ExperimentResult:
     """The typed result of ``evaluations[reference][alignment][estimate]`` (the first
     alignment is the primary one)."""
@@ -383,21 +239,23 @@ def result_of(
             for est_name, evaluation in by_est.items():
                 scores = estimates.setdefault(est_name, EstimateScores())
                 scores.by_alignment.setdefault(align, {})[ref_name] = Score.of(evaluation)
-    return ExperimentResult(name, alignments[0].value, estimates, list(notes), gnss_degraded)
+    return ExperimentResult(name, alignments[0].value, estimates, list(notes), gnss_degraded,
+                            reference=plan.reference, plan=plan.to_json())  # fmt: skip
 
 
 def degraded_gnss_errors(
-    bag: Path, topics: dict[str, str], vs_truth: dict[str, dict[str, EstimateEvaluation]]
+    bag: Path, plan: RecordingPlan, vs_truth: dict[str, dict[str, EstimateEvaluation]]
 ) -> GnssDegraded | None:
     """Max position error of each estimate (primary alignment vs the truth) while GNSS had no
     RTK fix; ``None`` when GNSS was fixed throughout or there is no truth or no GNSS."""
-    from vinenav.pipeline.experiment_report import gnss_quality
-
-    series = gnss_quality(bag, set(topics))
-    if series is None or series.stamps_s.size < 2 or not vs_truth:
+    topic = plan.topic("gnss")
+    if topic is None or not vs_truth:
         return None
-    period = float(np.median(np.diff(series.stamps_s)))
-    intervals = degraded_intervals(series.stamps_s, series.values != RTK_FIXED, period)
+    stamps, quality = fix_qualities(bag, topic)
+    if stamps.size < 2:
+        return None
+    period = float(np.median(np.diff(stamps)))
+    intervals = degraded_intervals(stamps, quality != RTK_FIXED, period)
     if not intervals:
         return None
     by_est = next(iter(vs_truth.values()))
@@ -411,7 +269,7 @@ def degraded_gnss_errors(
 
 
 @contextmanager
-def _timed(run: _Run, name: str) -> Iterator[None]:
+def _timed(run: StageRunner, name: str) -> Iterator[None]:
     run.on_stage(name, "running", 0.0)
     start = time.perf_counter()
     yield
@@ -420,17 +278,23 @@ def _timed(run: _Run, name: str) -> Iterator[None]:
 
 
 def run_experiment(
-    request: ExperimentRequest, on_stage: StageCallback | None = None
+    request: ExperimentRequest,
+    on_stage: StageCallback | None = None,
+    on_plan: Callable[[RecordingPlan], None] | None = None,
 ) -> ExperimentOutcome:
-    """Run every stage (reusing cached ones), score every estimate, write the report.
+    """Plan, run every stage (reusing cached ones), score every estimate, write the report.
+
+    ``on_plan`` receives the plan once it is made, before any stage of the recording runs.
 
     Raises:
-        VinenavError: a bad experiment, recording or parameter file; an ``out_dir`` that exists
-            (without ``overwrite``), holds an input or cannot be written (checked first).
+        VinenavError: a bad experiment, robot description, recording or parameter file;
+            ambiguous roles; an ``out_dir`` that exists (without ``overwrite``), holds an input
+            or cannot be written (checked first).
     """
     check_outputs(request.outputs(), request.input_paths(), overwrite=request.overwrite)
-    run = _Run(request, on_stage)
-    config = run.config
+    config = request.config
+    setup = resolve_setup(config)
+    run = StageRunner(config, StageCache(request.cache_dir or default_cache_dir()), on_stage)
     if config.bag is not None:
         if not config.bag.exists():
             raise InputError("no such recording", path=config.bag)
@@ -439,22 +303,18 @@ def run_experiment(
     else:
         bag = _simulate(run)
         run.keys["recording"] = run.keys["simulate"]
-    topics = list_topics(bag)
-    usable = {SIM_TOPICS.joint_states, SIM_TOPICS.gnss, SIM_TOPICS.colour, SIM_TOPICS.scan,
-              SIM_TOPICS.imu}  # fmt: skip
-    if not usable & set(topics):
-        raise InputError(
-            f"no usable topic (expected some of {sorted(usable)}); it has {sorted(topics)}",
-            path=bag,
-        )
-    odometry = _front_ends(run, bag, topics)
-    filters = _filters(run, bag, odometry)
-    lidar = _ground_truth(run, bag, topics)
+    plan, setup, given = plan_recording(config, setup, bag, list_topics(bag))
+    if on_plan is not None:
+        on_plan(plan)
+    odometry = run_front_ends(run, bag, plan, setup, given)
+    filters = run_filters(run, bag, plan, setup, odometry, given)
+    lidar = run_lidar(run, bag, plan, setup, given)
     with _timed(run, "evaluate"):
-        references, estimates = _trajectories(run, bag, topics, {**odometry, **filters, **lidar})
+        folders = {**odometry, **filters, **lidar}
+        references, estimates = _trajectories(run, bag, plan, folders, list(filters))
         evaluations = _score(run, references, estimates)
-        degraded = degraded_gnss_errors(bag, topics, evaluations.get(STAGES.truth, {}))
-        result = result_of(config.name, evaluations, config.alignments, run.notes, degraded)
+        degraded = degraded_gnss_errors(bag, plan, evaluations.get(STAGES.truth, {}))
+        result = result_of(config.name, evaluations, config.alignments, run.notes, degraded, plan)
     kind = report_kind("experiment")
     staged = staged_folder(request.out_dir, kind=kind, replace=request.overwrite)
     with _timed(run, "report"), staged as out_dir:
@@ -462,18 +322,22 @@ def run_experiment(
             write_tum(traj, out_dir / f"{traj.name}.tum")
         write_json(out_dir / SUMMARY_FILE, result.to_json())
         page = (
-            _write_report(run, out_dir, bag, references, estimates, evaluations)
+            _write_report(run, out_dir, bag, plan, setup, references, estimates, evaluations)
             if request.write_report
             else None
         )
     report_path = None if page is None else request.out_dir / page.name
-    return ExperimentOutcome(result, report_path, request.out_dir, dict(run.seconds), run.notes)
+    return ExperimentOutcome(
+        result, report_path, request.out_dir, dict(run.seconds), run.notes, plan
+    )
 
 
 def _write_report(
-    run: _Run,
+    run: StageRunner,
     out_dir: Path,
     bag: Path,
+    plan: RecordingPlan,
+    setup: Setup,
     references: dict[str, Trajectory],
     estimates: dict[str, Trajectory],
     evaluations: dict[str, dict[str, dict[str, EstimateEvaluation]]],
@@ -484,6 +348,8 @@ def _write_report(
     data = report_data(
         run.config,
         bag,
+        plan,
+        list(setup.filters or {}),
         run.folders,
         references,
         estimates,

@@ -10,9 +10,14 @@ Example (``configs/experiments/thesis_replica.yaml``)::
       ekf_vo: ../thesis_ekf_vo.yaml
       ekf_fused: ../fused.yaml
     gnss_params: ../navsat_rtk.yaml   # navsat parameters of the GNSS stage
+    robot: ../robots/husky_sim.yaml   # topics by role, mounts, default filters
     re_lengths_m: [0.5, 1.0, 1.5]
     alignments: [posyaw, se3]
 
+``robot`` is a robot description (:mod:`vinenav.pipeline.robot_config`; a shipped one by name,
+e.g. ``jackal_test2``); without one every role is detected from the recording. ``topics``
+overrides single roles (``--set topics.gnss=/fix``). ``filters`` and ``gnss_params`` win over the
+description's. ``reference`` is a TUM file to score against when the recording has no truth.
 Relative paths are relative to the YAML file. Unknown keys are errors (a typo is never ignored).
 """
 
@@ -55,6 +60,9 @@ class ExperimentConfig(BaseModel):
     camera: bool | None = None
     filters: dict[str, Path] = Field(default_factory=dict)
     gnss_params: Path | None = None
+    robot: Path | None = None
+    topics: dict[str, str] = Field(default_factory=dict)
+    reference: Path | None = None
     re_lengths_m: list[float] = Field(default_factory=lambda: [0.5, 1.0, 1.5])
     alignments: list[AlignMethod] = Field(
         default_factory=lambda: [AlignMethod.POSYAW, AlignMethod.SE3], min_length=1
@@ -82,6 +90,13 @@ def _resolve(base: Path, path: Path | None) -> Path | None:
     return None if path is None else (path if path.is_absolute() else (base / path).resolve())
 
 
+def _resolve_robot(base: Path, robot: Path | None) -> Path | None:
+    """A robot description path, or a shipped robot's name (a bare word) kept as it is."""
+    if robot is None or (robot.parent == Path() and robot.suffix == ""):
+        return robot
+    return _resolve(base, robot)
+
+
 def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> ExperimentConfig:
     """Validate ``data``; paths are resolved against ``source``'s folder (else the cwd).
 
@@ -98,6 +113,8 @@ def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> Ex
     changes: dict[str, Any] = {
         "bag": _resolve(base, config.bag),
         "gnss_params": _resolve(base, config.gnss_params),
+        "robot": _resolve_robot(base, config.robot),
+        "reference": _resolve(base, config.reference),
         "filters": {name: _resolve(base, path) for name, path in config.filters.items()},
     }
     if config.scenario is not None and config.scenario.path is not None:

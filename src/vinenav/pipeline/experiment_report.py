@@ -9,14 +9,14 @@ from typing import Any
 import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
-from vinenav.io.bags import list_topics
 from vinenav.io.landmarks import read_landmarks
-from vinenav.io.raw_bags import read_samples
 from vinenav.pipeline.experiment_config import ExperimentConfig
+from vinenav.pipeline.experiment_setup import fix_qualities
+from vinenav.pipeline.recording_plan import RecordingPlan
 from vinenav.pipeline.stage_files import FILTER_COUNTS, VO_FRAMES
-from vinenav.recording import LANDMARKS_FILE, SIM_TOPICS
+from vinenav.recording import LANDMARKS_FILE
 from vinenav.report.experiment_data import ExperimentReportData, Series
-from vinenav.types import NavSatFixSample, Trajectory
+from vinenav.types import Trajectory
 
 
 def landmarks_xy(bag: Path) -> np.ndarray:
@@ -27,16 +27,12 @@ def landmarks_xy(bag: Path) -> np.ndarray:
     return read_landmarks(path).positions_xy
 
 
-def gnss_quality(bag: Path, topics: set[str]) -> Series | None:
-    """Fix quality over time from the recording's GNSS topic."""
-    if SIM_TOPICS.gnss not in topics:
+def gnss_quality(bag: Path, topic: str | None) -> Series | None:
+    """Fix quality over time from the recording's GNSS topic (``None`` without one)."""
+    if topic is None:
         return None
-    stamps, quality = [], []
-    for _, sample in read_samples(bag, [SIM_TOPICS.gnss]):
-        if isinstance(sample, NavSatFixSample):
-            stamps.append(sample.stamp_s)
-            quality.append(float(sample.fix_quality))
-    return Series(np.asarray(stamps), np.asarray(quality))
+    stamps, quality = fix_qualities(bag, topic)
+    return Series(stamps, quality.astype(np.float64))
 
 
 def vo_frames(folder: Path | None) -> tuple[Series | None, np.ndarray]:
@@ -71,7 +67,9 @@ def filter_counts(folders: dict[str, Path], names: list[str]) -> dict[str, Any]:
     return out
 
 
-def describe(config: ExperimentConfig, bag: Path, references: dict[str, Trajectory]) -> str:
+def describe(
+    config: ExperimentConfig, bag: Path, references: dict[str, Trajectory], filters: list[str]
+) -> str:
     """One paragraph on what was run."""
     if config.bag is not None:
         source = f"the recording {bag}"
@@ -86,9 +84,9 @@ def describe(config: ExperimentConfig, bag: Path, references: dict[str, Trajecto
             f", {truth.stamps_s[-1] - truth.stamps_s[0]:.1f} s and {truth.length_m:.2f} m "
             "of true path"
         )
-    filters = ", ".join(config.filters) or "no filter"
+    names = ", ".join(filters) or "no filter"
     return (
-        f"Experiment '{config.name}' on {source}{span}. Filters: {filters}. Alignments: "
+        f"Experiment '{config.name}' on {source}{span}. Filters: {names}. Alignments: "
         f"{', '.join(a.value for a in config.alignments)} (the first is used in the tables)."
     )
 
@@ -96,6 +94,8 @@ def describe(config: ExperimentConfig, bag: Path, references: dict[str, Trajecto
 def report_data(
     config: ExperimentConfig,
     bag: Path,
+    plan: RecordingPlan,
+    filters: list[str],
     folders: dict[str, Path],
     references: dict[str, Trajectory],
     estimates: dict[str, Trajectory],
@@ -107,16 +107,18 @@ def report_data(
     inliers, lost = vo_frames(folders.get("vo"))
     return ExperimentReportData(
         title=f"vinenav experiment: {config.name}",
-        description=describe(config, bag, references),
+        description=describe(config, bag, references, filters),
         landmarks_xy=landmarks_xy(bag) if bag.is_dir() else np.zeros((0, 2)),
         references=references,
         estimates=estimates,
         evaluations=evaluations,
         primary_alignment=config.alignments[0].value,
-        gnss_fix_quality=gnss_quality(bag, set(list_topics(bag))),
+        gnss_fix_quality=gnss_quality(bag, plan.topic("gnss")),
         vo_inliers=inliers,
         vo_lost_stamps_s=lost,
-        filter_counts=filter_counts(folders, list(config.filters)),
+        filter_counts=filter_counts(folders, filters),
+        reference=plan.reference,
+        plan_lines=plan.lines(),
         stage_seconds=stage_seconds,
         notes=notes,
         thesis_tables=config.scenario is not None and config.scenario.preset == "thesis_straight",

@@ -216,6 +216,8 @@ class GnssRequest:
         filtered_bag: a bag of filtered odometry (``vinenav fuse --out-bag``) in the GNSS world
             frame; its poses are written to the output bag as ``/gps/filtered`` NavSatFix, with
             the datum of this run (``navsat_transform``'s ``publish_filtered_gps``).
+        static_transforms: ``T_parent_child`` given by the user (they win over ``/tf_static``):
+            the antenna's lever arm, the IMU's mount.
     """
 
     source: Path
@@ -236,6 +238,7 @@ class GnssRequest:
     filtered_bag: Path | None = None
     filtered_topic: str = FILTERED_TOPIC
     filtered_out_topic: str = GNSS_FILTERED_TOPIC
+    static_transforms: tuple[StaticTransform, ...] = ()
 
     def outputs(self) -> list[Output]:
         """The files this request writes."""
@@ -306,7 +309,8 @@ def _bag_stream(request: GnssRequest) -> tuple[Iterator[Sample], bool, list[Stat
     with_imu = request.imu_topic in types
     topics = [request.fix_topic] + ([request.imu_topic] if with_imu else [])
     stream = (s for _, s in read_samples(request.source, topics))
-    return stream, with_imu, read_static_transforms(request.source)
+    transforms = [*read_static_transforms(request.source), *request.static_transforms]
+    return stream, with_imu, transforms
 
 
 def run_gnss(request: GnssRequest, on_progress: Progress | None = None) -> GnssOutcome:

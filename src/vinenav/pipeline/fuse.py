@@ -9,6 +9,7 @@ with covariances) in a rosbag2 MCAP directory.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -49,6 +50,8 @@ class FuseRequest:
         rl_ukf_correction: robot_localization's UKF correction (see :mod:`vinenav.fusion.ukf`).
         strict: unknown keys in the parameter YAML are errors instead of warnings.
         overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
+        remap: ``(from, to)`` topic pairs applied to the parameter file's sensor topics (ROS
+            remapping: a filter written for ``/imu/data`` reads the robot's ``/imu/raw``).
     """
 
     bag_paths: Sequence[Path]
@@ -61,6 +64,7 @@ class FuseRequest:
     rl_ukf_correction: bool = False
     strict: bool = False
     overwrite: bool = False
+    remap: tuple[tuple[str, str], ...] = ()
 
     def outputs(self) -> list[Output]:
         """The files this request writes."""
@@ -85,6 +89,17 @@ class FuseOutcome:
     innovations: dict[str, dict[str, float]] = field(default_factory=dict)
     out_bag: Path | None = None
     interrupted: bool = False
+
+
+def remapped(params: RlParams, remap: dict[str, str]) -> RlParams:
+    """``params`` with each sensor topic that ``remap`` names replaced (ROS remapping rules:
+    exact names, applied once)."""
+    if not remap:
+        return params
+    sensors = tuple(
+        dataclasses.replace(s, topic=remap.get(s.topic, s.topic)) for s in params.sensors
+    )
+    return dataclasses.replace(params, sensors=sensors)
 
 
 def localizer_config_from_params(
@@ -226,7 +241,10 @@ def run_fuse(
     check_outputs(
         request.outputs(), [*request.bag_paths, request.params_path], overwrite=request.overwrite
     )
-    params = read_rl_params(request.params_path, request.node, strict=request.strict)
+    params = remapped(
+        read_rl_params(request.params_path, request.node, strict=request.strict),
+        dict(request.remap),
+    )
     config = localizer_config_from_params(
         params, request.rl_differential_covariance, request.rl_ukf_correction
     )

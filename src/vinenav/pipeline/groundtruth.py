@@ -55,6 +55,7 @@ from vinenav.types import (
     NavSatFixSample,
     OdometrySample,
     PoseSample,
+    StaticTransform,
     Trajectory,
 )
 
@@ -101,6 +102,7 @@ class GroundTruthRequest:
         tum_path: write the trajectory as TUM here.
         out_bag: write ``out_topic`` (PoseWithCovarianceStamped) to this new rosbag2 directory.
         overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
+        static_transforms: ``T_parent_child`` given by the user (they win over ``/tf_static``).
     """
 
     bag: Path
@@ -123,6 +125,7 @@ class GroundTruthRequest:
     out_bag: Path | None = None
     out_topic: str = LIDAR_POSE_TOPIC
     overwrite: bool = False
+    static_transforms: tuple[StaticTransform, ...] = ()
 
     def outputs(self) -> list[Output]:
         """The files this request writes."""
@@ -188,7 +191,9 @@ def run_groundtruth(
     reflectors, frame_id = _read_reflectors(request, gate, on_progress)
     try:
         mount, height = scanner_mount(
-            read_static_transforms(request.bag), request.base_frame, frame_id
+            [*read_static_transforms(request.bag), *request.static_transforms],
+            request.base_frame,
+            frame_id,
         )
     except InputError as exc:
         raise InputError(exc.reason, path=request.bag, field=exc.field) from exc

@@ -39,7 +39,7 @@ from vinenav.odometry.visual.options import VoOptions
 from vinenav.odometry.visual.tracker import FrameToMapTracker, TrackResult, TrackStatus
 from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.recording import FRAMES, SIM_TOPICS, VO_ODOM_TOPIC
-from vinenav.types import CameraInfoSample, ImageSample, OdometrySample, Trajectory
+from vinenav.types import CameraInfoSample, ImageSample, OdometrySample, StaticTransform, Trajectory
 
 Array = NDArray[np.float64]
 Progress = Callable[[int, int | None], None]
@@ -76,6 +76,7 @@ class VoRequest:
         base_frame, odom_frame, camera_frame: frame names of the output and of the mount lookup.
         max_frames: stop after this many frames (all when ``None``).
         overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
+        static_transforms: ``T_parent_child`` given by the user (they win over ``/tf_static``).
     """
 
     input_path: Path
@@ -93,6 +94,7 @@ class VoRequest:
     camera_frame: str = ""
     max_frames: int | None = None
     overwrite: bool = False
+    static_transforms: tuple[StaticTransform, ...] = ()
 
     def outputs(self) -> list[Output]:
         """The files this request writes."""
@@ -215,8 +217,10 @@ def _camera(request: VoRequest, info: CameraInfoSample | None, is_tum: bool) -> 
 
 
 def _mount(request: VoRequest, camera_frame: str, warnings: list[str]) -> Array:
-    """``T_base_cam`` from the bag's ``/tf_static`` (identity when there is no chain)."""
-    tree = TransformTree(raw_bags.read_static_transforms(request.input_path))
+    """``T_base_cam`` from the bag's ``/tf_static`` and the given transforms (identity when
+    there is no chain)."""
+    recorded = raw_bags.read_static_transforms(request.input_path)
+    tree = TransformTree([*recorded, *request.static_transforms])
     found = tree.lookup(request.base_frame, camera_frame)
     if found is None:
         warnings.append(

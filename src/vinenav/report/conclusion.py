@@ -190,6 +190,23 @@ def _thesis_sentence(primary: Mapping[str, Evaluations]) -> str | None:
     )
 
 
+def _no_truth_sentences(primary: Mapping[str, Evaluations]) -> list[str]:
+    """Without ground truth: say so, then how far the estimates are from the base filter."""
+    sentences = ["This recording has no ground truth (no true pose, GNSS or reference file), so "
+                 "nothing in this report measures accuracy."]  # fmt: skip
+    base = next((r for r in primary if not r.startswith("lidar_")), None)
+    if base is None:
+        return sentences
+    others = sorted((_rmse(ev), name) for name, ev in primary[base].items() if name != base)
+    if others:
+        parts = ", ".join(f"{name} {_m(rmse)}" for rmse, name in others)
+        sentences.append(
+            f"The estimates differ from {base} by (RMSE of the difference, after alignment): "
+            f"{parts}; a difference is not an error, only the spread between the filters."
+        )
+    return sentences
+
+
 def conclusion_sentences(data: ExperimentReportData) -> list[str]:
     """The conclusion: three to five plain-language sentences computed from ``data``.
 
@@ -198,6 +215,8 @@ def conclusion_sentences(data: ExperimentReportData) -> list[str]:
     """
     primary = _primary(data)
     reference = _main_reference(primary)
+    if data.reference == "none":
+        return _no_truth_sentences(primary)
     if reference is None:
         return [
             "No estimate could be evaluated against any reference, so there is nothing to "

@@ -45,6 +45,9 @@ class ExperimentReportData:
         stage_seconds: wall time of each pipeline stage (``cached`` ones near 0).
         notes: what was skipped and why (missing topics, RE lengths longer than the path…).
         thesis_tables: print the thesis' Tables 2–3 beside vinenav's numbers (the thesis replica).
+        reference: what the estimates were scored against: ``truth``, ``file``, ``rtk_gnss``,
+            ``gnss`` (weak: the fixes some filters fuse) or ``none`` (no ground truth).
+        plan_lines: the run's plan (roles, topics, stages), as printed.
     """
 
     title: str
@@ -61,3 +64,5 @@ class ExperimentReportData:
     stage_seconds: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     thesis_tables: bool = True
+    reference: str = "truth"
+    plan_lines: list[str] = field(default_factory=list)

@@ -225,6 +225,21 @@ def _data_files(out_dir: Path) -> list[str]:
     )
 
 
+REFERENCE_BANNERS = {
+    "none": "No ground truth. This recording has no true pose, no GNSS and no reference file, "
+    "so nothing on this page measures accuracy: the tables give the differences between the "
+    "estimates and one filter (not errors), the figures the trajectories, the GNSS fix "
+    "quality and each sensor's innovation consistency (NIS).",
+    "gnss": "Weak reference: every GNSS fix of the recording (no true pose, no RTK fixed "
+    "solution). Its own error (metres for a single fix) is in every number, and the filters "
+    "that fuse GNSS are scored against their own input.",
+    "rtk_gnss": "Reference: the recording's RTK-fixed GNSS fixes (centimetre level), not a true "
+    "pose; filters that fuse GNSS are scored against their own input.",
+    "file": "Reference: the trajectory file given with --reference.",
+}
+"""What the page says about its reference, by kind (nothing for the simulator's truth)."""
+
+
 def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
     """Write the experiment page ``out_dir/index.html`` and its PNG figures, atomically.
 
@@ -265,6 +280,9 @@ def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
         "counts": _counts(data),
         "alignments": _alignment_table(data),
         "conclusion": conclusion_sentences(data),
+        "reference": data.reference,
+        "reference_banner": REFERENCE_BANNERS.get(data.reference, ""),
+        "plan_lines": list(data.plan_lines),
         "data_files": _data_files(out_dir),
     }
     html = template_environment().get_template(TEMPLATE).render(context)

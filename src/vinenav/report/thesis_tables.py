@@ -84,6 +84,9 @@ REFERENCE_DESCRIPTIONS = {
     "truth": "the true pose",
     "lidar_lsq": "the LiDAR reference (least squares)",
     "lidar_thesis": "the LiDAR reference (the thesis' method)",
+    "rtk_gnss": "the RTK-fixed GNSS fixes",
+    "gnss": "every GNSS fix (a weak reference)",
+    "file": "the given reference file",
 }
 
 

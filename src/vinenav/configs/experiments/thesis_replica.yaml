@@ -6,10 +6,7 @@ scenario:
   # The thesis drove only once the receiver reported an RTK fix: no convergence period here.
   overrides: {sensors: {gnss: {fix_reacquire_s: 0.0}}}
 seed: 0
-filters:
-  ekf_gps: ../thesis_ekf_gps.yaml
-  ekf_vo: ../thesis_ekf_vo.yaml
-  ekf_fused: ../fused.yaml
-gnss_params: ../navsat_rtk.yaml
+# The simulator's Husky: its topics, the thesis' two filters plus the fused one, RTK-only GNSS.
+robot: ../robots/husky_sim.yaml
 re_lengths_m: [0.5, 1.0, 1.5]
 alignments: [posyaw, se3]

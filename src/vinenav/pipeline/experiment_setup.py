@@ -1,0 +1,237 @@
+"""An experiment's setup: the robot, its filters and GNSS parameters, and the plan of stages.
+
+The robot is the experiment's ``robot`` description, else the simulator's Husky for a simulated
+run, else one whose every role is detected from the recording. Filters are the experiment's,
+else the description's, else vinenav's defaults: the dual-EKF pattern (``ekf_local`` in
+``odom``, ``ekf_global`` in ``map`` with GNSS), plus ``ekf_vo`` and ``ekf_fused`` when there is
+a camera. The plan (:class:`~vinenav.pipeline.recording_plan.RecordingPlan`) says which stage
+runs on which topics, and why the others do not, before anything runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vinenav.errors import InputError
+from vinenav.io.bags import read_pose_topic
+from vinenav.io.raw_bags import read_samples, read_static_transforms
+from vinenav.io.rl_params import read_rl_params
+from vinenav.pipeline.experiment_config import CONFIGS_DIR, ExperimentConfig
+from vinenav.pipeline.fuse import remapped
+from vinenav.pipeline.recording_plan import (
+    RecordingPlan,
+    check_frames,
+    choose_roles,
+    produced_topics,
+)
+from vinenav.pipeline.robot_config import (
+    ROBOTS_DIR,
+    RobotDescription,
+    RobotTopics,
+    load_robot,
+)
+from vinenav.recording import LANDMARKS_FILE, STAGES
+from vinenav.types import NavSatFixSample, StaticTransform, Trajectory
+
+SIM_ROBOT = ROBOTS_DIR / "husky_sim.yaml"
+NAVSAT_GLOBAL = CONFIGS_DIR / "navsat_global.yaml"
+RTK_FIXED = 4
+"""NMEA GGA quality of an RTK fixed solution."""
+FRAME_ROLES = {"imu": "frame_id", "gnss": "frame_id", "wheel_odom": "child_frame_id",
+               "rgb": "frame_id", "scan": "frame_id"}  # fmt: skip
+"""Roles whose messages must be placed on ``base_link``, and the field naming their frame."""
+
+
+def default_filters(camera: bool) -> dict[str, Path]:
+    """vinenav's filters for a robot that names none (the dual-EKF pattern, and VO with a
+    camera)."""
+    filters = {"ekf_local": CONFIGS_DIR / "ekf_local.yaml",
+               "ekf_global": CONFIGS_DIR / "ekf_global.yaml"}  # fmt: skip
+    if camera:
+        filters |= {"ekf_vo": CONFIGS_DIR / "thesis_ekf_vo.yaml",
+                    "ekf_fused": CONFIGS_DIR / "fused.yaml"}  # fmt: skip
+    return filters
+
+
+@dataclass(frozen=True)
+class Setup:
+    """The robot and the parameter files of one experiment.
+
+    Attributes:
+        robot: the description (its ``topics`` with the experiment's overrides).
+        filters: ``name -> robot_localization YAML``; ``None`` until the plan chose defaults.
+        gnss_params: navsat parameters of the GNSS stage (``None``: navsat defaults).
+    """
+
+    robot: RobotDescription
+    filters: dict[str, Path] | None
+    gnss_params: Path | None
+
+    def inputs(self) -> list[Path | None]:
+        """Files the run reads besides the recording."""
+        robot = self.robot
+        return [*(self.filters or {}).values(), self.gnss_params, robot.wheel_params,
+                robot.landmarks]  # fmt: skip
+
+
+def resolve_setup(config: ExperimentConfig) -> Setup:
+    """The robot, filters and GNSS parameters of ``config`` (see the module's docstring).
+
+    Raises:
+        InputError: a missing or invalid robot description, an unknown role in ``topics``.
+    """
+    if config.robot is not None:
+        robot = load_robot(config.robot)
+    elif config.scenario is not None:
+        robot = load_robot(SIM_ROBOT)
+    else:
+        robot = RobotDescription(name="detected from the recording")
+    if config.topics:
+        data = {**robot.topics.model_dump(), **config.topics}
+        unknown = sorted(set(config.topics) - set(RobotTopics.model_fields))
+        if unknown:
+            known = ", ".join(RobotTopics.model_fields)
+            raise InputError(f"unknown role(s) {unknown}; roles are {known}", field="topics")
+        robot = robot.model_copy(update={"topics": RobotTopics.model_validate(data)})
+    filters = dict(config.filters) or dict(robot.filters) or None
+    gnss_params = config.gnss_params or robot.gnss.params
+    if gnss_params is None and filters is None:
+        gnss_params = NAVSAT_GLOBAL
+    return Setup(robot, filters, gnss_params)
+
+
+def _sensor_frames(bag: Path, plan: RecordingPlan) -> dict[str, str]:
+    """The frame of each placed role's first message."""
+    topics = {t: role for role in FRAME_ROLES if (t := plan.topic(role)) is not None}
+    frames: dict[str, str] = {}
+    for topic, sample in read_samples(bag, list(topics)):
+        role = topics[topic]
+        if role not in frames:
+            frames[role] = str(getattr(sample, FRAME_ROLES[role]))
+        if len(frames) == len(topics):
+            break
+    return frames
+
+
+def plan_recording(
+    config: ExperimentConfig, setup: Setup, bag: Path, types: dict[str, str]
+) -> tuple[RecordingPlan, Setup, list[StaticTransform]]:
+    """The plan of a run on ``bag``, the setup with its filters chosen, and the transforms
+    the description adds to the recording's.
+
+    Raises:
+        InputError: ambiguous or unusable roles, a sensor frame with no transform to the base.
+    """
+    robot = setup.robot
+    plan = RecordingPlan(robot.name, bag, choose_roles(types, robot, bag))
+    given = robot.transforms()
+    check_frames(
+        plan, _sensor_frames(bag, plan), [*read_static_transforms(bag), *given], robot.base_frame
+    )
+    if setup.filters is None:
+        setup = Setup(robot, default_filters(plan.topic("rgb") is not None), setup.gnss_params)
+    _plan_front_ends(plan)
+    _plan_filters(plan, setup)
+    _plan_lidar(plan, config, robot, bag)
+    plan.reference = _reference_kind(config, plan, bag)
+    return plan, setup, given
+
+
+def _plan_front_ends(plan: RecordingPlan) -> None:
+    joints, wheel_odom = plan.topic("joint_states"), plan.topic("wheel_odom")
+    if joints is not None:
+        plan.add(STAGES.wheel, (joints,))
+    elif wheel_odom is not None:
+        plan.add(STAGES.wheel, (wheel_odom,), note="the recorded wheel odometry, as it is")
+    else:
+        plan.add(STAGES.wheel, (), "no joint states or wheel odometry in the recording")
+    gnss, imu = plan.topic("gnss"), plan.topic("imu")
+    if gnss is None:
+        plan.add(STAGES.gnss, (), "no sensor_msgs/NavSatFix in the recording")
+    else:
+        plan.add(STAGES.gnss, (gnss,) + ((imu,) if imu else ()))
+    camera = tuple(plan.topic(r) for r in ("rgb", "depth", "camera_info"))
+    if all(camera):
+        plan.add(STAGES.vo, tuple(t for t in camera if t))
+    else:
+        plan.add(STAGES.vo, (), "no RGB-D camera (colour, depth and camera_info topics)")
+
+
+def _plan_filters(plan: RecordingPlan, setup: Setup) -> None:
+    running = [s.name for s in plan.stages if s.runs and not s.note]
+    available = produced_topics(plan, running)
+    for name, path in (setup.filters or {}).items():
+        params = remapped(read_rl_params(path), dict(plan.remap()))
+        topics = tuple(s.topic for s in params.sensors)
+        missing = sorted(t for t in topics if t not in available)
+        plan.add(name, topics, f"its topics {missing} are in no input" if missing else "")
+
+
+def _plan_lidar(
+    plan: RecordingPlan, config: ExperimentConfig, robot: RobotDescription, bag: Path
+) -> None:
+    scan = plan.topic("scan")
+    for method in config.groundtruth_methods:
+        name = STAGES.lidar(method)
+        if scan is None:
+            plan.add(name, (), "no sensor_msgs/LaserScan in the recording")
+            continue
+        plan.add(name, (scan,))
+
+
+def _reference_kind(config: ExperimentConfig, plan: RecordingPlan, bag: Path) -> str:
+    if plan.topic("ground_truth") is not None:
+        return STAGES.truth
+    if config.reference is not None:
+        return "file"
+    gnss = plan.topic("gnss")
+    if gnss is None:
+        return "none"
+    qualities = fix_qualities(bag, gnss)[1]
+    return "rtk_gnss" if np.any(qualities == RTK_FIXED) else "gnss"
+
+
+def fix_qualities(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray]:
+    """Stamps (s) and NMEA GGA qualities of the fixes on ``topic``."""
+    stamps, quality = [], []
+    for _, sample in read_samples(bag, [topic]):
+        if isinstance(sample, NavSatFixSample):
+            stamps.append(sample.stamp_s)
+            quality.append(sample.fix_quality)
+    return np.asarray(stamps, dtype=np.float64), np.asarray(quality, dtype=np.int64)
+
+
+def reference_trajectory(
+    plan: RecordingPlan, config: ExperimentConfig, bag: Path, gnss: Trajectory | None
+) -> Trajectory | None:
+    """The trajectory of ``plan.reference``: the true pose, the given TUM file, the GNSS
+    odometry at its RTK-fixed fixes or at all of them; ``None`` for ``none``."""
+    from vinenav.io.trajectories import read_tum
+
+    kind = plan.reference
+    if kind == STAGES.truth:
+        topic = plan.topic("ground_truth")
+        return None if topic is None else read_pose_topic(bag, topic, name=STAGES.truth)
+    if kind == "file" and config.reference is not None:
+        return read_tum(config.reference, name="file")
+    if kind in ("rtk_gnss", "gnss") and gnss is not None and gnss.stamps_s is not None:
+        topic = plan.topic("gnss")
+        if kind == "rtk_gnss" and topic is not None:
+            stamps, quality = fix_qualities(bag, topic)
+            fixed = stamps[quality == RTK_FIXED]
+            keep = np.isin(np.round(gnss.stamps_s, 6), np.round(fixed, 6))
+            return dataclasses.replace(gnss.select(np.flatnonzero(keep)), name=kind)
+        return dataclasses.replace(gnss, name=kind)
+    return None
+
+
+def landmarks_path(robot: RobotDescription, bag: Path) -> Path | None:
+    """The reflector map: the description's, else ``BAG/landmarks.csv`` when there is one."""
+    if robot.landmarks is not None:
+        return robot.landmarks
+    beside = bag / LANDMARKS_FILE
+    return beside if beside.is_file() else None
