@@ -190,7 +190,8 @@ INPUT_OPTIONS = {
     ("wheel-odom", "--config"), ("gnss", "source"), ("gnss", "--params"), ("gnss", "--filtered"),
     ("vo", "input_path"), ("vo", "--association"), ("groundtruth", "bag"),
     ("groundtruth", "--landmarks"), ("simulate", "scenario"), ("experiment", "experiment"),
-    ("experiment", "--bag"), ("sweep", "experiment"), ("tune", "bags"), ("tune", "--params"),
+    ("experiment", "--bag"), ("experiment", "--robot"), ("experiment", "--reference"),
+    ("sweep", "experiment"), ("tune", "bags"), ("tune", "--params"),
     ("node", "--params"),
 }  # fmt: skip
 """Path parameters that are read, never written (arguments by name, options by flag)."""

@@ -18,6 +18,7 @@ from vinenav.pipeline.experiment_config import (
     experiment_from_dict,
     load_experiment,
 )
+from vinenav.pipeline.experiment_setup import resolve_setup
 
 
 @pytest.fixture(scope="module")
@@ -83,12 +84,14 @@ def test_rerun_takes_every_stage_from_the_cache(thesis_run, cache_dir, tmp_path)
     assert set(stages.values()) == {"cached"}, statuses
     assert again.result.estimates == first.result.estimates
     # A changed filter parameter reruns that filter, and only it.
-    original = config.filters["ekf_gps"]
+    filters = resolve_setup(config).filters  # the husky_sim description's
+    assert filters is not None
+    original = filters["ekf_gps"]
     params = tmp_path / "ekf_gps_changed.yaml"
     text = original.read_text(encoding="utf-8")
     params.write_text(text.replace("frequency: 30.0", "frequency: 25.0"), encoding="utf-8")
     assert params.read_text(encoding="utf-8") != text
-    changed = config.model_copy(update={"filters": {**config.filters, "ekf_gps": params}})
+    changed = config.model_copy(update={"filters": {**filters, "ekf_gps": params}})
     statuses.clear()
     third = run_experiment(
         ExperimentRequest(config=changed, out_dir=tmp_path / "third", cache_dir=cache_dir),
@@ -112,9 +115,15 @@ def test_users_recording_skips_stages_whose_topics_are_missing(test_data, cache_
         ExperimentRequest(config=config, out_dir=tmp_path / "user", cache_dir=cache_dir)
     )
     notes = " ".join(outcome.notes)
-    for stage in ("wheel", "gnss", "vo", "lidar_lsq", "ekf_gps"):
+    for stage in ("gnss", "vo", "lidar_lsq", "ekf_gps", "ekf_vo", "ekf_fused"):
         assert f"{stage} skipped" in notes, stage
-    assert outcome.result.estimates == {}
+    # The Husky's joint states are not there; the Jackal's own wheel odometry is detected.
+    assert outcome.plan is not None
+    assert outcome.plan.roles["joint_states"].note == "/wheel/joint_states is not in the recording"
+    wheel = outcome.plan.planned("wheel")
+    assert wheel is not None and wheel.inputs == ("/jackal_velocity_controller/odom",)
+    assert outcome.result.reference == "none"
+    assert outcome.result.estimates == {}  # no reference, and no filter to compare with
     assert (tmp_path / "user" / "index.html").is_file()
 
 
