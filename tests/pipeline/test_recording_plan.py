@@ -116,7 +116,7 @@ def test_frames_with_a_leading_slash_are_the_same_frame():
         {
             "static_transforms": [["/base_link", "/gps", 0.1, 0.0, 0.5, 0.0, 0.0, 0.0]],
             "identity_frames": ["/imu"],
-        }  # fmt: skip
+        }
     )
     frames = [(t.parent_frame, t.child_frame) for t in robot.transforms()]
     assert frames == [("base_link", "gps"), ("base_link", "imu")]
@@ -128,7 +128,7 @@ def test_frames_with_a_leading_slash_are_the_same_frame():
 def test_a_sensor_frame_without_a_transform_is_an_error_unless_declared():
     plan = RecordingPlan("r", Path("r.bag"), choose_roles(SIM_TYPES, RobotDescription(), Path("r")))
     known = [StaticTransform("base_link", "laser", np.zeros(3), np.array([0, 0, 0, 1.0]))]
-    with pytest.raises(InputError, match="imu frame 'imu_rot'.*identity_frames") as info:
+    with pytest.raises(InputError, match=r"imu frame 'imu_rot'.*identity_frames") as info:
         check_frames(plan, {"imu": "/imu_rot", "scan": "laser"}, known, "base_link")
     assert info.value.field == "static_transforms"
     check_frames(plan, {"imu": "base_link", "scan": "laser"}, known, "base_link")
@@ -152,7 +152,7 @@ def test_bad_descriptions_name_the_field(tmp_path: Path):
     path.write_text("static_transforms: [[base_link, imu, 0, 0, .nan, 0, 0, 0]]\n")
     with pytest.raises(InputError, match="finite"):
         load_robot(path)
-    with pytest.raises(InputError, match="shipped: .*husky_sim"):
+    with pytest.raises(InputError, match=r"shipped: .*husky_sim"):
         load_robot(Path("no_such_robot"))
 
 
