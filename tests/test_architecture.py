@@ -35,9 +35,10 @@ FORBIDDEN = {
              "commands", "cli"},
     "output_files": ALL - {"errors"},
     "interrupts": ALL,
+    "names": ALL,
 }  # fmt: skip
 for _package, _forbidden in FORBIDDEN.items():
-    if _package not in ("commands", "ros1", "interrupts", "output_files"):
+    if _package not in ("commands", "ros1", "interrupts", "output_files", "names"):
         _forbidden.add("ros1")  # only the node command imports the ROS adapter
 
 ROS1_PACKAGES = {

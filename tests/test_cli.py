@@ -79,17 +79,19 @@ def test_demo_equivalent_run_writes_json_csv_figures_and_report(tmp_path: Path):
     assert f"{stats['ate']['rmse']:.4f}" in html or f"{stats['ate']['rmse']:.6f}" in html
 
 
-def test_two_estimates_with_the_same_stem_get_distinct_names(tmp_path: Path):
-    (tmp_path / "a").mkdir()
-    (tmp_path / "b").mkdir()
-    for sub in ("a", "b"):
-        (tmp_path / sub / "est.txt").write_bytes(EST.read_bytes())
+def test_estimates_with_the_same_stem_get_distinct_names_and_none_is_dropped(tmp_path: Path):
+    ests = [tmp_path / "a" / "est.txt", tmp_path / "b" / "est.txt", tmp_path / "c" / "est_2.txt"]
+    for k, path in enumerate(ests):
+        path.parent.mkdir()
+        lines = EST.read_text().splitlines()
+        path.write_text("\n".join(lines[: len(lines) - 50 * k]) + "\n")  # told apart by n
     out = tmp_path / "s.json"
-    proc = vinenav(
-        "evaluate", GT, tmp_path / "a" / "est.txt", tmp_path / "b" / "est.txt", "--json", out
-    )
+    proc = vinenav("evaluate", GT, *ests, "--no-re", "--json", out)
     assert proc.returncode == 0, proc.stderr
-    assert set(json.loads(out.read_text())["estimates"]) == {"est", "est_2"}
+    estimates = json.loads(out.read_text())["estimates"]
+    assert list(estimates) == ["est", "est_3", "est_2"]
+    counts = [estimates[name]["n"] for name in ("est", "est_3", "est_2")]
+    assert counts[0] > counts[1] > counts[2]  # each name holds its own file's evaluation
 
 
 def bad_file(tmp_path: Path, name: str, text: str) -> Path:

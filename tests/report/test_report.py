@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import math
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote
@@ -22,7 +22,6 @@ from vinenav.report import (
     csv_files,
     safe_stem,
     stats_rows,
-    unique_stems,
     write_error_csvs,
     write_figures,
     write_report,
@@ -362,8 +361,10 @@ def test_safe_stem(name: str, stem: str) -> None:
     assert safe_stem(name) == stem
 
 
-def test_unique_stems_resolve_collisions() -> None:
-    assert unique_stems(["a b", "a_b", "A_B", "c"]) == ["a_b", "a_b-2", "A_B-3", "c"]
+def test_estimates_with_the_same_safe_stem_get_distinct_csv_files(tum: Report) -> None:
+    evaluations = [replace(tum.evaluations[0], name=n) for n in ("a b", "a_b", "A_B", "c")]
+    ate_files = [files[0].filename for files in csv_files(evaluations)]
+    assert ate_files == ["a_b_ate.csv", "a_b_2_ate.csv", "A_B_3_ate.csv", "c_ate.csv"]
 
 
 def test_write_figures_needs_one_raw_trajectory_per_evaluation(

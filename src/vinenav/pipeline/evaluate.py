@@ -11,6 +11,7 @@ from typing import Any
 from vinenav.errors import InputError, RepeatedStampsWarning
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
 from vinenav.io.trajectories import read_trajectory
+from vinenav.names import unique_names
 from vinenav.output_files import (
     Output,
     check_outputs,
@@ -71,22 +72,6 @@ class EvaluateOutcome:
     warnings: list[str] = field(default_factory=list)
 
 
-def unique_names(paths: Sequence[Path]) -> list[str]:
-    """File stems as estimate names, distinct: ``_2``, ``_3``… is added to a stem already taken
-    (``a/est b/est c/est_2`` give ``est est_2 est_2_2``: no estimate hides another)."""
-    taken: set[str] = set()
-    names = []
-    for path in paths:
-        stem = path.stem or path.name
-        name, k = stem, 1
-        while name in taken:
-            k += 1
-            name = f"{stem}_{k}"
-        taken.add(name)
-        names.append(name)
-    return names
-
-
 def options_summary(options: EvaluationOptions) -> dict[str, Any]:
     """The evaluation settings as JSON-ready values."""
     return {
@@ -131,7 +116,8 @@ def run_evaluate(
         ref_topic = request.ref_topic or request.topic
         ref = read_trajectory(request.ref_path, request.fmt, topic=ref_topic)
         estimates = []
-        for path, name in zip(request.est_paths, unique_names(request.est_paths), strict=True):
+        names = unique_names(path.stem or path.name for path in request.est_paths)
+        for path, name in zip(request.est_paths, names, strict=True):
             step(f"reading {path}")
             estimates.append(read_trajectory(path, request.fmt, topic=request.topic, name=name))
     notes = [str(w.message) for w in caught if issubclass(w.category, RepeatedStampsWarning)]

@@ -27,7 +27,6 @@ from vinenav.report.tables import (
     csv_files,
     safe_stem,
     stats_rows,
-    unique_stems,
     write_error_csvs,
 )
 
@@ -44,7 +43,6 @@ __all__ = [
     "plot_raw",
     "safe_stem",
     "stats_rows",
-    "unique_stems",
     "write_error_csvs",
     "write_figures",
     "write_report",

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.pairs import DeltaUnit
 from vinenav.evaluation.stats import Statistics
+from vinenav.names import unique_names
 from vinenav.output_files import write_bytes
 
 Array = NDArray[np.float64]
@@ -53,21 +54,6 @@ def safe_stem(name: str) -> str:
     return f"_{stem}" if stem.split(".")[0].upper() in _RESERVED else stem
 
 
-def unique_stems(names: Iterable[str]) -> list[str]:
-    """:func:`safe_stem` of each name, made unique (case-insensitively) with ``-2``, ``-3``…"""
-    used: set[str] = set()
-    stems: list[str] = []
-    for name in names:
-        base = safe_stem(name)
-        stem, k = base, 1
-        while stem.lower() in used:
-            k += 1
-            stem = f"{base}-{k}"
-        used.add(stem.lower())
-        stems.append(stem)
-    return stems
-
-
 @dataclass(frozen=True)
 class CsvFile:
     """One error CSV of one estimate.
@@ -88,7 +74,9 @@ class CsvFile:
 def csv_files(evaluations: Sequence[EstimateEvaluation]) -> list[list[CsvFile]]:
     """The CSV files :func:`write_error_csvs` writes, per estimate (same order as the input)."""
     plan: list[list[CsvFile]] = []
-    for stem, ev in zip(unique_stems(ev.name for ev in evaluations), evaluations, strict=True):
+    for stem, ev in zip(
+        unique_names(safe_stem(ev.name) for ev in evaluations), evaluations, strict=True
+    ):
         files = [CsvFile("ate", "", "ATE", f"{stem}_ate.csv")]
         for key, rel in ev.rpe.items():
             unit = UNIT_NAMES[rel.unit]
