@@ -26,6 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from vinenav import geometry
 from vinenav.fusion import model
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.ekf import Ekf
@@ -157,7 +158,7 @@ def localizer_stream(localizer: Localizer, start_s: float, end_s: float) -> None
         imu = ImuSample(
             t,
             "base_link",
-            model.quat_from_rpy(0, 0, yaw),
+            geometry.quat_from_rpy(0, 0, yaw),
             eye3,
             np.array([0, 0, 0.1]),
             eye3,

@@ -63,3 +63,24 @@ def test_yaw_and_wrapping():
     wrapped = geometry.wrap_angle(yaws + 2 * np.pi * np.arange(-20, 21))
     np.testing.assert_allclose(wrapped, yaws, atol=1e-9)
     assert np.all((wrapped >= -np.pi) & (wrapped < np.pi))
+
+
+def test_single_rotation_helpers_match_scipy():
+    rng = np.random.default_rng(11)
+    for rot in random_rotations(100, 5):
+        rpy = rot.as_euler("ZYX")[::-1]  # scipy's intrinsic ZYX = Rz(yaw) Ry(pitch) Rx(roll)
+        matrix = rot.as_matrix()
+        np.testing.assert_allclose(geometry.rotation_from_rpy(*rpy), matrix, atol=1e-12)
+        np.testing.assert_allclose(geometry.rpy_from_rotation(matrix), rpy, atol=1e-6)
+        quat = geometry.quat_from_rpy(*rpy)
+        assert quat[3] >= 0.0
+        np.testing.assert_allclose(geometry.rotation_from_quat(3.0 * quat), matrix, atol=1e-12)
+        rotvec = geometry.rotvec_from_quat(quat)
+        np.testing.assert_allclose(rotvec, rot.as_rotvec(), atol=1e-6)
+        back = geometry.quat_from_rotvec(rotvec)
+        np.testing.assert_allclose(geometry.rotation_from_quat(back), matrix, atol=1e-12)
+        product = geometry.quat_products_xyzw(quat, geometry.quat_conjugate(quat))
+        np.testing.assert_allclose(product, [0.0, 0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_array_equal(geometry.rotation_from_quat(np.zeros(4)), np.eye(3))
+    yaw = float(rng.uniform(-np.pi, np.pi))
+    np.testing.assert_allclose(geometry.rotation_2d(yaw), geometry.yaw_rotation(yaw)[:2, :2])

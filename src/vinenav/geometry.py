@@ -1,15 +1,23 @@
-"""SO(3)/SE(3)/Sim(3) helpers, batched over leading axes, in plain numpy.
+"""vinenav's one rotation toolbox: SO(3)/SE(3) helpers in plain numpy, batched over leading axes,
+and single-rotation ones (roll/pitch/yaw, rotation vectors, 2-D) for per-message loops.
 
 The quaternion/matrix conversions are the textbook formulas (Shepperd's method for matrix to
 quaternion), checked against :class:`scipy.spatial.transform.Rotation` in the tests; they are
 written here because importing ``scipy.spatial`` costs about 0.4 s, half the start-up time of
-every ``vinenav`` command, and because they are faster on millions of poses.
+every ``vinenav`` command, because they are faster on millions of poses, and because scipy's
+``Rotation`` costs tens of microseconds per call on one rotation where the filter and the
+simulator make tens of thousands. The roll/pitch/yaw formulas are robot_localization's (tf2's
+``Matrix3x3::setRPY``/``getRPY``), which its regression tests pin to 1e-9.
 
-Conventions: quaternions are ``quat_xyzw`` (scipy's order, as in ROS messages); homogeneous
-transforms are ``T_a_b`` (4x4) taking points from frame ``b`` to frame ``a``; angles in radians.
+Conventions: quaternions are ``quat_xyzw`` (scipy's order, as in ROS messages), Hamilton product,
+active rotations; roll/pitch/yaw are ZYX Euler angles, ``R = Rz(yaw) Ry(pitch) Rx(roll)`` taking
+body-frame vectors to the parent (world) frame (REP-103); homogeneous transforms are ``T_a_b``
+(4x4) taking points from frame ``b`` to frame ``a``; angles in radians.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -155,3 +163,95 @@ def yaws_from_matrices(rotations: Array) -> Array:
 def wrap_angle(angles: Array) -> Array:
     """Wrap angles (rad) to [-pi, pi)."""
     return (np.asarray(angles) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def rotation_2d(yaw_rad: float) -> Array:
+    """The 2×2 rotation by ``yaw_rad`` (rad, counter-clockwise)."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
+    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` (3, 3): body-frame vectors to world-frame vectors.
+
+    Angles in radians (ZYX Euler, REP-103).
+    """
+    sr, cr = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    sy, cy = math.sin(yaw), math.cos(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def rpy_from_rotation(rot: Array) -> tuple[float, float, float]:
+    """ZYX Euler angles (roll, pitch, yaw), rad, of a rotation matrix (3, 3); pitch in
+    [-pi/2, pi/2], roll and yaw in (-pi, pi]."""
+    pitch = math.asin(max(-1.0, min(1.0, -float(rot[2, 0]))))
+    roll = math.atan2(float(rot[2, 1]), float(rot[2, 2]))
+    yaw = math.atan2(float(rot[1, 0]), float(rot[0, 0]))
+    return roll, pitch, yaw
+
+
+def rotation_from_quat(quat_xyzw: Array) -> Array:
+    """Rotation matrix (3, 3) of one quaternion xyzw (normalised here; zero-norm or non-finite
+    gives the identity)."""
+    qx, qy, qz, qw = np.asarray(quat_xyzw, dtype=np.float64).reshape(4).tolist()
+    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if not n > 1e-12 or not math.isfinite(n):
+        return np.eye(3)
+    qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
+    return np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+            [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+            [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
+
+
+def quat_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
+    """Quaternion xyzw (4,), ``w >= 0``, of ``Rz(yaw) Ry(pitch) Rx(roll)`` (ZYX Euler, rad)."""
+    hr, hp, hy = 0.5 * roll, 0.5 * pitch, 0.5 * yaw
+    sr, cr = math.sin(hr), math.cos(hr)
+    sp, cp = math.sin(hp), math.cos(hp)
+    sy, cy = math.sin(hy), math.cos(hy)
+    quat = np.array(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
+    return -quat if quat[3] < 0.0 else quat
+
+
+def quat_conjugate(quat_xyzw: Array) -> Array:
+    """The inverse (4,) of one unit quaternion xyzw."""
+    return np.array([-quat_xyzw[0], -quat_xyzw[1], -quat_xyzw[2], quat_xyzw[3]])
+
+
+def rotvec_from_quat(quat_xyzw: Array) -> Array:
+    """Rotation vector (3,) (axis · angle, rad, angle in [0, pi]) of one unit quaternion xyzw."""
+    v = np.asarray(quat_xyzw[:3], dtype=np.float64)
+    w = float(quat_xyzw[3])
+    if w < 0.0:
+        v, w = -v, -w
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        return np.asarray(2.0 * v)
+    return np.asarray(v * (2.0 * math.atan2(s, w) / s))
+
+
+def quat_from_rotvec(rotvec: Array) -> Array:
+    """Unit quaternion xyzw (4,) of one rotation vector (3,) (axis · angle, rad)."""
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.array([0.5 * rotvec[0], 0.5 * rotvec[1], 0.5 * rotvec[2], 1.0])
+    s = math.sin(0.5 * angle) / angle
+    return np.array([rotvec[0] * s, rotvec[1] * s, rotvec[2] * s, math.cos(0.5 * angle)])

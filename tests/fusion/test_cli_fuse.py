@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
+from vinenav import geometry
 from vinenav.errors import InputError
-from vinenav.fusion import model
 from vinenav.io.bags import read_pose_topic
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.fuse import static_transforms_from_words
@@ -105,9 +105,9 @@ def test_static_tf_words():
     (tf,) = tfs
     assert (tf.parent_frame, tf.child_frame) == ("base_link", "imu_link")
     np.testing.assert_allclose(tf.translation_xyz, [0.0, -0.3, 0.52])
-    R = model.rotation_from_quat(tf.quat_xyzw)
+    R = geometry.rotation_from_quat(tf.quat_xyzw)
     np.testing.assert_allclose(
-        R, model.rotation_from_rpy(math.pi / 2, 0.0, -math.pi / 2), atol=1e-9
+        R, geometry.rotation_from_rpy(math.pi / 2, 0.0, -math.pi / 2), atol=1e-9
     )
     with pytest.raises(InputError, match="needs PARENT CHILD"):
         static_transforms_from_words(["a.bag", "--static-tf", "base_link", "imu_link", "0"])

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from vinenav import geometry
 from vinenav.fusion import model
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.localizer import Localizer, LocalizerError
@@ -24,7 +25,7 @@ def odom(t, x=0.0, y=0.0, yaw=0.0, vx=0.0, wz=0.0, var=0.01, frame="odom", child
         frame,
         child,
         np.array([x, y, 0.0]),
-        model.quat_from_rpy(0, 0, yaw),
+        geometry.quat_from_rpy(0, 0, yaw),
         np.diag(np.full(6, var)),
         np.array([vx, 0.0, 0.0]),
         np.array([0.0, 0.0, wz]),
@@ -33,7 +34,7 @@ def odom(t, x=0.0, y=0.0, yaw=0.0, vx=0.0, wz=0.0, var=0.01, frame="odom", child
 
 
 def imu(t, rpy=(0.0, 0.0, 0.0), frame="base_link", var=1e-4):
-    q = model.quat_from_rpy(*rpy)
+    q = geometry.quat_from_rpy(*rpy)
     return ImuSample(
         t,
         frame,
@@ -194,12 +195,12 @@ def test_rotated_imu_mounting_gives_the_base_orientation():
     """An IMU mounted yawed by 90 deg reports its own orientation; the base's is recovered."""
     sensor = SensorConfig("imu0", "imu", "/imu", IMU_ORIENT)
     mount = StaticTransform(
-        "base_link", "imu_link", np.zeros(3), model.quat_from_rpy(0, 0, math.pi / 2)
+        "base_link", "imu_link", np.zeros(3), geometry.quat_from_rpy(0, 0, math.pi / 2)
     )
     loc = Localizer(config(sensor), transforms=[mount])
     base_rpy = (0.1, -0.05, 0.4)
-    R_imu = model.rotation_from_rpy(*base_rpy) @ model.rotation_from_rpy(0, 0, math.pi / 2)
-    imu_rpy = model.rpy_from_rotation(R_imu)
+    R_imu = geometry.rotation_from_rpy(*base_rpy) @ geometry.rotation_from_rpy(0, 0, math.pi / 2)
+    imu_rpy = geometry.rpy_from_rotation(R_imu)
     run(loc, [("imu0", imu(0.01 * k, imu_rpy, frame="imu_link"), 0.01 * k) for k in range(5)])
     np.testing.assert_allclose(loc.latest.state[3:6], base_rpy, atol=1e-6)
     assert loc.warnings == []

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from vinenav import geometry
 from vinenav.fusion import model
 
 
@@ -59,10 +60,10 @@ def test_straight_line_along_yaw():
 def test_rotation_quaternion_rpy_round_trip(seed):
     rng = np.random.default_rng(seed)
     rpy = (rng.uniform(-3, 3), rng.uniform(-1.5, 1.5), rng.uniform(-3, 3))
-    q = model.quat_from_rpy(*rpy)
-    R = model.rotation_from_quat(q)
-    np.testing.assert_allclose(R, model.rotation_from_rpy(*rpy), atol=1e-12)
-    np.testing.assert_allclose(model.rpy_from_rotation(R), rpy, atol=1e-9)
+    q = geometry.quat_from_rpy(*rpy)
+    R = geometry.rotation_from_quat(q)
+    np.testing.assert_allclose(R, geometry.rotation_from_rpy(*rpy), atol=1e-12)
+    np.testing.assert_allclose(geometry.rpy_from_rotation(R), rpy, atol=1e-9)
 
 
 def test_wrap_angle():

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vinenav.sim.rotations import matrix_from_quat
+from vinenav.geometry import rotation_from_quat
 from vinenav.sim.scenario import Terrain as TerrainSpec
 from vinenav.sim.scenario import Vehicle
 from vinenav.sim.terrain import make_terrain
@@ -73,7 +73,7 @@ def test_height_and_tilt_follow_the_terrain():
         state = veh.step(DT, 0.6, 0.2 * math.sin(0.01 * k))
         if k < 100:
             continue
-        R = matrix_from_quat(state.quat_xyzw)
+        R = rotation_from_quat(state.quat_xyzw)
         contact = state.position_xyz - 0.14493 * R[:, 2]
         errors_z.append(contact[2] - veh.terrain.height_at(contact[0], contact[1]))
         tilts.append(math.acos(R[2, 2]))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
-from vinenav.fusion.model import quat_from_rpy, rotation_from_quat
+from vinenav.geometry import quat_from_rpy, rotation_from_quat
 from vinenav.stream.core import StampedTransform, StreamConfigError, StreamCore
 from vinenav.types import OdometrySample, PoseSample
 

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vinenav.fusion.model import Array, rotation_from_quat
+from vinenav.fusion.model import Array
+from vinenav.geometry import rotation_from_quat
 from vinenav.types import StaticTransform
 
 

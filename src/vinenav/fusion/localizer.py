@@ -25,8 +25,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.stats import chi2
 
+from vinenav import geometry
 from vinenav.errors import VinenavError
-from vinenav.fusion import model
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import (
@@ -39,7 +39,7 @@ from vinenav.fusion.filter import (
     Measurement,
 )
 from vinenav.fusion.frames import TransformTree
-from vinenav.fusion.model import STATE_SIZE, Array, quat_from_rpy
+from vinenav.fusion.model import STATE_SIZE, Array
 from vinenav.fusion.prepare import (
     TWO_D_STATES,
     MeasurementBuilder,
@@ -156,7 +156,7 @@ class FilteredState:
     @property
     def quat_xyzw(self) -> Array:
         """(4,) orientation quaternion, xyzw."""
-        return quat_from_rpy(*(float(v) for v in self.state[3:6]))
+        return geometry.quat_from_rpy(*(float(v) for v in self.state[3:6]))
 
 
 def make_filter(config: LocalizerConfig) -> FilterBase:
@@ -281,10 +281,10 @@ class Localizer:
         """
         T = self.builder.lookup(self.config.world_frame, pose.frame_id or self.config.world_frame)
         quat = np.asarray(pose.quat_xyzw, dtype=np.float64)
-        R = T.R @ model.rotation_from_quat(quat)
+        R = T.R @ geometry.rotation_from_quat(quat)
         x = np.zeros(STATE_SIZE)
         x[0:3] = T.R @ np.asarray(pose.position_xyz, dtype=np.float64) + T.t
-        x[3:6] = model.rpy_from_rotation(R)
+        x[3:6] = geometry.rpy_from_rotation(R)
         rot6 = np.zeros((6, 6))
         rot6[:3, :3] = rot6[3:, 3:] = T.R
         P = np.eye(STATE_SIZE) * 1e-6

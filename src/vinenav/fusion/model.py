@@ -22,6 +22,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+# Re-exported only until pipeline/fuse.py (being rewritten with the bag stack) imports it from
+# vinenav.geometry, its home.
+from vinenav.geometry import quat_from_rpy as quat_from_rpy
+
 Array = NDArray[np.float64]
 
 STATE_SIZE = 15
@@ -44,61 +48,6 @@ def wrap_angle(angle: float) -> float:
     if -math.pi <= angle <= math.pi:
         return angle
     return (angle + math.pi) % TWO_PI - math.pi
-
-
-def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
-    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` (3, 3): body-frame vectors to world-frame vectors."""
-    sr, cr = math.sin(roll), math.cos(roll)
-    sp, cp = math.sin(pitch), math.cos(pitch)
-    sy, cy = math.sin(yaw), math.cos(yaw)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def rpy_from_rotation(rot: Array) -> tuple[float, float, float]:
-    """ZYX Euler angles (roll, pitch, yaw), rad, of a rotation matrix (3, 3)."""
-    pitch = math.asin(max(-1.0, min(1.0, -float(rot[2, 0]))))
-    roll = math.atan2(float(rot[2, 1]), float(rot[2, 2]))
-    yaw = math.atan2(float(rot[1, 0]), float(rot[0, 0]))
-    return roll, pitch, yaw
-
-
-def rotation_from_quat(quat_xyzw: Array) -> Array:
-    """Rotation matrix (3, 3) of a quaternion xyzw (normalised here; zero-norm gives identity)."""
-    qx, qy, qz, qw = np.asarray(quat_xyzw, dtype=np.float64).reshape(4).tolist()
-    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    if not n > 1e-12 or not math.isfinite(n):
-        return np.eye(3)
-    qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
-    return np.array(
-        [
-            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
-            [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
-            [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
-        ]
-    )
-
-
-def quat_from_rpy(roll: float, pitch: float, yaw: float) -> Array:
-    """Quaternion xyzw (4,) of ZYX Euler angles (rad), ``w >= 0``."""
-    hr, hp, hy = 0.5 * roll, 0.5 * pitch, 0.5 * yaw
-    sr, cr = math.sin(hr), math.cos(hr)
-    sp, cp = math.sin(hp), math.cos(hp)
-    sy, cy = math.sin(hy), math.cos(hy)
-    quat = np.array(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ]
-    )
-    return -quat if quat[3] < 0.0 else quat
 
 
 def _entries(rows: range, cols: range) -> list[int]:

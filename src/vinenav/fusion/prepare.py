@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav import geometry
 from vinenav.fusion import model
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.filter import Measurement
@@ -235,9 +236,9 @@ class MeasurementBuilder:
         T = self.lookup(self.config.base_link_frame, frame)
         if sensor.remove_gravitational_acceleration:
             if has_orientation and np.all(np.isfinite(imu.quat_xyzw)):
-                R_world_imu = model.rotation_from_quat(imu.quat_xyzw)
+                R_world_imu = geometry.rotation_from_quat(imu.quat_xyzw)
             else:
-                R_world_base = model.rotation_from_rpy(*(float(v) for v in state[3:6]))
+                R_world_base = geometry.rotation_from_rpy(*(float(v) for v in state[3:6]))
                 R_world_imu = R_world_base @ T.R
             # Gravity in the IMU frame: R_world_imuᵀ [0 0 g].
             acc = acc - R_world_imu.T @ np.array([0.0, 0.0, self.config.gravitational_acceleration])
@@ -296,7 +297,7 @@ class MeasurementBuilder:
         quat = np.asarray(quat_xyzw, dtype=np.float64)
         orientation_ok = all(map(math.isfinite, quat.tolist()))
         pose = Rigid(
-            model.rotation_from_quat(quat) if orientation_ok else np.eye(3),
+            geometry.rotation_from_quat(quat) if orientation_ok else np.eye(3),
             np.asarray(position, dtype=np.float64).copy(),
         )
         if imu:
@@ -334,7 +335,7 @@ class MeasurementBuilder:
         cov = np.zeros((STATE_SIZE, STATE_SIZE))
         mask = np.zeros(STATE_SIZE, dtype=bool)
         values[0:3] = pose.t
-        values[3:6] = model.rpy_from_rotation(pose.R) if orientation_ok else math.nan
+        values[3:6] = geometry.rpy_from_rotation(pose.R) if orientation_ok else math.nan
         cov[0:6, 0:6] = cov6
         mask[0:3] = mask_pos
         mask[3:6] = mask_rot
@@ -361,7 +362,7 @@ class MeasurementBuilder:
         if prev is not None and prev_cov is not None and dt > 0.0:
             delta = prev.inverse().compose(pose)
             linear = delta.t / dt
-            angular = np.asarray(model.rpy_from_rotation(delta.R)) / dt
+            angular = np.asarray(geometry.rpy_from_rotation(delta.R)) / dt
             summed = cov6 + prev_cov
             if self.config.rl_differential_covariance:
                 twist_cov = summed * dt

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.geometry import rotation_2d
+
 Array = NDArray[np.float64]
 MIN_LANDMARKS = 2
 _ITERATIONS = 3
@@ -44,12 +46,6 @@ class PoseFit:
     def dof(self) -> int:
         """Degrees of freedom of ``chi2``: two equations per landmark minus three unknowns."""
         return int(2 * self.mahalanobis2.size - 3)
-
-
-def rotation_2d(yaw_rad: float) -> Array:
-    """The 2×2 rotation by ``yaw_rad``."""
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-    return np.array([[c, -s], [s, c]])
 
 
 def procrustes_2d(map_xy: Array, body_xy: Array, weights: Array) -> Array:

@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.geometry import rotation_2d
 from vinenav.groundtruth.landmark_solver import (
     PoseBatch,
     body_from_sensor,
     range_offset_terms,
-    rotation_2d,
 )
 from vinenav.groundtruth.reflectors import ScanReflectors
 from vinenav.groundtruth.scan_localizer import ScanPoses

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vinenav import geometry
 from vinenav.errors import InputError
 from vinenav.odometry import geodesy
 from vinenav.types import Array, ImuSample, NavSatFixSample, OdometrySample, StaticTransform
@@ -97,18 +98,6 @@ def _rz(angle: float) -> Array:
     """Rotation matrix about +z by ``angle`` rad."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _matrix_from_quat(q: Array) -> Array:
-    """Rotation matrix of a quaternion (xyzw, normalised here)."""
-    x, y, z, w = (float(v) for v in np.asarray(q, dtype=np.float64) / np.linalg.norm(q))
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 @dataclass
@@ -181,9 +170,9 @@ class NavsatTransform:
         R_base_imu = self._R_base_sensor.get(sample.frame_id)
         if R_base_imu is None:
             tf = self._tfs.get((self.config.base_link_frame, sample.frame_id))
-            R_base_imu = np.eye(3) if tf is None else _matrix_from_quat(tf.quat_xyzw)
+            R_base_imu = np.eye(3) if tf is None else geometry.rotation_from_quat(tf.quat_xyzw)
             self._R_base_sensor[sample.frame_id] = R_base_imu
-        self._R_enu_base = _matrix_from_quat(sample.quat_xyzw) @ R_base_imu.T
+        self._R_enu_base = geometry.rotation_from_quat(sample.quat_xyzw) @ R_base_imu.T
 
     @staticmethod
     def _cartesian(datum: _Datum, lat: float, lon: float, alt: float) -> tuple[Array, float]:

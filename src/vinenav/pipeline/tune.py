@@ -37,7 +37,8 @@ from vinenav.evaluation.stats import Statistics
 from vinenav.fusion.config import LocalizerConfig
 from vinenav.fusion.consistency import InnovationLog
 from vinenav.fusion.localizer import FilteredState, Localizer, make_filter
-from vinenav.fusion.model import STATE_SIZE, Array, quat_from_rpy
+from vinenav.fusion.model import STATE_SIZE, Array
+from vinenav.geometry import quat_from_rpy
 from vinenav.io.bags import list_topics, read_pose_topic
 from vinenav.io.rl_params import read_rl_params, tuned_params_text
 from vinenav.io.ros_messages import read_sensor_messages, read_static_transforms

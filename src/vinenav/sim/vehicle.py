@@ -18,12 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from vinenav.sim.rotations import (
-    matrix_from_quat,
+from vinenav.geometry import (
     quat_conjugate,
     quat_from_rotvec,
     quat_from_rpy,
-    quat_multiply,
+    quat_products_xyzw,
+    rotation_from_quat,
     rotvec_from_quat,
 )
 from vinenav.sim.scenario import Vehicle as VehicleSpec
@@ -63,7 +63,7 @@ class VehicleState:
     @property
     def rotation(self) -> Array:
         """(3, 3) rotation ``R_map_base``."""
-        return matrix_from_quat(self.quat_xyzw)
+        return rotation_from_quat(self.quat_xyzw)
 
     @property
     def velocity_body(self) -> Array:
@@ -77,8 +77,8 @@ def interpolate_state(a: VehicleState, b: VehicleState, stamp_s: float) -> Vehic
         return dataclasses.replace(b, stamp_s=stamp_s)
     span = b.stamp_s - a.stamp_s
     s = 0.0 if span <= 0.0 else min(max((stamp_s - a.stamp_s) / span, 0.0), 1.0)
-    delta = rotvec_from_quat(quat_multiply(quat_conjugate(a.quat_xyzw), b.quat_xyzw))
-    quat = quat_multiply(a.quat_xyzw, quat_from_rotvec(s * delta))
+    delta = rotvec_from_quat(quat_products_xyzw(quat_conjugate(a.quat_xyzw), b.quat_xyzw))
+    quat = quat_products_xyzw(a.quat_xyzw, quat_from_rotvec(s * delta))
 
     def lerp(u: Array, v: Array) -> Array:
         return np.asarray(u + s * (v - u))
@@ -201,7 +201,7 @@ class SkidSteerVehicle:
         vz = (position[2] - prev.position_xyz[2]) / dt
         velocity = np.array([c * v_body - s * vy_body, s * v_body + c * vy_body, vz])
         accel = (velocity - prev.velocity_world) / dt if prev.stamp_s > 0.0 else np.zeros(3)
-        rel = quat_multiply(quat_conjugate(prev.quat_xyzw), quat)
+        rel = quat_products_xyzw(quat_conjugate(prev.quat_xyzw), quat)
         omega = rotvec_from_quat(rel) / dt
         self.state = VehicleState(
             prev.stamp_s + dt, position, quat, velocity, accel, omega,

@@ -35,8 +35,9 @@ import numpy as np
 from vinenav.errors import VinenavError
 from vinenav.fusion.config import LocalizerConfig
 from vinenav.fusion.localizer import FilteredState, Localizer
-from vinenav.fusion.model import Array, quat_from_rpy, rotation_from_quat, rpy_from_rotation
+from vinenav.fusion.model import Array
 from vinenav.fusion.prepare import Sample
+from vinenav.geometry import quat_from_rpy, rotation_from_quat, rpy_from_rotation
 from vinenav.types import ImuSample, OdometrySample, PoseSample, StaticTransform, TwistSample
 
 ODOM_TRANSFORMS_KEPT = 200

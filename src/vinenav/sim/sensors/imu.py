@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from vinenav.sim.rotations import quat_from_matrix, quat_from_rpy, quat_multiply
+from vinenav.geometry import quat_from_rpy, quat_products_xyzw, quats_xyzw_from_matrices
 from vinenav.sim.scenario import Imu
 from vinenav.sim.sensors.mounts import IMU_FRAME, mount_matrix
 from vinenav.sim.vehicle import VehicleState
@@ -75,7 +75,9 @@ class ImuModel:
         gyro = self.R_base_imu.T @ omega_base
 
         roll, pitch, yaw = (float(v) for v in self.orientation_error)
-        quat = quat_multiply(quat_from_rpy(roll, pitch, yaw), quat_from_matrix(R_map_imu))
+        quat = quat_products_xyzw(
+            quat_from_rpy(roll, pitch, yaw), quats_xyzw_from_matrices(R_map_imu)[0]
+        )
         return ImuSample(
             stamp_s=state.stamp_s,
             frame_id=IMU_FRAME,
