@@ -160,6 +160,14 @@ def yaws_from_matrices(rotations: Array) -> Array:
     return np.arctan2(rotations[..., 1, 0], rotations[..., 0, 0])
 
 
+def yaws_from_quats_xyzw(quats_xyzw: Array) -> Array:
+    """Yaw (rad, in (-pi, pi]) of ZYX Euler angles for unit quaternions (…, 4), xyzw order:
+    ``atan2(2 (w z + x y), 1 - 2 (y² + z²))``."""
+    q = np.asarray(quats_xyzw, dtype=np.float64)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.asarray(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y**2 + z**2)), np.float64)
+
+
 def wrap_angle(angles: Array) -> Array:
     """Wrap angles (rad) to [-pi, pi)."""
     return (np.asarray(angles) + np.pi) % (2.0 * np.pi) - np.pi

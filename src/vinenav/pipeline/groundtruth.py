@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from vinenav import interrupts
 from vinenav.errors import InputError
+from vinenav.geometry import yaws_from_quats_xyzw
 from vinenav.groundtruth.landmark_map import LandmarkMap, landmark_map_text, read_landmark_map
 from vinenav.groundtruth.map_check import MapFit, check_map_fit
 from vinenav.groundtruth.mount import scanner_mount
@@ -46,6 +47,7 @@ from vinenav.io.raw_bags import (
     topic_types,
 )
 from vinenav.io.trajectories import write_tum
+from vinenav.odometry.geodesy import enu_from_geodetic
 from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.types import (
     JointStateSample,
@@ -357,18 +359,16 @@ def _prior(
         return None
     meta = read_bag_metadata(request.bag)
     try:
-        datum = tuple(float(meta[k]) for k in ("datum_lat_deg", "datum_lon_deg", "datum_alt_m"))
+        lat, lon, alt = (float(meta[k]) for k in ("datum_lat_deg", "datum_lon_deg", "datum_alt_m"))
     except (KeyError, ValueError):
         return None
-    import pymap3d
-
     for _, fix in read_samples(request.bag, [request.gnss_topic]):
         if not isinstance(fix, NavSatFixSample) or fix.status < 0:
             continue
         if fix.stamp_s > t0 + _PRIOR_WINDOW_S:
             break
-        east, north, _ = pymap3d.geodetic2enu(
-            fix.latitude_deg, fix.longitude_deg, fix.altitude_m, *datum
+        east, north, _ = enu_from_geodetic(
+            fix.latitude_deg, fix.longitude_deg, fix.altitude_m, (lat, lon, alt)
         )
         notes.append(
             f"rough start from {request.gnss_topic} at {fix.stamp_s:.3f} s: "
@@ -417,11 +417,7 @@ def _odometry(request: GroundTruthRequest) -> tuple[Array, Array]:
             field=request.odometry_topic or request.joint_states_topic,
         )
     stamps = np.array([s.stamp_s for s in odom])
-    quats = np.array([s.quat_xyzw for s in odom])
-    yaw = np.arctan2(
-        2.0 * (quats[:, 3] * quats[:, 2] + quats[:, 0] * quats[:, 1]),
-        1.0 - 2.0 * (quats[:, 1] ** 2 + quats[:, 2] ** 2),
-    )
+    yaw = yaws_from_quats_xyzw(np.array([s.quat_xyzw for s in odom]))
     planar = np.column_stack([[s.position_xyz[0] for s in odom],
                               [s.position_xyz[1] for s in odom], yaw])  # fmt: skip
     return stamps, planar
