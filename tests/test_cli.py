@@ -143,3 +143,43 @@ def test_missing_file_is_a_clear_error(tmp_path: Path):
     proc = vinenav("evaluate", GT, tmp_path / "nope.txt", "--format", "tum")
     assert proc.returncode == 2
     assert "nope.txt" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_evaluate_imports_only_what_it_needs(tmp_path: Path):
+    """Start-up time: ``vinenav evaluate`` (JSON, no report, not on a terminal) loads neither the
+    other commands' dependencies nor the report's, nor rich's live display."""
+    script = (
+        "import sys\n"
+        "from vinenav.cli import main\n"
+        "try:\n"
+        "    main(sys.argv[1:])\n"
+        "except SystemExit as exc:\n"
+        "    assert not exc.code, exc.code\n"
+        "print('MODULES', *sorted(sys.modules))\n"
+    )
+    args = ["evaluate", GT, EST, "--no-re", "--json", tmp_path / "s.json"]
+    proc = subprocess.run(
+        [sys.executable, "-c", script, *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("MODULES "))
+    loaded = {name.split(".")[0] for name in line.split()[1:]} | set(line.split()[1:])
+    heavy = {
+        "yaml",
+        "scipy",
+        "matplotlib",
+        "pymap3d",
+        "rosbags",
+        "cv2",
+        "rich.progress",
+        "rich.status",
+        "rich.live",
+        "vinenav.report",
+        "vinenav.fusion",
+        "vinenav.sim",
+    }
+    assert not heavy & loaded, f"vinenav evaluate imports {sorted(heavy & loaded)}"

@@ -8,10 +8,9 @@ import sys
 from collections.abc import Sequence
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from vinenav import __version__, interrupts
 from vinenav.commands.common import (
@@ -28,7 +27,9 @@ from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.association import AssociationMode
 from vinenav.evaluation.evaluate import THESIS_RE_LENGTHS_M, EvaluationOptions
 from vinenav.evaluation.pairs import DeltaUnit
-from vinenav.pipeline.evaluate import EvaluateOutcome, EvaluateRequest, run_evaluate
+
+if TYPE_CHECKING:
+    from vinenav.pipeline.evaluate import EvaluateOutcome
 
 app = typer.Typer(
     name="vinenav",
@@ -154,6 +155,9 @@ def evaluate_command(
     Poses are associated by nearest stamp within --t-max-diff (evo's rule), the estimate is aligned
     (--align), and statistics (rmse, mean, median, std, min, max, sse, n) are printed per estimate.
     """
+    # Imported here: each command pays only for its own dependencies (start-up time).
+    from vinenav.pipeline.evaluate import EvaluateRequest, run_evaluate
+
     options = EvaluationOptions(
         align=align,
         n_to_align=n_to_align,
@@ -177,13 +181,18 @@ def evaluate_command(
         command=shlex.join(["vinenav", *sys.argv[1:]]),
         overwrite=overwrite,
     )
-    with console.status("evaluating…") as status:
-        outcome = run_evaluate(request, on_step=lambda msg: status.update(msg))
+    if console.is_terminal:
+        with console.status("evaluating…") as status:
+            outcome = run_evaluate(request, on_step=lambda msg: status.update(msg))
+    else:  # rich draws no status off a terminal: not importing it saves start-up time
+        outcome = run_evaluate(request)
     print_outcome(outcome)
 
 
 def print_outcome(outcome: EvaluateOutcome) -> None:
     """One statistics table per estimate, then notes and where the outputs went."""
+    from rich.table import Table
+
     for warning in outcome.warnings:
         console.print(f"[yellow]warning:[/yellow] {warning}", highlight=False)
     columns = ("rmse", "mean", "median", "std", "min", "max", "n")
@@ -274,6 +283,7 @@ def fuse_command(
     the states filtered until then.
     """
     from rich.progress import Progress
+    from rich.table import Table
 
     from vinenav.pipeline.fuse import FuseRequest, run_fuse, static_transforms_from_words
 

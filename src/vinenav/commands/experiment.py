@@ -6,9 +6,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-import yaml
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, reports_errors
 from vinenav.errors import InputError
@@ -16,6 +13,8 @@ from vinenav.errors import InputError
 
 def parse_settings(words: list[str] | None) -> dict[str, Any]:
     """``key=value`` pairs (values parsed as YAML scalars: ``3``, ``0.5``, ``true``, ``text``)."""
+    import yaml
+
     out: dict[str, Any] = {}
     for word in words or []:
         key, sep, value = word.partition("=")
@@ -100,6 +99,8 @@ def register_experiment(app: typer.Typer) -> None:
     ) -> None:
         """Run the thesis experiment end to end (or yours): simulate, odometries, filters, LiDAR
         ground truth, scores against the truth and the LiDAR reference, and an HTML report."""
+        from rich.progress import Progress
+
         from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 
         config = _experiment_config(experiment, bag, seed, settings)
@@ -128,6 +129,8 @@ def register_experiment(app: typer.Typer) -> None:
 
 def print_summary(summary: dict[str, Any]) -> None:
     """ATE RMSE of every estimate against every reference (primary alignment)."""
+    from rich.table import Table
+
     found = {k for entry in summary["estimates"].values() for k in entry if k.startswith("vs_")}
     keys = sorted(found, key=lambda k: (k != "vs_truth", k))
     table = Table(
@@ -166,6 +169,9 @@ def register_sweep(app: typer.Typer) -> None:
         overwrite: Overwrite = False,
     ) -> None:
         """Run an experiment over many seeds on Dask and aggregate ATE with 95 % intervals."""
+        from rich.progress import Progress
+        from rich.table import Table
+
         from vinenav.pipeline.sweep import SweepRequest, run_sweep
 
         config = _experiment_config(experiment, None, None, settings)
@@ -202,4 +208,6 @@ def register_sweep(app: typer.Typer) -> None:
 
 
 def _columns() -> tuple[Any, ...]:
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
+
     return (TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn())

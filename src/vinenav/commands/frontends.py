@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
 
@@ -51,6 +50,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Wheel odometry (exact arc integration, skid-steer track) from joint states."""
         from rich.progress import Progress
+        from rich.table import Table
 
         from vinenav.pipeline.frontends import WheelOdomRequest, run_wheel_odometry
 
@@ -128,6 +128,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """GNSS fixes to world-frame odometry with robot_localization navsat_transform semantics."""
         from rich.progress import Progress
+        from rich.table import Table
 
         from vinenav.pipeline.frontends import GnssRequest, run_gnss
 

@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, reports_errors
 
@@ -93,6 +92,8 @@ def register(app: typer.Typer) -> None:
         Prints the scans used, the landmarks seen, the gaps (scans without a pose: never
         invented) and, for --method thesis, the published method's assumptions.
         """
+        from rich.table import Table
+
         from vinenav.errors import InputError
         from vinenav.pipeline.groundtruth import (
             GroundTruthMethod,

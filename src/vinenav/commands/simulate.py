@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
 
@@ -60,6 +59,7 @@ def register(app: typer.Typer) -> None:
         Ctrl-C, SIGTERM or SIGHUP end the run early with a valid, shorter bag.
         """
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.table import Table
 
         from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 

@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, reports_errors
 
@@ -59,6 +58,8 @@ def register(app: typer.Typer) -> None:
         before and after, the likelihood trace, what changed, and ATE before and after when the
         recording has /ground_truth/odom.
         """
+        from rich.table import Table
+
         from vinenav.pipeline.tune import TuneRequest, run_tune
 
         report_path = report if report is not None else out.with_suffix(".report.json")

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
 
@@ -177,6 +176,8 @@ class _Clock:
 
 def print_outcome(outcome: VoOutcome, stats: bool) -> None:
     """The summary table, warnings and (with ``stats``) timing and inlier details."""
+    from rich.table import Table
+
     s = outcome.stats
     for note in outcome.notes:
         console.print(f"note: {note}", highlight=False)
