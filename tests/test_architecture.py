@@ -36,9 +36,10 @@ FORBIDDEN = {
     "output_files": ALL - {"errors"},
     "interrupts": ALL,
     "recording": ALL,  # the recording contract is names only
+    "names": ALL,
 }  # fmt: skip
 for _package, _forbidden in FORBIDDEN.items():
-    if _package not in ("commands", "ros1", "interrupts", "output_files", "recording"):
+    if _package not in ("commands", "ros1", "interrupts", "output_files", "recording", "names"):
         _forbidden.add("ros1")  # only the node command imports the ROS adapter
 
 ROS1_PACKAGES = {

@@ -6,9 +6,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-import yaml
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
 from vinenav.commands.common import Overwrite, console, reports_errors
 from vinenav.errors import InputError
@@ -20,6 +17,8 @@ if TYPE_CHECKING:
 
 def parse_settings(words: list[str] | None) -> dict[str, Any]:
     """``key=value`` pairs (values parsed as YAML scalars: ``3``, ``0.5``, ``true``, ``text``)."""
+    import yaml
+
     out: dict[str, Any] = {}
     for word in words or []:
         key, sep, value = word.partition("=")
@@ -137,6 +136,8 @@ def register_experiment(app: typer.Typer) -> None:
         wheels + IMU + GNSS). Estimates are scored against the truth, a ``--reference`` file,
         RTK-fixed GNSS, all GNSS fixes (a weak reference), or nothing: the report says which.
         """
+        from rich.progress import Progress
+
         from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 
         config = _experiment_config(experiment, bag, seed, settings, robot, reference)
@@ -170,6 +171,8 @@ def register_experiment(app: typer.Typer) -> None:
 
 def print_summary(outcome: ExperimentOutcome) -> None:
     """ATE RMSE of every estimate against every reference (primary alignment)."""
+    from rich.table import Table
+
     result = outcome.result
     references = result.references()
     if not references:
@@ -214,6 +217,9 @@ def register_sweep(app: typer.Typer) -> None:
         overwrite: Overwrite = False,
     ) -> None:
         """Run an experiment over many seeds on Dask and aggregate ATE with 95 % intervals."""
+        from rich.progress import Progress
+        from rich.table import Table
+
         from vinenav.pipeline.sweep import SweepRequest, run_sweep
 
         config = _experiment_config(experiment, None, None, settings)
@@ -250,4 +256,6 @@ def register_sweep(app: typer.Typer) -> None:
 
 
 def _columns() -> tuple[Any, ...]:
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
+
     return (TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn())
