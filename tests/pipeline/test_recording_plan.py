@@ -39,7 +39,7 @@ SIM_TYPES = {
 }
 
 
-def _imu(stamp: float, frame: str = "imu_link") -> ImuSample:
+def _imu(stamp: float, frame: str = "base_link") -> ImuSample:
     return ImuSample(stamp, frame, np.array([0, 0, 0, 1.0]), np.eye(3) * 1e-4, np.zeros(3),
                      np.eye(3) * 1e-4, np.array([0, 0, 9.81]), np.eye(3))  # fmt: skip
 
