@@ -26,8 +26,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from vinenav.filter_params import FilterParams, SensorParams
 from vinenav.fusion import model
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import Measurement
 from vinenav.fusion.localizer import Localizer
@@ -132,15 +132,15 @@ def updates_per_second(
     return len(stream) / (time.perf_counter() - start), len(stream) / (time.process_time() - cpu)
 
 
-def localizer_config() -> LocalizerConfig:
+def localizer_config() -> FilterParams:
     imu = (False,) * 3 + (True,) * 3 + (False,) * 3 + (True,) * 3 + (False,) * 3
     wheel = (False,) * 6 + (True, True, False, False, False, True) + (False,) * 3
     gps = (True, True) + (False,) * 13
-    return LocalizerConfig(
+    return FilterParams(
         sensors=(
-            SensorConfig("imu0", "imu", "/imu", imu),
-            SensorConfig("odom0", "odom", "/wheel", wheel),
-            SensorConfig("odom1", "odom", "/gps", gps),
+            SensorParams("imu0", "imu", "/imu", imu),
+            SensorParams("odom0", "odom", "/wheel", wheel),
+            SensorParams("odom1", "odom", "/gps", gps),
         ),
         frequency=30.0,
         initial_estimate_covariance=np.full(15, 1.0),

@@ -33,11 +33,13 @@ FORBIDDEN = {
                "commands", "cli", "ros1"},
     "ros1": {"io", "sim", "odometry", "groundtruth", "evaluation", "pipeline", "report",
              "commands", "cli"},
+    # the robot_localization parameter model, shared by io and fusion: errors and types at most
+    "filter_params": ALL - {"errors", "types", "geometry"},
     "output_files": ALL - {"errors"},
     "interrupts": ALL,
 }  # fmt: skip
 for _package, _forbidden in FORBIDDEN.items():
-    if _package not in ("commands", "ros1", "interrupts", "output_files"):
+    if _package not in ("commands", "ros1", "interrupts", "output_files", "filter_params"):
         _forbidden.add("ros1")  # only the node command imports the ROS adapter
 
 ROS1_PACKAGES = {

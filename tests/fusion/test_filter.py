@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tests.fusion.helpers import meas
+from vinenav.filter_params import ControlConfig
 from vinenav.fusion import model
 from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import (
@@ -15,7 +16,6 @@ from vinenav.fusion.filter import (
     INITIALIZED,
     REJECTED,
     SKIPPED,
-    ControlConfig,
     FilterError,
     Measurement,
 )

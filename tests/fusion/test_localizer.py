@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from vinenav.filter_params import FilterParams, SensorParams
 from vinenav.fusion import model
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.localizer import Localizer, LocalizerError
 from vinenav.types import ImuSample, OdometrySample, PoseSample, StaticTransform, TwistSample
 
@@ -49,7 +49,7 @@ def imu(t, rpy=(0.0, 0.0, 0.0), frame="base_link", var=1e-4):
 def config(*sensors, **kw):
     kw.setdefault("frequency", 50.0)
     kw.setdefault("initial_estimate_covariance", np.full(15, 1.0))
-    return LocalizerConfig(sensors=tuple(sensors), **kw)
+    return FilterParams(sensors=tuple(sensors), **kw)
 
 
 def run(loc, stream):
@@ -59,7 +59,7 @@ def run(loc, stream):
 
 
 def test_outputs_at_frequency_with_increasing_stamps():
-    wheel = SensorConfig("odom0", "odom", "/wheel", TWIST_VX_VYAW)
+    wheel = SensorParams("odom0", "odom", "/wheel", TWIST_VX_VYAW)
     outs = []
     loc = Localizer(config(wheel), on_output=outs.append)
     run(loc, [("odom0", odom(0.1 * k, vx=1.0), 0.1 * k) for k in range(11)])
@@ -71,8 +71,8 @@ def test_outputs_at_frequency_with_increasing_stamps():
 
 def test_measurements_are_fused_in_stamp_order_across_sensors():
     """A message that arrives late but is stamped early is fused before newer queued ones."""
-    a = SensorConfig("pose0", "pose", "/a", POSE_XY)
-    b = SensorConfig("pose1", "pose", "/b", POSE_XY)
+    a = SensorParams("pose0", "pose", "/a", POSE_XY)
+    b = SensorParams("pose1", "pose", "/b", POSE_XY)
 
     def pose(t, x):
         return PoseSample(
@@ -101,7 +101,7 @@ def test_measurements_are_fused_in_stamp_order_across_sensors():
 
 
 def test_stale_and_duplicate_stamps_are_dropped_and_counted():
-    wheel = SensorConfig("odom0", "odom", "/wheel", TWIST_VX_VYAW)
+    wheel = SensorParams("odom0", "odom", "/wheel", TWIST_VX_VYAW)
     loc = Localizer(config(wheel))
     run(
         loc,
@@ -117,7 +117,7 @@ def test_stale_and_duplicate_stamps_are_dropped_and_counted():
 
 
 def test_bad_covariances_are_counted_and_never_nan():
-    wheel = SensorConfig("odom0", "odom", "/wheel", TWIST_VX_VYAW)
+    wheel = SensorParams("odom0", "odom", "/wheel", TWIST_VX_VYAW)
     loc = Localizer(config(wheel))
     stream = []
     for k, var in enumerate([0.01, math.nan, -0.02, 1e308, math.inf, 0.01]):
@@ -131,7 +131,7 @@ def test_bad_covariances_are_counted_and_never_nan():
 
 
 def test_nan_values_in_a_message_are_skipped():
-    wheel = SensorConfig("odom0", "odom", "/wheel", TWIST_VX_VYAW)
+    wheel = SensorParams("odom0", "odom", "/wheel", TWIST_VX_VYAW)
     loc = Localizer(config(wheel))
     run(loc, [("odom0", odom(0.0, vx=1.0), 0.0), ("odom0", odom(0.1, vx=math.nan), 0.1)])
     assert loc.stats["odom0"].dropped_components == 1
@@ -139,7 +139,7 @@ def test_nan_values_in_a_message_are_skipped():
 
 
 def test_sensor_timeout_predicts_forward():
-    wheel = SensorConfig("odom0", "odom", "/wheel", TWIST_VX_VYAW)
+    wheel = SensorParams("odom0", "odom", "/wheel", TWIST_VX_VYAW)
     loc = Localizer(config(wheel, sensor_timeout=0.1))
     run(loc, [("odom0", odom(0.0, vx=1.0), 0.0)])
     loc.advance(1.0)
@@ -149,7 +149,7 @@ def test_sensor_timeout_predicts_forward():
 
 
 def test_relative_pose_starts_at_zero():
-    gps = SensorConfig("odom1", "odom", "/gps", POSE_XY, relative=True)
+    gps = SensorParams("odom1", "odom", "/gps", POSE_XY, relative=True)
     loc = Localizer(config(gps))
     run(loc, [("odom1", odom(0.1 * k, x=100.0 + k, y=50.0), 0.1 * k) for k in range(5)])
     assert loc.latest.state[model.X] == pytest.approx(4.0, abs=0.3)
@@ -158,7 +158,7 @@ def test_relative_pose_starts_at_zero():
 
 @pytest.mark.parametrize("rl_compat", [False, True])
 def test_differential_pose_becomes_velocity(rl_compat):
-    vo = SensorConfig("odom2", "odom", "/vo", POSE_XYYAW, differential=True)
+    vo = SensorParams("odom2", "odom", "/vo", POSE_XYYAW, differential=True)
     loc = Localizer(config(vo, rl_differential_covariance=rl_compat))
     # Moving forward at 2 m/s heading +90 deg in the sensor's world: body vx = 2.
     stream = [("odom2", odom(0.1 * k, y=0.2 * k, yaw=math.pi / 2), 0.1 * k) for k in range(30)]
@@ -174,7 +174,7 @@ def test_differential_covariance_conventions():
     from vinenav.fusion.localizer import SensorMemory
     from vinenav.fusion.prepare import MeasurementBuilder
 
-    vo = SensorConfig("odom2", "odom", "/vo", POSE_XY, differential=True)
+    vo = SensorParams("odom2", "odom", "/vo", POSE_XY, differential=True)
     out = {}
     for compat in (False, True):
         builder = MeasurementBuilder(
@@ -192,7 +192,7 @@ def test_differential_covariance_conventions():
 
 def test_rotated_imu_mounting_gives_the_base_orientation():
     """An IMU mounted yawed by 90 deg reports its own orientation; the base's is recovered."""
-    sensor = SensorConfig("imu0", "imu", "/imu", IMU_ORIENT)
+    sensor = SensorParams("imu0", "imu", "/imu", IMU_ORIENT)
     mount = StaticTransform(
         "base_link", "imu_link", np.zeros(3), model.quat_from_rpy(0, 0, math.pi / 2)
     )
@@ -206,7 +206,7 @@ def test_rotated_imu_mounting_gives_the_base_orientation():
 
 
 def test_missing_transform_warns_and_assumes_identity():
-    sensor = SensorConfig("imu0", "imu", "/imu", IMU_ORIENT)
+    sensor = SensorParams("imu0", "imu", "/imu", IMU_ORIENT)
     loc = Localizer(config(sensor))
     run(
         loc,
@@ -217,7 +217,7 @@ def test_missing_transform_warns_and_assumes_identity():
 
 
 def test_twist_from_offset_sensor_removes_lever_arm():
-    twist = SensorConfig("twist0", "twist", "/tw", (False,) * 6 + (True,) * 6 + (False,) * 3)
+    twist = SensorParams("twist0", "twist", "/tw", (False,) * 6 + (True,) * 6 + (False,) * 3)
     mount = StaticTransform(
         "base_link", "sensor", np.array([0.0, 1.0, 0.0]), np.array([0, 0, 0, 1.0])
     )
@@ -234,7 +234,7 @@ def test_twist_from_offset_sensor_removes_lever_arm():
 
 
 def test_two_d_mode_forces_planar_states():
-    sensor = SensorConfig("imu0", "imu", "/imu", IMU_ORIENT)
+    sensor = SensorParams("imu0", "imu", "/imu", IMU_ORIENT)
     loc = Localizer(config(sensor, two_d_mode=True))
     run(loc, [("imu0", imu(0.01 * k, (0.3, 0.2, 0.1)), 0.01 * k) for k in range(5)])
     x = loc.latest.state
@@ -243,8 +243,8 @@ def test_two_d_mode_forces_planar_states():
 
 
 def test_smooth_lagged_data_replays_to_the_in_order_result():
-    a = SensorConfig("odom0", "odom", "/wheel", TWIST_VX_VYAW)
-    b = SensorConfig("odom1", "odom", "/gps", POSE_XY)
+    a = SensorParams("odom0", "odom", "/wheel", TWIST_VX_VYAW)
+    b = SensorParams("odom1", "odom", "/gps", POSE_XY)
     kw = {
         "smooth_lagged_data": True,
         "history_length": 2.0,
@@ -268,7 +268,7 @@ def test_smooth_lagged_data_replays_to_the_in_order_result():
 
 
 def test_wrong_sensor_or_sample_type_raises():
-    loc = Localizer(config(SensorConfig("odom0", "odom", "/wheel", TWIST_VX_VYAW)))
+    loc = Localizer(config(SensorParams("odom0", "odom", "/wheel", TWIST_VX_VYAW)))
     with pytest.raises(LocalizerError):
         loc.feed("imu9", odom(0.0))
     with pytest.raises(LocalizerError):

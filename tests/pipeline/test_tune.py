@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vinenav.errors import InputError
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
+from vinenav.filter_params import FilterParams, SensorParams
 from vinenav.fusion.consistency import InnovationLog
 from vinenav.io.rl_params import read_rl_params
 from vinenav.pipeline.fuse import FuseRequest, run_fuse
@@ -68,15 +68,15 @@ def _planar_recording(seed: int, duration_s: float = 60.0) -> Recording:
     return Recording(messages, [])
 
 
-def _planar_config() -> LocalizerConfig:
+def _planar_config() -> FilterParams:
     pose = [False] * 15
     pose[0] = pose[1] = True
     twist = [False] * 15
     twist[6] = twist[7] = twist[11] = True
-    return LocalizerConfig(
+    return FilterParams(
         sensors=(
-            SensorConfig("pose0", "pose", "/pose", tuple(pose)),
-            SensorConfig("twist0", "twist", "/twist", tuple(twist)),
+            SensorParams("pose0", "pose", "/pose", tuple(pose)),
+            SensorParams("twist0", "twist", "/twist", tuple(twist)),
         ),
         frequency=20.0,
         two_d_mode=True,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
+from vinenav.filter_params import FilterParams, SensorParams
 from vinenav.fusion.model import quat_from_rpy, rotation_from_quat
 from vinenav.stream.core import StampedTransform, StreamConfigError, StreamCore
 from vinenav.types import OdometrySample, PoseSample
@@ -16,9 +16,9 @@ TWIST = (False,) * 6 + (True, True, False, False, False, True) + (False,) * 3
 POSE = (True, True, False, False, False, True) + (False,) * 9
 
 
-def config(world: str = "odom", sensor_config=TWIST) -> LocalizerConfig:
-    return LocalizerConfig(
-        sensors=(SensorConfig("odom0", "odom", "/odom", sensor_config),),
+def config(world: str = "odom", sensor_config=TWIST) -> FilterParams:
+    return FilterParams(
+        sensors=(SensorParams("odom0", "odom", "/odom", sensor_config),),
         frequency=10.0,
         world_frame=world,
     )
@@ -81,7 +81,7 @@ def test_map_world_frame_publishes_map_to_odom_from_the_latest_odom_transform():
     ("frames", "world"), [(("map", "map", "base_link"), "map"), (("map", "odom", "base_link"), "x")]
 )
 def test_frames_robot_localization_refuses_raise(frames, world):
-    cfg = LocalizerConfig(
+    cfg = FilterParams(
         sensors=config().sensors,
         map_frame=frames[0],
         odom_frame=frames[1],

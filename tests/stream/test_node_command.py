@@ -50,7 +50,7 @@ def test_publish_tf_false_allows_any_world_frame(tmp_path):
     path.write_text(yaml.safe_dump({**GOOD, "world_frame": "earth", "publish_tf": False}))
     setup = prepare_node(NodeRequest(path))
     (only,) = setup.filters
-    assert only.publish_tf is False and only.config.world_frame == "earth"
+    assert only.publish_tf is False and only.world_frame == "earth"
 
 
 def test_without_ros_the_node_command_says_so_in_one_line(tmp_path, monkeypatch):

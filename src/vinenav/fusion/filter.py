@@ -24,6 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.errors import VinenavError
+from vinenav.filter_params import (
+    DEFAULT_INITIAL_VARIANCE,
+    DEFAULT_PROCESS_NOISE_DIAGONAL,
+    ControlConfig,
+)
 from vinenav.fusion import kalman, model
 from vinenav.fusion.kalman import MAX_VARIANCE as MAX_VARIANCE
 from vinenav.fusion.kalman import MIN_VARIANCE as MIN_VARIANCE
@@ -95,25 +100,6 @@ class Measurement:
 
 
 @dataclass(frozen=True)
-class ControlConfig:
-    """robot_localization's control term: commanded body velocities become accelerations.
-
-    Attributes:
-        update_mask: (6,) which of vx vy vz vroll vpitch vyaw the command drives.
-        timeout_s: a command older than this counts as zero.
-        acceleration_limits, acceleration_gains, deceleration_limits, deceleration_gains: (6,)
-            per-variable limits (m/s², rad/s²) and gains (1/s).
-    """
-
-    update_mask: tuple[bool, ...] = (False,) * 6
-    timeout_s: float = 0.0
-    acceleration_limits: tuple[float, ...] = (1.0,) * 6
-    acceleration_gains: tuple[float, ...] = (1.0,) * 6
-    deceleration_limits: tuple[float, ...] = (1.0,) * 6
-    deceleration_gains: tuple[float, ...] = (1.0,) * 6
-
-
-@dataclass(frozen=True)
 class FilterSnapshot:
     """A copy of everything the filter carries between measurements (for history and replay)."""
 
@@ -139,16 +125,6 @@ def check_square(matrix: Array | None, name: str, default: Array) -> Array:
     return 0.5 * (arr + arr.T)
 
 
-_DEFAULT_Q_DIAGONAL = (
-    0.05, 0.05, 0.06, 0.03, 0.03, 0.06, 0.025, 0.025, 0.04, 0.01, 0.01, 0.02, 0.01, 0.01, 0.015,
-)  # fmt: skip
-
-
-def _default_process_noise() -> Array:
-    """robot_localization's default ``Q`` (per second)."""
-    return np.diag(_DEFAULT_Q_DIAGONAL)
-
-
 class FilterBase(ABC):
     """Time handling and measurement bookkeeping shared by the EKF and the UKF (template method).
 
@@ -158,8 +134,10 @@ class FilterBase(ABC):
     ``S`` (NaN and ``None`` otherwise).
 
     Args:
-        process_noise: ``Q`` per second (15, 15) or its diagonal (default robot_localization's).
-        initial_covariance: ``P`` before the first measurement (default ``1e-9 I``).
+        process_noise: ``Q`` per second (15, 15) or its diagonal (default robot_localization's,
+            :data:`~vinenav.filter_params.DEFAULT_PROCESS_NOISE_DIAGONAL`).
+        initial_covariance: ``P`` before the first measurement (default robot_localization's,
+            :data:`~vinenav.filter_params.DEFAULT_INITIAL_VARIANCE` ``I``).
         initial_state: ``x`` before the first measurement (default zeros).
         dynamic_process_noise: scale the pose block of ``Q`` by the squared norm of the twist.
         control: the control term's settings, or ``None`` for no control input.
@@ -173,9 +151,11 @@ class FilterBase(ABC):
         dynamic_process_noise: bool = False,
         control: ControlConfig | None = None,
     ) -> None:
-        self.process_noise = check_square(process_noise, "process_noise", _default_process_noise())
+        self.process_noise = check_square(
+            process_noise, "process_noise", np.diag(DEFAULT_PROCESS_NOISE_DIAGONAL)
+        )
         self._initial_covariance = check_square(
-            initial_covariance, "initial_covariance", np.eye(STATE_SIZE) * 1e-9
+            initial_covariance, "initial_covariance", np.eye(STATE_SIZE) * DEFAULT_INITIAL_VARIANCE
         )
         init = np.zeros(STATE_SIZE) if initial_state is None else np.array(initial_state, float)
         if init.shape != (STATE_SIZE,) or not np.all(np.isfinite(init)):

@@ -26,8 +26,8 @@ import numpy as np
 from scipy.stats import chi2
 
 from vinenav.errors import VinenavError
+from vinenav.filter_params import FilterParams, SensorParams
 from vinenav.fusion import model
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import (
     FUSED,
@@ -48,7 +48,7 @@ from vinenav.fusion.prepare import (
     check_sample,
 )
 from vinenav.fusion.ukf import Ukf
-from vinenav.types import PoseSample, StaticTransform
+from vinenav.types import OdometrySample, PoseSample, StaticTransform
 
 
 class LocalizerError(VinenavError, ValueError):
@@ -158,8 +158,25 @@ class FilteredState:
         """(4,) orientation quaternion, xyzw."""
         return quat_from_rpy(*(float(v) for v in self.state[3:6]))
 
+    def odometry(self) -> OdometrySample:
+        """This state as ``nav_msgs/Odometry``: the pose of ``child_frame_id`` in ``frame_id``
+        (m, quaternion xyzw) and the twist in ``child_frame_id`` (m/s, rad/s), with their
+        (6, 6) blocks of ``P``."""
+        x = self.state
+        return OdometrySample(
+            stamp_s=self.stamp_s,
+            frame_id=self.frame_id,
+            child_frame_id=self.child_frame_id,
+            position_xyz=x[0:3].copy(),
+            quat_xyzw=self.quat_xyzw,
+            pose_cov=self.covariance[0:6, 0:6].copy(),
+            linear_velocity=x[6:9].copy(),
+            angular_velocity=x[9:12].copy(),
+            twist_cov=self.covariance[6:12, 6:12].copy(),
+        )
 
-def make_filter(config: LocalizerConfig) -> FilterBase:
+
+def make_filter(config: FilterParams) -> FilterBase:
     """The EKF or UKF the configuration asks for."""
     args = (
         config.process_noise_covariance,
@@ -183,7 +200,7 @@ class Localizer:
     """Queue, cycle, history and outputs around an :class:`Ekf` or :class:`Ukf`.
 
     Args:
-        config: the settings.
+        config: the filter node's robot_localization parameters.
         transforms: static transforms (``T_parent_child``) between sensor frames and base_link.
         on_output: called with each published :class:`FilteredState` (none kept otherwise but
             the latest, :attr:`latest`).
@@ -196,7 +213,7 @@ class Localizer:
 
     def __init__(
         self,
-        config: LocalizerConfig,
+        config: FilterParams,
         transforms: Iterable[StaticTransform] = (),
         on_output: Callable[[FilteredState], None] | None = None,
         warn: Callable[[str], None] | None = None,
@@ -208,8 +225,8 @@ class Localizer:
         self._warn = warn or self.warnings.append
         self.tree = TransformTree(transforms)
         self.builder = MeasurementBuilder(config, self.tree, self._warn)
-        self.sensors: dict[str, SensorConfig] = {s.name: s for s in config.sensors}
-        self.by_topic: dict[str, list[SensorConfig]] = {}
+        self.sensors: dict[str, SensorParams] = {s.name: s for s in config.sensors}
+        self.by_topic: dict[str, list[SensorParams]] = {}
         for s in config.sensors:
             self.by_topic.setdefault(s.topic, []).append(s)
         self.stats: dict[str, SensorStats] = {s.name: SensorStats() for s in config.sensors}

@@ -22,17 +22,13 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.filter_params import STATE_SIZE as STATE_SIZE
+
 Array = NDArray[np.float64]
 
-STATE_SIZE = 15
 X, Y, Z, ROLL, PITCH, YAW = 0, 1, 2, 3, 4, 5
 VX, VY, VZ, VROLL, VPITCH, VYAW = 6, 7, 8, 9, 10, 11
 AX, AY, AZ = 12, 13, 14
-STATE_NAMES: tuple[str, ...] = (
-    "x", "y", "z", "roll", "pitch", "yaw",
-    "vx", "vy", "vz", "vroll", "vpitch", "vyaw",
-    "ax", "ay", "az",
-)  # fmt: skip
 ANGLES = (ROLL, PITCH, YAW)
 POSE = slice(0, 6)
 TWIST = slice(6, 12)

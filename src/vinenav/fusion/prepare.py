@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.filter_params import FilterParams, SensorParams
 from vinenav.fusion import model
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.filter import Measurement
 from vinenav.fusion.frames import IDENTITY, Rigid, TransformTree
 from vinenav.fusion.model import STATE_SIZE, Array
@@ -116,7 +116,7 @@ class MeasurementBuilder:
     """
 
     def __init__(
-        self, config: LocalizerConfig, tree: TransformTree, warn: Callable[[str], None]
+        self, config: FilterParams, tree: TransformTree, warn: Callable[[str], None]
     ) -> None:
         self.config = config
         self.tree = tree
@@ -138,7 +138,7 @@ class MeasurementBuilder:
         return T
 
     def build(
-        self, sensor: SensorConfig, sample: Sample, memory: SensorMemory, state: Array
+        self, sensor: SensorParams, sample: Sample, memory: SensorMemory, state: Array
     ) -> list[Measurement]:
         """The measurements of one message (0 to 3); ``state`` is the filter's current ``x``."""
         flags = sensor.config  # (any() on the tuple is cheaper than on the array)
@@ -182,7 +182,7 @@ class MeasurementBuilder:
 
     # --- parts ---------------------------------------------------------------------------------
     def _imu(
-        self, sensor: SensorConfig, imu: ImuSample, cfg: Array, memory: SensorMemory, state: Array
+        self, sensor: SensorParams, imu: ImuSample, cfg: Array, memory: SensorMemory, state: Array
     ) -> list[Measurement]:
         out: list[Measurement] = []
         frame = imu.frame_id or self.config.base_link_frame
@@ -223,7 +223,7 @@ class MeasurementBuilder:
 
     def _accel(
         self,
-        sensor: SensorConfig,
+        sensor: SensorParams,
         imu: ImuSample,
         frame: str,
         has_orientation: bool,
@@ -253,7 +253,7 @@ class MeasurementBuilder:
 
     def _twist(
         self,
-        sensor: SensorConfig,
+        sensor: SensorParams,
         stamp_s: float,
         frame: str,
         linear: Array,
@@ -282,7 +282,7 @@ class MeasurementBuilder:
 
     def _pose(
         self,
-        sensor: SensorConfig,
+        sensor: SensorParams,
         stamp_s: float,
         frame: str,
         position: Array,
@@ -346,7 +346,7 @@ class MeasurementBuilder:
 
     def _differential(
         self,
-        sensor: SensorConfig,
+        sensor: SensorParams,
         stamp_s: float,
         pose: Rigid,
         cov6: Array,
@@ -387,7 +387,7 @@ class MeasurementBuilder:
 
     def _finish(
         self,
-        sensor: SensorConfig,
+        sensor: SensorParams,
         stamp_s: float,
         values: Array,
         cov: Array,
@@ -408,6 +408,6 @@ class MeasurementBuilder:
         )
 
 
-def check_sample(sensor: SensorConfig, sample: object) -> bool:
+def check_sample(sensor: SensorParams, sample: object) -> bool:
     """True when ``sample`` has the message type ``sensor`` reads."""
     return isinstance(sample, _EXPECTED[sensor.kind])

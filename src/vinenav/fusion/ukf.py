@@ -24,8 +24,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from vinenav.filter_params import ControlConfig
 from vinenav.fusion import model
-from vinenav.fusion.filter import ControlConfig, FilterBase, FilterError, FilterSnapshot
+from vinenav.fusion.filter import FilterBase, FilterError, FilterSnapshot
 from vinenav.fusion.kalman import small_inverse
 from vinenav.fusion.model import STATE_SIZE, Array
 

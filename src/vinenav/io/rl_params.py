@@ -4,10 +4,12 @@ Two layouts are read: ROS 2 (``<node_name>: ros__parameters: {...}``, possibly u
 ``node`` picks one when several nodes are present) and ROS 1 (the parameters at the top level, or
 under one node-name key). Numbers such as ``1e-9`` that PyYAML (YAML 1.1) reads as strings are
 accepted as floats, as ROS's own parser does. Matrices are 225 row-major entries or the 15
-diagonal values. Unknown keys end up in :attr:`RlParams.warnings` with the closest known key
-("did you mean two_d_mode?"), or raise with ``strict``; values of the wrong type or size, and
-negative variances on the diagonal of the covariance matrices, raise
-:class:`~vinenav.errors.InputError` naming the key.
+diagonal values. The result is the one parameter model, :class:`~vinenav.filter_params.FilterParams`
+(which holds robot_localization's defaults: a key left out takes its default there). Unknown keys
+end up in its ``warnings`` with the closest known key
+("did you mean two_d_mode?"), or raise with ``strict``; values of the wrong type or size, values
+the model refuses, and negative variances on the diagonal of the covariance matrices, raise
+:class:`~vinenav.errors.InputError` naming the file and the key.
 
 One vinenav extension: ``<sensor>_covariance_scale: [pose, twist, acceleration]`` multiplies the
 covariance each message reports for that part (a differential pose sensor's measurements are
@@ -19,22 +21,30 @@ at its source to carry a tuned value there).
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import re
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
 from numpy.typing import NDArray
 
 from vinenav.errors import InputError
+from vinenav.filter_params import (
+    SENSOR_KINDS,
+    STATE_NAMES,
+    STATE_SIZE,
+    FilterParams,
+    SensorParams,
+)
 from vinenav.io.yaml_files import load_yaml
 
 Array = NDArray[np.float64]
-STATE_SIZE = 15
-SENSOR_KINDS = ("odom", "pose", "twist", "imu")
+_T = TypeVar("_T")
 _SENSOR_KEY = re.compile(r"^(odom|pose|twist|imu)(\d+)(?:_(.+))?$")
 # Keys only a filter node has (navsat_transform_node also has ``frequency``).
 _FILTER_HINTS = (
@@ -59,85 +69,20 @@ _SENSOR_SUFFIXES = frozenset(
         "covariance_scale",
     }
 )  # fmt: skip
-_FLOATS = {
-    "frequency": 30.0, "sensor_timeout": None, "history_length": 0.0,
-    "control_timeout": None, "gravitational_acceleration": 9.80665,
-    "alpha": 0.001, "kappa": 0.0, "beta": 2.0,
-}  # fmt: skip
-_BOOLS = {
-    "two_d_mode": False, "smooth_lagged_data": False, "dynamic_process_noise_covariance": False,
-    "use_control": False, "predict_to_current_time": False,
-    "permit_corrected_publication": False, "publish_tf": True,
-}  # fmt: skip
-_STRINGS = {
-    "filter_type": "ekf", "map_frame": "map", "odom_frame": "odom",
-    "base_link_frame": "base_link", "base_link_frame_output": "", "world_frame": "",
-}  # fmt: skip
+# The YAML keys of FilterParams by type; their defaults are the model's.
+_FLOATS = (
+    "frequency", "sensor_timeout", "history_length", "control_timeout",
+    "gravitational_acceleration", "alpha", "kappa", "beta",
+)  # fmt: skip
+_BOOLS = (
+    "two_d_mode", "smooth_lagged_data", "dynamic_process_noise_covariance", "use_control",
+    "predict_to_current_time", "permit_corrected_publication", "publish_tf",
+)  # fmt: skip
+_STRINGS = ("filter_type", "map_frame", "odom_frame", "base_link_frame", "base_link_frame_output")
 _MATRICES = ("process_noise_covariance", "initial_estimate_covariance")
-STATE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "vroll", "vpitch", "vyaw",
-               "ax", "ay", "az")  # fmt: skip
-"""robot_localization's state order, for naming matrix entries."""
 _SIX = ("acceleration_limits", "acceleration_gains", "deceleration_limits", "deceleration_gains")
-
-
-@dataclass(frozen=True)
-class RlSensor:
-    """One ``odomN``/``poseN``/``twistN``/``imuN`` input as configured."""
-
-    name: str
-    kind: str
-    topic: str
-    config: tuple[bool, ...]
-    differential: bool = False
-    relative: bool = False
-    pose_rejection_threshold: float = math.inf
-    twist_rejection_threshold: float = math.inf
-    acceleration_rejection_threshold: float = math.inf
-    remove_gravitational_acceleration: bool = False
-    covariance_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-
-
-@dataclass(frozen=True)
-class RlParams:
-    """The parameters of one robot_localization filter node (defaults: robot_localization's).
-
-    Matrices are (15, 15) arrays or ``None`` (not given); ``warnings`` lists unknown keys and
-    settings robot_localization would also have warned about.
-    """
-
-    path: str
-    node: str
-    sensors: tuple[RlSensor, ...]
-    filter_type: str = "ekf"
-    frequency: float = 30.0
-    sensor_timeout: float | None = None
-    two_d_mode: bool = False
-    smooth_lagged_data: bool = False
-    history_length: float = 0.0
-    predict_to_current_time: bool = False
-    permit_corrected_publication: bool = False
-    publish_tf: bool = True
-    dynamic_process_noise_covariance: bool = False
-    process_noise_covariance: Array | None = None
-    initial_estimate_covariance: Array | None = None
-    initial_state: Array | None = None
-    use_control: bool = False
-    control_config: tuple[bool, ...] = (False,) * 6
-    control_timeout: float | None = None
-    acceleration_limits: tuple[float, ...] = (1.0,) * 6
-    acceleration_gains: tuple[float, ...] = (1.0,) * 6
-    deceleration_limits: tuple[float, ...] = (1.0,) * 6
-    deceleration_gains: tuple[float, ...] = (1.0,) * 6
-    gravitational_acceleration: float = 9.80665
-    alpha: float = 0.001
-    kappa: float = 0.0
-    beta: float = 2.0
-    map_frame: str = "map"
-    odom_frame: str = "odom"
-    base_link_frame: str = "base_link"
-    base_link_frame_output: str = ""
-    world_frame: str = "odom"
-    warnings: tuple[str, ...] = field(default=())
+_DEFAULTS: dict[str, Any] = {f.name: f.default for f in fields(FilterParams)}
+_SENSOR_DEFAULTS: dict[str, Any] = {f.name: f.default for f in fields(SensorParams)}
 
 
 class _Reader:
@@ -149,6 +94,13 @@ class _Reader:
 
     def error(self, key: str, message: str) -> InputError:
         return InputError(message, path=self.path, field=key)
+
+    def build(self, make: Callable[[], _T]) -> _T:
+        """``make()``, its :class:`InputError` (naming the key) given this file's path."""
+        try:
+            return make()
+        except InputError as exc:
+            raise InputError(exc.reason, path=self.path, field=exc.field) from None
 
     def number(self, key: str, value: Any) -> float:
         if isinstance(value, bool):
@@ -302,8 +254,14 @@ def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]
     return filters[0], nodes[filters[0]]
 
 
-def _sensors(reader: _Reader, warnings: list[str]) -> tuple[RlSensor, ...]:
-    sensors: list[RlSensor] = []
+def _sensors(reader: _Reader, warnings: list[str]) -> tuple[SensorParams, ...]:
+    default = _SENSOR_DEFAULTS
+
+    def threshold(key: str) -> float:
+        value = reader.floating(key, default["pose_rejection_threshold"])
+        return math.inf if value is None else value
+
+    sensors: list[SensorParams] = []
     for kind in SENSOR_KINDS:
         index = 0
         while f"{kind}{index}" in reader.params:
@@ -314,63 +272,59 @@ def _sensors(reader: _Reader, warnings: list[str]) -> tuple[RlSensor, ...]:
             config = reader.bools(f"{name}_config", STATE_SIZE)
             if config is None:
                 warnings.append(f"{name}_config missing: the sensor fuses nothing")
-                config = (False,) * STATE_SIZE
-            differential = reader.boolean(f"{name}_differential", False)
-            relative = reader.boolean(f"{name}_relative", False)
+                config = default["config"]
+            differential = reader.boolean(f"{name}_differential", default["differential"])
+            relative = reader.boolean(f"{name}_relative", default["relative"])
             if differential and relative:
                 warnings.append(f"{name}: both _differential and _relative; using differential")
                 relative = False
-            single = reader.floating(f"{name}_rejection_threshold", math.inf)
-            pose_thr = reader.floating(f"{name}_pose_rejection_threshold", math.inf)
-            twist_thr = reader.floating(f"{name}_twist_rejection_threshold", math.inf)
+            single = threshold(f"{name}_rejection_threshold")
+            pose_thr = threshold(f"{name}_pose_rejection_threshold")
+            twist_thr = threshold(f"{name}_twist_rejection_threshold")
             if kind == "pose":
                 pose_thr = single
             elif kind == "twist":
                 twist_thr = single
-            accel_thr = reader.floating(f"{name}_linear_acceleration_rejection_threshold", math.inf)
             if not any(config):
                 warnings.append(f"{name} ({topic}) is listed but all its config values are false")
             scale = reader.numbers(f"{name}_covariance_scale", (3,))
-            if scale is not None and not bool(np.all(scale > 0.0)):
-                raise reader.error(f"{name}_covariance_scale", "scales must be > 0")
             covariance_scale = (
-                (1.0, 1.0, 1.0)
+                default["covariance_scale"]
                 if scale is None
                 else (float(scale[0]), float(scale[1]), float(scale[2]))
             )
-            sensors.append(
-                RlSensor(
-                    name=name,
-                    kind=kind,
-                    topic=topic,
-                    config=config,
-                    differential=differential,
-                    relative=relative,
-                    pose_rejection_threshold=float(pose_thr if pose_thr is not None else math.inf),
-                    twist_rejection_threshold=float(
-                        twist_thr if twist_thr is not None else math.inf
-                    ),
-                    acceleration_rejection_threshold=float(
-                        accel_thr if accel_thr is not None else math.inf
-                    ),
-                    remove_gravitational_acceleration=reader.boolean(
-                        f"{name}_remove_gravitational_acceleration", False
-                    ),
-                    covariance_scale=covariance_scale,
-                )
+            remove_gravity = reader.boolean(
+                f"{name}_remove_gravitational_acceleration",
+                default["remove_gravitational_acceleration"],
             )
+            accel_thr = threshold(f"{name}_linear_acceleration_rejection_threshold")
+            make = functools.partial(
+                SensorParams,
+                name=name,
+                kind=kind,
+                topic=topic,
+                config=config,
+                differential=differential,
+                relative=relative,
+                pose_rejection_threshold=pose_thr,
+                twist_rejection_threshold=twist_thr,
+                acceleration_rejection_threshold=accel_thr,
+                remove_gravitational_acceleration=remove_gravity,
+                covariance_scale=covariance_scale,
+            )
+            sensors.append(reader.build(make))
             index += 1
     return tuple(sensors)
 
 
 _KNOWN = (
     frozenset(_FLOATS) | frozenset(_BOOLS) | frozenset(_STRINGS) | frozenset(_MATRICES)
-    | frozenset(_SIX) | {"initial_state", "control_config"} | _IGNORED
+    | frozenset(_SIX) | {"world_frame", "initial_state", "control_config"} | _IGNORED
 )  # fmt: skip
 
 
 def _unknown_keys(
-    params: dict[str, Any], sensors: tuple[RlSensor, ...]
+    params: dict[str, Any], sensors: tuple[SensorParams, ...]
 ) -> list[tuple[str, str, str]]:
     """``(key, what, hint)`` for every key robot_localization would not read: what it is taken
     for, and the closest known key (``" (did you mean two_d_mode?)"`` or empty)."""
@@ -395,7 +349,9 @@ def _unknown_keys(
     return out
 
 
-def read_rl_params(path: str | Path, node: str | None = None, *, strict: bool = False) -> RlParams:
+def read_rl_params(
+    path: str | Path, node: str | None = None, *, strict: bool = False
+) -> FilterParams:
     """Read the parameters of one robot_localization filter node from a YAML file.
 
     Args:
@@ -406,7 +362,8 @@ def read_rl_params(path: str | Path, node: str | None = None, *, strict: bool = 
     Raises:
         InputError: unreadable file (a YAML syntax error names line and column), not
             robot_localization filter parameters, no such node, an unknown key with ``strict``,
-            a parameter of the wrong type or size, or a negative variance (named in ``field``).
+            a parameter of the wrong type or size, a value :class:`FilterParams` refuses, or a
+            negative variance (the key named in ``field``).
     """
     path = Path(path)
     doc = load_yaml(path, "parameter file")
@@ -421,20 +378,14 @@ def read_rl_params(path: str | Path, node: str | None = None, *, strict: bool = 
     warnings += [f"{what} '{key}' ignored{hint}" for key, what, hint in unknown]
     if not sensors:
         warnings.append("no odomN, poseN, twistN or imuN inputs configured")
-    values: dict[str, Any] = {k: reader.floating(k, d) for k, d in _FLOATS.items()}
-    values |= {k: reader.boolean(k, d) for k, d in _BOOLS.items()}
-    values |= {k: reader.string(k, d) for k, d in _STRINGS.items()}
+    values: dict[str, Any] = {k: reader.floating(k, _DEFAULTS[k]) for k in _FLOATS}
+    values |= {k: reader.boolean(k, _DEFAULTS[k]) for k in _BOOLS}
+    values |= {k: reader.string(k, _DEFAULTS[k]) for k in _STRINGS}
     values |= {k: reader.matrix(k) for k in _MATRICES}
-    if values["filter_type"] not in ("ekf", "ukf"):
-        raise reader.error("filter_type", f"expected 'ekf' or 'ukf', got {values['filter_type']!r}")
-    if not (values["frequency"] > 0.0 and math.isfinite(values["frequency"])):
-        raise reader.error(
-            "frequency", f"must be a positive number of Hz, got {values['frequency']}"
-        )
-    values["world_frame"] = values["world_frame"] or values["odom_frame"]
+    values["world_frame"] = reader.string("world_frame", "") or values["odom_frame"]
     values["initial_state"] = reader.numbers("initial_state", (STATE_SIZE,))
     control = reader.bools("control_config", 6)
-    values["control_config"] = control if control is not None else (False,) * 6
+    values["control_config"] = control if control is not None else _DEFAULTS["control_config"]
     for key in _SIX:
         six = reader.numbers(key, (6,))
         if six is not None:
@@ -449,7 +400,11 @@ def read_rl_params(path: str | Path, node: str | None = None, *, strict: bool = 
     if values["smooth_lagged_data"] and values["history_length"] < 0:
         warnings.append("negative history_length: its absolute value is used")
         values["history_length"] = abs(values["history_length"])
-    return RlParams(path=str(path), node=name, sensors=sensors, warnings=tuple(warnings), **values)
+    return reader.build(
+        functools.partial(
+            FilterParams, node=name, sensors=sensors, warnings=tuple(warnings), **values
+        )
+    )
 
 
 def tuned_params_text(

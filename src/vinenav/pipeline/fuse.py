@@ -11,18 +11,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from vinenav import interrupts
 from vinenav.errors import InputError
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
-from vinenav.fusion.filter import ControlConfig
 from vinenav.fusion.model import quat_from_rpy
 from vinenav.io.raw_bags import BagWriter
-from vinenav.io.rl_params import RlParams, read_rl_params
+from vinenav.io.rl_params import read_rl_params
 from vinenav.io.ros_messages import (
     bag_time_range,
     read_sensor_messages,
@@ -89,123 +87,26 @@ class FuseOutcome:
     interrupted: bool = False
 
 
-def localizer_config_from_params(
-    params: RlParams, rl_differential_covariance: bool = False, rl_ukf_correction: bool = False
-) -> LocalizerConfig:
-    """The :class:`LocalizerConfig` of robot_localization parameters read from YAML."""
-    sensors = tuple(
-        SensorConfig(
-            name=s.name,
-            kind=s.kind,
-            topic=s.topic,
-            config=s.config,
-            differential=s.differential,
-            relative=s.relative,
-            pose_rejection_threshold=s.pose_rejection_threshold,
-            twist_rejection_threshold=s.twist_rejection_threshold,
-            acceleration_rejection_threshold=s.acceleration_rejection_threshold,
-            remove_gravitational_acceleration=s.remove_gravitational_acceleration,
-            covariance_scale=s.covariance_scale,
-        )
-        for s in params.sensors
-    )
-    control = None
-    if params.use_control:
-        timeout = params.control_timeout
-        if timeout is None:
-            timeout = (
-                params.sensor_timeout
-                if params.sensor_timeout is not None
-                else 1.0 / params.frequency
-            )
-        # An IMU measuring a linear acceleration disables the control of that axis.
-        mask = list(params.control_config)
-        for s in params.sensors:
-            if s.kind == "imu":
-                for axis in range(3):
-                    if s.config[12 + axis]:
-                        mask[axis] = False
-        control = ControlConfig(
-            tuple(mask),
-            timeout,
-            params.acceleration_limits,
-            params.acceleration_gains,
-            params.deceleration_limits,
-            params.deceleration_gains,
-        )
-    return LocalizerConfig(
-        sensors=sensors,
-        filter_type=params.filter_type,
-        alpha=params.alpha,
-        kappa=params.kappa,
-        beta=params.beta,
-        frequency=params.frequency,
-        sensor_timeout=params.sensor_timeout,
-        two_d_mode=params.two_d_mode,
-        predict_to_current_time=params.predict_to_current_time,
-        smooth_lagged_data=params.smooth_lagged_data,
-        history_length=params.history_length,
-        process_noise_covariance=params.process_noise_covariance,
-        initial_estimate_covariance=params.initial_estimate_covariance,
-        initial_state=params.initial_state,
-        dynamic_process_noise_covariance=params.dynamic_process_noise_covariance,
-        control=control,
-        gravitational_acceleration=params.gravitational_acceleration,
-        world_frame=params.world_frame,
-        base_link_frame=params.base_link_frame,
-        base_link_frame_output=params.base_link_frame_output,
-        odom_frame=params.odom_frame,
-        map_frame=params.map_frame,
-        permit_corrected_publication=params.permit_corrected_publication,
-        rl_differential_covariance=rl_differential_covariance,
-        rl_ukf_correction=rl_ukf_correction,
-    )
-
-
 class _Collector:
-    """Keeps the published states compactly (stamp, x, pose and twist covariance blocks)."""
+    """Keeps the published states as ``nav_msgs/Odometry`` samples (without the rest of ``P``)."""
 
     def __init__(self) -> None:
-        self.stamps: list[float] = []
-        self.states: list[np.ndarray] = []
-        self.pose_covs: list[np.ndarray] = []
-        self.twist_covs: list[np.ndarray] = []
-        self.frames = ("", "")
+        self.records: list[OdometrySample] = []
 
     def __call__(self, output: CoreOutput) -> None:
         out = output.state
         if not (np.all(np.isfinite(out.state)) and math.isfinite(out.stamp_s)):
             return  # never write a non-finite state (the filter refuses them; belt and braces)
-        self.stamps.append(out.stamp_s)
-        self.states.append(out.state)
-        self.pose_covs.append(out.covariance[0:6, 0:6].copy())
-        self.twist_covs.append(out.covariance[6:12, 6:12].copy())
-        self.frames = (out.frame_id, out.child_frame_id)
-
-    def records(self) -> list[OdometrySample]:
-        """The published states as ``nav_msgs/Odometry`` samples (pose in the world frame)."""
-        return [
-            OdometrySample(
-                stamp_s=t,
-                frame_id=self.frames[0],
-                child_frame_id=self.frames[1],
-                position_xyz=x[0:3],
-                quat_xyzw=quat_from_rpy(*x[3:6]),
-                pose_cov=pc,
-                linear_velocity=x[6:9],
-                angular_velocity=x[9:12],
-                twist_cov=tc,
-            )
-            for t, x, pc, tc in zip(
-                self.stamps, self.states, self.pose_covs, self.twist_covs, strict=True
-            )
-        ]
+        self.records.append(out.odometry())
 
     def trajectory(self, name: str) -> Trajectory:
-        states = np.array(self.states).reshape(-1, 15)
-        quats = np.array([quat_from_rpy(*x[3:6]) for x in states]).reshape(-1, 4)
+        """The published poses (in the world frame) as a trajectory."""
         return Trajectory(
-            np.array(self.stamps), states[:, 0:3], quats, name=name, frame_id=self.frames[0]
+            np.array([r.stamp_s for r in self.records]),
+            np.array([r.position_xyz for r in self.records]).reshape(-1, 3),
+            np.array([r.quat_xyzw for r in self.records]).reshape(-1, 4),
+            name=name,
+            frame_id=self.records[-1].frame_id if self.records else "",
         )
 
 
@@ -228,15 +129,16 @@ def run_fuse(
     check_outputs(
         request.outputs(), [*request.bag_paths, request.params_path], overwrite=request.overwrite
     )
-    params = read_rl_params(request.params_path, request.node, strict=request.strict)
-    config = localizer_config_from_params(
-        params, request.rl_differential_covariance, request.rl_ukf_correction
+    config = replace(
+        read_rl_params(request.params_path, request.node, strict=request.strict),
+        rl_differential_covariance=request.rl_differential_covariance,
+        rl_ukf_correction=request.rl_ukf_correction,
     )
     if not config.sensors:
         raise InputError("no sensor inputs configured", path=request.params_path)
     transforms = read_static_transforms(request.bag_paths) + list(request.static_transforms)
     collector = _Collector()
-    warnings = [f"{request.params_path}: {warning}" for warning in params.warnings]
+    warnings = [f"{request.params_path}: {warning}" for warning in config.warnings]
     core = StreamCore(config, transforms, on_output=collector, warn=warnings.append)
     start_s, end_s = bag_time_range(request.bag_paths)
     total = max(end_s - start_s, 0.0)
@@ -253,7 +155,7 @@ def run_fuse(
         final = core.finish()
         if on_progress is not None and not stop.interrupted:
             on_progress(total, total)
-        if request.tum_path is not None and collector.stamps:
+        if request.tum_path is not None and collector.records:
             write_tum(
                 collector.trajectory(Path(request.tum_path).stem),
                 request.tum_path,
@@ -263,19 +165,19 @@ def run_fuse(
             with BagWriter(
                 Path(request.out_bag), overwrite=request.overwrite, kind=bag_kind("fuse")
             ) as writer:
-                for sample in collector.records():
+                for sample in collector.records:
                     writer.write(FILTERED_TOPIC, sample)
     position = None if final is None else tuple(float(v) for v in final.state[0:3])
     return FuseOutcome(
-        node=params.node,
+        node=config.node,
         filter_type=config.filter_type,
         counts=core.localizer.counts(),
         innovations=core.localizer.innovations(),
-        outputs=len(collector.stamps),
+        outputs=len(collector.records),
         final_stamp_s=None if final is None else final.stamp_s,
         final_position=position,  # type: ignore[arg-type]
         warnings=warnings,
-        tum_path=request.tum_path if collector.stamps else None,
+        tum_path=request.tum_path if collector.records else None,
         out_bag=request.out_bag,
         interrupted=stop.interrupted,
     )

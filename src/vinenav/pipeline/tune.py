@@ -34,15 +34,14 @@ from vinenav.errors import InputError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EvaluationOptions, evaluate
 from vinenav.evaluation.stats import Statistics
-from vinenav.fusion.config import LocalizerConfig
+from vinenav.filter_params import FilterParams
 from vinenav.fusion.consistency import InnovationLog
 from vinenav.fusion.localizer import FilteredState, Localizer, make_filter
-from vinenav.fusion.model import STATE_SIZE, Array, quat_from_rpy
+from vinenav.fusion.model import STATE_SIZE, Array
 from vinenav.io.bags import list_topics, read_pose_topic
 from vinenav.io.rl_params import read_rl_params, tuned_params_text
 from vinenav.io.ros_messages import read_sensor_messages, read_static_transforms
 from vinenav.output_files import Output, check_outputs, json_text, write_text
-from vinenav.pipeline.fuse import localizer_config_from_params
 from vinenav.types import StaticTransform, Trajectory
 
 TRUTH_TOPIC = "/ground_truth/odom"
@@ -121,9 +120,7 @@ class TuneOutcome:
     report: dict[str, Any] = field(default_factory=dict)
 
 
-def load_recording(
-    bag_paths: Sequence[Path], config: LocalizerConfig, truth_topic: str
-) -> Recording:
+def load_recording(bag_paths: Sequence[Path], config: FilterParams, truth_topic: str) -> Recording:
     """Read the filter's topics (record order), ``/tf_static`` and, if present, the truth."""
     topics = [s.topic for s in config.sensors]
     messages = [(m.topic, m.sample, m.receive_s) for m in read_sensor_messages(bag_paths, topics)]
@@ -137,31 +134,33 @@ def load_recording(
     return Recording(messages, read_static_transforms(bag_paths), truth)
 
 
-def score(recording: Recording, config: LocalizerConfig, keep_trajectory: bool = False) -> Score:
+def score(recording: Recording, config: FilterParams, keep_trajectory: bool = False) -> Score:
     """Run the filter over the recording; the innovation log-likelihood and NIS per sensor."""
     log = InnovationLog()
     stamps: list[float] = []
-    states: list[Array] = []
+    positions: list[Array] = []
+    quats: list[Array] = []
 
     def keep(out: FilteredState) -> None:
         if keep_trajectory and np.all(np.isfinite(out.state)):
             stamps.append(out.stamp_s)
-            states.append(out.state)
+            positions.append(out.position_xyz)
+            quats.append(out.quat_xyzw)
 
     localizer = Localizer(config, recording.transforms, on_output=keep, on_innovation=log)
     for topic, sample, receive_s in recording.messages:
         localizer.feed_topic(topic, sample, receive_s)
     localizer.finish()
     trajectory = None
-    if keep_trajectory and stamps:
-        x = np.array(states)
-        quats = np.array([quat_from_rpy(*row[3:6]) for row in x])
-        trajectory = Trajectory(np.array(stamps), x[:, 0:3], quats, name="filtered")
+    if stamps:
+        trajectory = Trajectory(
+            np.array(stamps), np.array(positions), np.array(quats), name="filtered"
+        )
     return Score(log.log_likelihood(), log.by_sensor(), log.by_label(), trajectory)
 
 
 def parameter_names(
-    config: LocalizerConfig, labels: Sequence[str], process_noise: bool, measurement_noise: bool
+    config: FilterParams, labels: Sequence[str], process_noise: bool, measurement_noise: bool
 ) -> list[str]:
     """``Q:<block>`` for each process-noise block, ``R:<label>`` for each measured part."""
     names: list[str] = []
@@ -176,7 +175,7 @@ def parameter_names(
     return names
 
 
-def configured(base: LocalizerConfig, names: Sequence[str], log_factors: Array) -> LocalizerConfig:
+def configured(base: FilterParams, names: Sequence[str], log_factors: Array) -> FilterParams:
     """``base`` with every named factor ``exp(log_factor)`` applied (``Q`` as ``D Q D``)."""
     Q = process_noise(base)
     d = np.ones(STATE_SIZE)
@@ -195,7 +194,7 @@ def configured(base: LocalizerConfig, names: Sequence[str], log_factors: Array) 
     return replace(base, process_noise_covariance=d[:, None] * Q * d[None, :], sensors=sensors)
 
 
-def process_noise(config: LocalizerConfig) -> Array:
+def process_noise(config: FilterParams) -> Array:
     """The (15, 15) ``Q`` per second the filter of ``config`` uses (robot_localization's default
     when the YAML gives none)."""
     return make_filter(config).process_noise
@@ -203,8 +202,8 @@ def process_noise(config: LocalizerConfig) -> Array:
 
 def tune_recording(
     recording: Recording,
-    base: LocalizerConfig,
-    evaluator: Callable[[Sequence[LocalizerConfig]], list[Score]],
+    base: FilterParams,
+    evaluator: Callable[[Sequence[FilterParams]], list[Score]],
     max_rounds: int,
     process_noise: bool = True,
     measurement_noise: bool = True,
@@ -253,7 +252,7 @@ class _Evaluator:
             ) from None
         self._remote = self.client.scatter(recording, broadcast=True)
 
-    def __call__(self, configs: Sequence[LocalizerConfig]) -> list[Score]:
+    def __call__(self, configs: Sequence[FilterParams]) -> list[Score]:
         self.evaluations += len(configs)
         if self.client is None:
             return [score(self.recording, c) for c in configs]
@@ -343,8 +342,7 @@ def run_tune(
         [*request.bag_paths, request.params_path],
         overwrite=request.overwrite,
     )
-    params = read_rl_params(request.params_path, request.node)
-    base = localizer_config_from_params(params)
+    base = read_rl_params(request.params_path, request.node)
     if not base.sensors:
         raise InputError("no sensor inputs configured", path=request.params_path)
     recording = load_recording(request.bag_paths, base, request.truth_topic)
@@ -361,9 +359,7 @@ def run_tune(
             on_round(entry)
     tuned = configured(base, names, theta)
     after = score(recording, tuned, keep_trajectory=True)
-    report = _report(
-        request, params.node, base, tuned, names, theta, before, after, trace, recording
-    )
+    report = _report(request, base, tuned, names, theta, before, after, trace, recording)
     report["evaluations"] = evaluator.evaluations + 2
     comment = (
         f"Tuned by `vinenav tune` from {Path(request.params_path).name} on "
@@ -385,9 +381,8 @@ def run_tune(
 
 def _report(
     request: TuneRequest,
-    node: str,
-    base: LocalizerConfig,
-    tuned: LocalizerConfig,
+    base: FilterParams,
+    tuned: FilterParams,
     names: list[str],
     theta: Array,
     before: Score,
@@ -409,7 +404,7 @@ def _report(
     return {
         "recording": [str(p) for p in request.bag_paths],
         "params": str(request.params_path),
-        "node": node,
+        "node": base.node,
         "method": "maximum innovation likelihood (Mehra 1970), compass search on log factors",
         "factors": {n: math.exp(v) for n, v in zip(names, theta.tolist(), strict=True)},
         "likelihood_trace": [{**e, "moved": [names[i] for i in e["moved"]]} for e in trace],

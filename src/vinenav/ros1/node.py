@@ -26,8 +26,9 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
+from vinenav.filter_params import FilterParams
 from vinenav.ros1 import messages
-from vinenav.stream.core import CoreOutput, FilterSetup, NodeSetup, StampedTransform, StreamCore
+from vinenav.stream.core import CoreOutput, NodeSetup, StampedTransform, StreamCore
 
 OUTPUT_TOPIC = "odometry/filtered"
 """robot_localization's output topic (relative)."""
@@ -40,14 +41,14 @@ class _Filter:
     """One filter's core, output topic and ``set_pose`` topic (names relative to the node's
     namespace; with several filters each is prefixed by the filter's name in the YAML)."""
 
-    def __init__(self, node: _Node, setup: FilterSetup, prefix: str) -> None:
-        self.label = setup.name.rsplit("/", 1)[-1] or "filter"
-        self.config = setup.config
+    def __init__(self, node: _Node, params: FilterParams, prefix: str) -> None:
+        self.label = params.node.rsplit("/", 1)[-1] or "filter"
+        self.config = params
         self.odometry_pub = rospy.Publisher(prefix + OUTPUT_TOPIC, Odometry, queue_size=QUEUE_SIZE)
         self.core = StreamCore(
-            setup.config,
+            params,
             node.transforms,
-            publish_tf=setup.publish_tf,
+            publish_tf=params.publish_tf,
             on_output=lambda output: node.publish(self, output),
             warn=lambda text: rospy.logwarn(f"{self.label}: {text}" if prefix else text),
         )
@@ -67,7 +68,7 @@ class _Node:
         self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         several = len(setup.filters) > 1
         self.filters = [
-            _Filter(self, f, f"{f.name.rsplit('/', 1)[-1]}/" if several else "")
+            _Filter(self, f, f"{f.node.rsplit('/', 1)[-1]}/" if several else "")
             for f in setup.filters
         ]
         kinds = {t: f.core.kind_of(t) for f in self.filters for t in f.core.topics}

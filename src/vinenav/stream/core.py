@@ -33,7 +33,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vinenav.errors import VinenavError
-from vinenav.fusion.config import LocalizerConfig
+from vinenav.filter_params import FilterParams
 from vinenav.fusion.localizer import FilteredState, Localizer
 from vinenav.fusion.model import Array, quat_from_rpy, rotation_from_quat, rpy_from_rotation
 from vinenav.fusion.prepare import Sample
@@ -101,7 +101,7 @@ class SensorDiagnostics:
     values: dict[str, int]
 
 
-def check_frames(config: LocalizerConfig) -> None:
+def check_frames(config: FilterParams) -> None:
     """robot_localization's frame rules for publishing a transform.
 
     Raises:
@@ -144,33 +144,20 @@ def _covariances(sample: Sample) -> tuple[Array, ...]:
 
 
 @dataclass(frozen=True)
-class FilterSetup:
-    """One filter of a node.
-
-    Attributes:
-        name: its node name in the YAML (``""`` for ROS 1 flat parameters).
-        config: the filter settings.
-        publish_tf: broadcast its transform (robot_localization's ``publish_tf``).
-    """
-
-    name: str
-    config: LocalizerConfig
-    publish_tf: bool = True
-
-
-@dataclass(frozen=True)
 class NodeSetup:
     """Everything the node runs with, read and checked before ROS starts.
 
     Attributes:
-        filters: the filters, one :class:`StreamCore` each (several: the dual-EKF pattern, a
-            local ``odom`` filter feeding its ``odom → base_link`` to a global ``map`` one).
+        filters: the filters' parameters, one :class:`StreamCore` each (its node name in the
+            YAML in ``node``, ``""`` for ROS 1 flat parameters; it broadcasts its transform with
+            ``publish_tf``). Several: the dual-EKF pattern, a local ``odom`` filter feeding its
+            ``odom → base_link`` to a global ``map`` one.
         transforms: static transforms given on the command line (``T_parent_child``).
         warnings: texts about the configuration, logged once at start.
         name: the node's default name (a ROS 1 ``__name:=`` overrides it).
     """
 
-    filters: tuple[FilterSetup, ...]
+    filters: tuple[FilterParams, ...]
     transforms: Sequence[StaticTransform] = ()
     warnings: Sequence[str] = field(default_factory=tuple)
     name: str = "vinenav_node"
@@ -194,7 +181,7 @@ class StreamCore:
 
     def __init__(
         self,
-        config: LocalizerConfig,
+        config: FilterParams,
         transforms: Iterable[StaticTransform] = (),
         *,
         publish_tf: bool = False,
