@@ -4,12 +4,12 @@ Two layouts are read: ROS 2 (``<node_name>: ros__parameters: {...}``, possibly u
 ``node`` picks one when several nodes are present) and ROS 1 (the parameters at the top level, or
 under one node-name key). Numbers such as ``1e-9`` that PyYAML (YAML 1.1) reads as strings are
 accepted as floats, as ROS's own parser does. Matrices are 225 row-major entries or the 15
-diagonal values. The result is the one parameter model, :class:`~vinenav.filter_params.FilterParams`
-(which holds robot_localization's defaults: a key left out takes its default there). Unknown keys
-end up in its ``warnings`` with the closest known key
-("did you mean two_d_mode?"), or raise with ``strict``; values of the wrong type or size, values
-the model refuses, and negative variances on the diagonal of the covariance matrices, raise
-:class:`~vinenav.errors.InputError` naming the file and the key.
+diagonal values. The result is the one parameter model,
+:class:`~vinenav.filter_params.FilterParams`, which holds robot_localization's defaults (a key
+left out takes its default there). Unknown keys end up in its ``warnings`` with the closest known
+key ("did you mean two_d_mode?"), or raise with ``strict``; values of the wrong type or size,
+values the model refuses, and negative variances on the diagonal of the covariance matrices,
+raise :class:`~vinenav.errors.InputError` naming the file and the key.
 
 One vinenav extension: ``<sensor>_covariance_scale: [pose, twist, acceleration]`` multiplies the
 covariance each message reports for that part (a differential pose sensor's measurements are
@@ -256,10 +256,11 @@ def _select(doc: Any, path: Path, node: str | None) -> tuple[str, dict[str, Any]
 
 def _sensors(reader: _Reader, warnings: list[str]) -> tuple[SensorParams, ...]:
     default = _SENSOR_DEFAULTS
+    no_gate: float = default["pose_rejection_threshold"]  # (the three gates' default)
 
     def threshold(key: str) -> float:
-        value = reader.floating(key, default["pose_rejection_threshold"])
-        return math.inf if value is None else value
+        value = reader.floating(key, no_gate)
+        return no_gate if value is None else value
 
     sensors: list[SensorParams] = []
     for kind in SENSOR_KINDS:

@@ -1,10 +1,12 @@
 """``vinenav fuse``: run a robot_localization-configured filter over recorded bags.
 
-Reads the parameter YAML (:mod:`vinenav.io.rl_params`), the sensor topics and ``/tf_static`` of
-the bags (:mod:`vinenav.io.ros_messages`), feeds the messages in record order to the
+Reads the parameter YAML into a :class:`~vinenav.filter_params.FilterParams`
+(:mod:`vinenav.io.rl_params`), the sensor topics and ``/tf_static`` of the bags
+(:mod:`vinenav.io.ros_messages`), feeds the messages in record order to the
 :class:`~vinenav.stream.core.StreamCore` (the core the live ``vinenav node`` runs), and writes
-the published states as a TUM trajectory and/or ``/odometry/filtered`` (``nav_msgs/Odometry``
-with covariances) in a rosbag2 MCAP directory.
+the published states (:meth:`~vinenav.fusion.localizer.FilteredState.odometry`) as a TUM
+trajectory and/or ``/odometry/filtered`` (``nav_msgs/Odometry`` with covariances) in a rosbag2
+MCAP directory.
 """
 
 from __future__ import annotations
