@@ -27,8 +27,8 @@ from collections.abc import Callable
 import numpy as np
 
 from vinenav import geometry
+from vinenav.filter_params import STATE_SIZE, FilterParams, SensorParams
 from vinenav.fusion import model
-from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.ekf import Ekf
 from vinenav.fusion.filter import Measurement
 from vinenav.fusion.localizer import Localizer
@@ -77,7 +77,7 @@ class DenseEkf:
 
     def __init__(self, initial_covariance: Array) -> None:
         self.Q = Ekf().process_noise
-        self.x = np.zeros(model.STATE_SIZE)
+        self.x = np.zeros(STATE_SIZE)
         self.P = np.diag(initial_covariance).astype(np.float64)
         self.F, self.J = model.new_transfer(), model.new_transfer()
         self.initialized = False
@@ -104,7 +104,7 @@ class DenseEkf:
             self.wrap(self.x)
             self.P = self.J @ self.P @ self.J.T + self.Q * dt
             self.last_time_s = meas.stamp_s
-        H = np.zeros((idx.size, model.STATE_SIZE))
+        H = np.zeros((idx.size, STATE_SIZE))
         H[np.arange(idx.size), idx] = 1.0
         S = H @ self.P @ H.T + R
         S_inv = np.linalg.inv(S)
@@ -117,7 +117,7 @@ class DenseEkf:
         K = self.P @ H.T @ S_inv
         self.x = self.x + K @ nu
         self.wrap(self.x)
-        A = np.eye(model.STATE_SIZE) - K @ H
+        A = np.eye(STATE_SIZE) - K @ H
         P = A @ self.P @ A.T + K @ R @ K.T
         self.P = 0.5 * (P + P.T)
         return True
@@ -133,15 +133,15 @@ def updates_per_second(
     return len(stream) / (time.perf_counter() - start), len(stream) / (time.process_time() - cpu)
 
 
-def localizer_config() -> LocalizerConfig:
+def localizer_config() -> FilterParams:
     imu = (False,) * 3 + (True,) * 3 + (False,) * 3 + (True,) * 3 + (False,) * 3
     wheel = (False,) * 6 + (True, True, False, False, False, True) + (False,) * 3
     gps = (True, True) + (False,) * 13
-    return LocalizerConfig(
+    return FilterParams(
         sensors=(
-            SensorConfig("imu0", "imu", "/imu", imu),
-            SensorConfig("odom0", "odom", "/wheel", wheel),
-            SensorConfig("odom1", "odom", "/gps", gps),
+            SensorParams("imu0", "imu", "/imu", imu),
+            SensorParams("odom0", "odom", "/wheel", wheel),
+            SensorParams("odom1", "odom", "/gps", gps),
         ),
         frequency=30.0,
         initial_estimate_covariance=np.full(15, 1.0),

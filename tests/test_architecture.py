@@ -33,13 +33,23 @@ FORBIDDEN = {
                "commands", "cli", "ros1"},
     "ros1": {"io", "sim", "odometry", "groundtruth", "evaluation", "pipeline", "report",
              "commands", "cli"},
+    # the robot_localization parameter model, shared by io and fusion: errors and types at most
+    "filter_params": ALL - {"errors", "types", "geometry"},
     "output_files": ALL - {"errors"},
     "interrupts": ALL,
     "recording": ALL,  # the recording contract is names only
     "names": ALL,
 }  # fmt: skip
 for _package, _forbidden in FORBIDDEN.items():
-    if _package not in ("commands", "ros1", "interrupts", "output_files", "recording", "names"):
+    if _package not in (
+        "commands",
+        "ros1",
+        "interrupts",
+        "output_files",
+        "recording",
+        "names",
+        "filter_params",
+    ):
         _forbidden.add("ros1")  # only the node command imports the ROS adapter
 
 ROS1_PACKAGES = {

@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from vinenav.fusion.model import STATE_SIZE, Array
+from vinenav.filter_params import STATE_SIZE
+from vinenav.fusion.model import Array
 
 MIN_VARIANCE = 1e-9
 """Measurement variances below this are raised to it (robot_localization's floor)."""

@@ -29,7 +29,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from vinenav.errors import InputError
-from vinenav.fusion.model import quat_from_rpy
+from vinenav.geometry import quat_from_rpy
 from vinenav.io.yaml_files import load_yaml
 from vinenav.recording import FRAMES
 from vinenav.types import StaticTransform
