@@ -1,0 +1,225 @@
+"""Bring your own robot: the experiment on recordings that are not the simulator's own.
+
+- test2.bag (robot_localization's real Jackal recording) with the shipped Jackal description;
+- a simulated run re-recorded as a foreign robot (other topic names, frame ids with a leading
+  '/', no /tf_static, the IMU mounted rotated, wheel odometry as nav_msgs/Odometry), which must
+  give the native run's trajectories;
+- a user's filter in an experiment YAML gets the description's transforms (a rotated IMU).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+
+from vinenav.io.raw_bags import BagWriter, read_bag_metadata, read_samples, read_static_transforms
+from vinenav.io.trajectories import read_tum
+from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
+from vinenav.pipeline.experiment_config import CONFIGS_DIR, experiment_from_dict
+from vinenav.pipeline.frontends import WheelOdomRequest, run_wheel_odometry
+from vinenav.pipeline.fuse import FuseRequest, run_fuse
+from vinenav.pipeline.robot_config import ROBOTS_DIR
+from vinenav.pipeline.simulate import SimulateRequest, run_simulate
+from vinenav.recording import DATUM_KEYS, SIM_TOPICS
+from vinenav.types import ImuSample, NavSatFixSample, OdometrySample, StaticTransform
+
+FOREIGN = {"wheel_odom": "/husky_velocity_controller/odom", "imu": "/imu/raw",
+           "gnss": "/navsat/fix", "ground_truth": "/mocap/ground_truth"}  # fmt: skip
+R_X90 = Rotation.from_euler("x", 90.0, degrees=True)
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("own_robot_cache")
+
+
+def _tum(folder: Path, name: str) -> np.ndarray:
+    traj = read_tum(folder / f"{name}.tum")
+    assert traj.stamps_s is not None
+    return np.column_stack([traj.stamps_s, traj.positions_xyz, traj.quats_xyzw])
+
+
+# --- test2.bag, the Jackal -------------------------------------------------------------------
+
+
+def test_jackal_recording_with_its_description(test_data: Path, cache_dir: Path, tmp_path: Path):
+    bag = test_data / "robot_localization" / "test2.bag"
+    config = experiment_from_dict({"name": "jackal", "bag": str(bag), "robot": "jackal_test2"})
+    plans = []
+    outcome = run_experiment(
+        ExperimentRequest(config=config, out_dir=tmp_path / "report", cache_dir=cache_dir),
+        on_plan=plans.append,
+    )
+    plan = plans[0]
+    text = "\n".join(plan.lines())
+    assert "/jackal_velocity_controller/odom" in text and "/imu/data" in text
+    assert plan.topic("wheel_odom") == "/jackal_velocity_controller/odom"
+    assert plan.topic("imu") == "/imu/data"
+    assert not plan.planned("ekf_global").runs  # no GNSS: skipped, with the reason
+    assert "/odometry/gps" in plan.planned("ekf_global").reason
+    # ekf_local is `vinenav fuse` with the same parameters (the Jackal's topic names).
+    params = tmp_path / "ekf_local.yaml"
+    text = (ROBOTS_DIR / "jackal_ekf_local.yaml").read_text(encoding="utf-8")
+    text = text.replace("/odometry/wheel", "/jackal_velocity_controller/odom")
+    params.write_text(text, encoding="utf-8")
+    run_fuse(FuseRequest(bag_paths=[bag], params_path=params, tum_path=tmp_path / "fuse.tum"))
+    ours = _tum(tmp_path / "report", "ekf_local")
+    fused = _tum(tmp_path, "fuse")
+    assert ours.shape == fused.shape and ours.shape[0] > 2000
+    assert np.max(np.abs(ours - fused)) <= 1e-9
+    # robot_localization's own bound for this bag (its test YAML): the final position.
+    final = ours[-1, 1:4]
+    assert np.linalg.norm(final - [1.0206, 3.4292, 0.7419]) <= 0.1383
+    # The report says there is no ground truth.
+    summary = json.loads((tmp_path / "report" / "summary.json").read_text())
+    assert summary["reference"] == outcome.result.reference == "none"
+    assert summary["plan"]["roles"]["wheel_odom"]["topic"] == "/jackal_velocity_controller/odom"
+    page = (tmp_path / "report" / "index.html").read_text(encoding="utf-8")
+    assert 'id="reference-banner" data-reference="none"' in page
+    assert "No ground truth." in page
+    assert "nothing in this report measures accuracy" in page
+    # The wheel estimate is compared with ekf_local: a difference, labelled as one.
+    assert outcome.result.references() == ["ekf_local"]
+    assert outcome.result.ate_rmse("wheel", "ekf_local") is not None
+
+
+# --- the simulated Husky, re-recorded as a foreign robot ----------------------------------------
+
+
+def _rotated_imu(sample: ImuSample, frame: str) -> ImuSample:
+    """The same IMU reading in a frame turned by R_X90 from the native one (T_native_new)."""
+    R = R_X90.as_matrix()
+    q = (Rotation.from_quat(sample.quat_xyzw) * R_X90).as_quat()
+    rot = lambda v: R.T @ v  # noqa: E731
+    cov = lambda c: R.T @ c @ R  # noqa: E731
+    return ImuSample(
+        sample.stamp_s, frame, q, cov(sample.orientation_cov),
+        rot(sample.angular_velocity), cov(sample.angular_velocity_cov),
+        rot(sample.linear_acceleration), cov(sample.linear_acceleration_cov),
+    )  # fmt: skip
+
+
+def _words(t: StaticTransform, child: str, turn: Rotation | None = None) -> list[object]:
+    rot = Rotation.from_quat(t.quat_xyzw) * (turn or Rotation.identity())
+    yaw, pitch, roll = rot.as_euler("ZYX")
+    return [
+        "/" + t.parent_frame,
+        child,
+        *t.translation_xyz.tolist(),
+        float(yaw),
+        float(pitch),
+        float(roll),
+    ]
+
+
+@pytest.fixture(scope="module")
+def native_and_foreign(tmp_path_factory: pytest.TempPathFactory, cache_dir: Path):
+    root = tmp_path_factory.mktemp("foreign")
+    sim = root / "sim"
+    run_simulate(SimulateRequest(out=sim, preset="thesis_straight", duration_s=10.0, camera=False))
+    wheel = root / "wheel"
+    run_wheel_odometry(WheelOdomRequest(bag=sim, out_bag=wheel))
+    tf = {t.child_frame: t for t in read_static_transforms(sim)}
+    foreign = root / "foreign"
+    with BagWriter(foreign) as writer:
+        stream = [*read_samples(sim, [SIM_TOPICS.imu, SIM_TOPICS.gnss, SIM_TOPICS.ground_truth]),
+                  *read_samples(wheel, None)]  # fmt: skip
+        stream.sort(key=lambda item: item[1].stamp_s)
+        for topic, sample in stream:
+            if isinstance(sample, ImuSample):
+                writer.write(FOREIGN["imu"], _rotated_imu(sample, "/imu_rotated"))
+            elif isinstance(sample, NavSatFixSample):
+                writer.write(FOREIGN["gnss"], _with_frame(sample, "/gps"))
+            elif topic == SIM_TOPICS.ground_truth:
+                writer.write(FOREIGN["ground_truth"], _odom_frames(sample, "/map", "/base_link"))
+            elif isinstance(sample, OdometrySample):
+                writer.write(FOREIGN["wheel_odom"], _odom_frames(sample, "/odom", "/base_link"))
+    robot = {
+        "name": "foreign_husky",
+        "topics": FOREIGN,
+        "static_transforms": [
+            _words(tf["imu_link"], "/imu_rotated", R_X90),
+            _words(tf["gps_link"], "gps"),
+        ],
+        # A real robot's datum is surveyed or the first fix; here it is the simulator's.
+        "gnss": {
+            "params": str(CONFIGS_DIR / "navsat_rtk.yaml"),
+            "datum": [float(read_bag_metadata(sim)[k]) for k in DATUM_KEYS],
+        },
+        "filters": {"ekf_gps": str(CONFIGS_DIR / "thesis_ekf_gps.yaml")},
+    }
+    (root / "robot.yaml").write_text(yaml.safe_dump(robot), encoding="utf-8")
+    common = {"groundtruth_methods": [], "alignments": ["posyaw"]}
+    native = experiment_from_dict({"name": "native", "bag": str(sim), "robot": "husky_sim",
+                                   "filters": robot["filters"], **common})  # fmt: skip
+    other = experiment_from_dict({"name": "foreign", "bag": str(foreign),
+                                  "robot": str(root / "robot.yaml"), **common})  # fmt: skip
+    out = {}
+    for name, config in (("native", native), ("foreign", other)):
+        out[name] = run_experiment(
+            ExperimentRequest(config=config, out_dir=root / f"report_{name}", cache_dir=cache_dir)
+        )
+    return root, out
+
+
+def _with_frame(sample: NavSatFixSample, frame: str) -> NavSatFixSample:
+    return NavSatFixSample(**{**sample.__dict__, "frame_id": frame})
+
+
+def _odom_frames(sample: OdometrySample, frame: str, child: str) -> OdometrySample:
+    return OdometrySample(**{**sample.__dict__, "frame_id": frame, "child_frame_id": child})
+
+
+def test_foreign_robot_gives_the_native_trajectories(native_and_foreign):
+    root, outcomes = native_and_foreign
+    plan = outcomes["foreign"].plan
+    assert plan is not None
+    assert plan.frames["imu"] == "imu_rotated" and plan.frames["gnss"] == "gps"
+    assert plan.frames["wheel_odom"].startswith("base_link")
+    for name in ("wheel", "gnss", "ekf_gps"):
+        native, foreign = _tum(root / "report_native", name), _tum(root / "report_foreign", name)
+        assert native.shape == foreign.shape and native.shape[0] > 10, name
+        assert np.max(np.abs(native - foreign)) <= 1e-9, name
+    assert outcomes["foreign"].result.reference == "truth"
+    assert outcomes["foreign"].result.ate_rmse("ekf_gps", "truth") == pytest.approx(
+        outcomes["native"].result.ate_rmse("ekf_gps", "truth"), abs=1e-9
+    )
+
+
+def test_user_filter_gets_the_descriptions_imu_mount(native_and_foreign, cache_dir: Path):
+    """Without the mount a 90-degree-rolled IMU puts gravity on the wrong axis and the heading
+    in the wrong plane (the filter went 120 m off); with it, the user's filter is the native
+    one."""
+    root, _ = native_and_foreign
+    robot = yaml.safe_load((root / "robot.yaml").read_text(encoding="utf-8"))
+    filters = {"mine": str(CONFIGS_DIR / "thesis_ekf_gps.yaml")}
+    config = experiment_from_dict(
+        {"name": "user", "bag": str(root / "foreign"), "robot": str(root / "robot.yaml"),
+         "filters": filters, "groundtruth_methods": [], "alignments": ["posyaw"]}
+    )  # fmt: skip
+    outcome = run_experiment(
+        ExperimentRequest(config=config, out_dir=root / "user", cache_dir=cache_dir)
+    )
+    assert (
+        np.max(np.abs(_tum(root / "user", "mine") - _tum(root / "report_native", "ekf_gps")))
+        <= 1e-9
+    )
+    assert outcome.result.ate_rmse("mine", "truth") < 0.05
+    # Without the rotation in the description the IMU frame has no transform: refused.
+    robot["static_transforms"] = robot["static_transforms"][1:]
+    (root / "no_mount.yaml").write_text(yaml.safe_dump(robot), encoding="utf-8")
+    config = experiment_from_dict({"name": "user", "bag": str(root / "foreign"),
+                                   "robot": str(root / "no_mount.yaml"),
+                                   "groundtruth_methods": []})  # fmt: skip
+    from vinenav.errors import InputError
+
+    with pytest.raises(InputError, match="imu frame 'imu_rotated'"):
+        run_experiment(ExperimentRequest(config=config, out_dir=root / "x", cache_dir=cache_dir))
+    assert not (root / "x").exists()
+    assert math.isfinite(outcome.result.ate_rmse("mine", "truth") or math.nan)
