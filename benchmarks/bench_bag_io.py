@@ -23,13 +23,11 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from vinenav.io.raw_bags import BagWriter, read_samples
-from vinenav.io.ros_convert import (
-    Sample,
-    humble_typestore,
-    message_from_sample,
-    nanoseconds_from_seconds,
-)
+from vinenav.io.rosbag.convert import Sample, message_from_sample
+from vinenav.io.rosbag.open import humble_typestore
+from vinenav.io.rosbag.read import read_samples
+from vinenav.io.rosbag.time import nanoseconds_from_seconds
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.types import ImageSample, LaserScanSample
 
 REPEATS = 5

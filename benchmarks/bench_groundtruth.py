@@ -37,7 +37,7 @@ from vinenav.groundtruth.range_offset import estimate_range_offset
 from vinenav.groundtruth.reflectors import ReflectorOptions, extract_reflectors, with_range_offset
 from vinenav.groundtruth.scan_localizer import localize_scans, relocalize
 from vinenav.groundtruth.thesis_method import thesis_trajectory
-from vinenav.io.raw_bags import BagWriter
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.types import LaserScanSample, StaticTransform
 
 N_SCANS = 3000

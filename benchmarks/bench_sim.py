@@ -25,7 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vinenav.io.raw_bags import read_samples
+from vinenav.io.rosbag.read import read_samples
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks._common import BIN
@@ -96,7 +96,7 @@ def timed(out: Path, camera: bool, repeats: int) -> tuple[float, float, float]:
 
 def gftt_corners(bag: Path, frame_index: int = 170) -> int:
     """Corners in the ``frame_index``-th colour frame (about 11 s into the run)."""
-    for k, (_, image) in enumerate(read_samples(bag, [COLOR])):
+    for k, image in enumerate(m.sample for m in read_samples(bag, [COLOR])):
         if k == frame_index:
             gray = cv2.cvtColor(np.asarray(image.data), cv2.COLOR_RGB2GRAY)
             corners = cv2.goodFeaturesToTrack(gray, 5000, 0.01, 7)

@@ -29,7 +29,7 @@ from benchmarks.bench_vo import CAMERA, FOLDER, KINECT_DEPTH_NOISE, load_frames
 
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EvaluationOptions, evaluate
-from vinenav.io.bags import read_pose_topic
+from vinenav.io.rosbag.poses import read_pose_topic
 from vinenav.io.trajectories import read_tum
 from vinenav.odometry.visual.inputs import RgbdFrame
 from vinenav.odometry.visual.options import FeatureType, VoOptions

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from vinenav import interrupts
-from vinenav.io.raw_bags import read_samples
+from vinenav.io.rosbag.read import read_samples
 from vinenav.io.trajectories import read_tum
 
 VINENAV = str(Path(sys.executable).parent / "vinenav")
@@ -76,7 +76,7 @@ def test_simulate_interrupted_leaves_a_valid_shorter_bag(tmp_path: Path, sig: si
     assert proc.returncode == 128 + sig, stderr
     assert f"interrupted by {sig.name}: the bag holds the run until then" in stdout
     assert "Traceback" not in stderr
-    stamps = [s.stamp_s for topic, s in read_samples(out) if topic == "/wheel/joint_states"]
+    stamps = [m.sample.stamp_s for m in read_samples(out) if m.topic == "/wheel/joint_states"]
     assert len(stamps) > 10 and stamps[-1] - stamps[0] < 100.0  # shorter than the planned run
     assert (out / "landmarks.csv").is_file() and (out / "scenario.yaml").is_file()
     assert hidden(tmp_path) == []
@@ -91,7 +91,7 @@ def test_simulate_with_render_workers_survives_sigterm_to_its_group(tmp_path: Pa
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM, stderr
     assert "interrupted by SIGTERM" in stdout
-    topics = {topic for topic, _ in read_samples(out)}  # a valid bag (frames may not have come)
+    topics = {m.topic for m in read_samples(out)}  # a valid bag (frames may not have come)
     assert {"/scan", "/imu/data", "/wheel/joint_states"} <= topics
     assert group_is_gone(proc.pid), "a render worker outlived the command"
     assert hidden(tmp_path) == []

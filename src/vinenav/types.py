@@ -242,7 +242,7 @@ class StaticTransform:
 
 @dataclass(frozen=True, eq=False)
 class NavSatFixSample:
-    """A ``sensor_msgs/NavSatFix`` plus the receiver's fix quality.
+    """A ``sensor_msgs/NavSatFix``, plus the receiver's fix quality when the source states it.
 
     Attributes:
         stamp_s: header stamp, seconds.
@@ -255,7 +255,10 @@ class NavSatFixSample:
         position_cov: (3, 3) covariance in the local ENU frame at the fix, m² (row-major ENU).
         cov_type: NavSatFix covariance type: 0 unknown, 1 approximated, 2 diagonal known, 3 known.
         fix_quality: NMEA GGA quality: 0 invalid, 1 single, 2 DGPS, 4 RTK fixed, 5 RTK float,
-            6 dead reckoning (what ``status`` cannot tell apart).
+            6 dead reckoning (what ``status`` cannot tell apart), as a receiver log or the
+            simulator states it; ``None`` when the source is a ``NavSatFix`` message, which has
+            no such field (:func:`vinenav.odometry.gnss.fix_quality_of` infers it then).
+        service: NavSatStatus service bits: 1 GPS, 2 GLONASS, 4 COMPASS, 8 GALILEO.
     """
 
     stamp_s: float
@@ -266,7 +269,8 @@ class NavSatFixSample:
     status: int
     position_cov: Array
     cov_type: int
-    fix_quality: int
+    fix_quality: int | None = None
+    service: int = 1
 
 
 @dataclass(frozen=True, eq=False)

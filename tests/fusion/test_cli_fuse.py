@@ -11,7 +11,7 @@ import pytest
 
 from vinenav.errors import InputError
 from vinenav.fusion import model
-from vinenav.io.bags import read_pose_topic
+from vinenav.io.rosbag.poses import read_pose_topic
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.fuse import static_transforms_from_words
 

@@ -12,7 +12,8 @@ import pytest
 from tests.groundtruth.scans import THESIS_LANDMARKS, laser_pose, ray_trace, vine_trunks, world
 from vinenav.errors import InputError
 from vinenav.groundtruth.landmark_map import LandmarkMap, read_landmark_map, write_landmark_map
-from vinenav.io.raw_bags import BagWriter, read_samples
+from vinenav.io.rosbag.read import read_samples
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.groundtruth import GroundTruthMethod, GroundTruthRequest, run_groundtruth
 from vinenav.types import LaserScanSample, PoseSample, StaticTransform
@@ -100,7 +101,7 @@ def test_lsq_ground_truth_from_a_bag(run_bag, tmp_path):
     assert 0.1 < outcome.map_fit.median_normalised_chi2 < 1.0
     tum = read_tum(tmp_path / "gt.tum")
     np.testing.assert_allclose(tum.positions_xyz, outcome.trajectory.positions_xyz)
-    poses = [s for _, s in read_samples(tmp_path / "gt_bag", ["/groundtruth/pose"])]
+    poses = [m.sample for m in read_samples(tmp_path / "gt_bag", ["/groundtruth/pose"])]
     assert len(poses) == len(tum) and isinstance(poses[0], PoseSample)
     assert poses[0].frame_id == "map"
     cov = poses[0].pose_cov

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from vinenav.io.bags import read_pose_topic
-from vinenav.io.raw_bags import read_samples
+from vinenav.io.rosbag.poses import read_pose_topic
+from vinenav.io.rosbag.read import read_samples
 from vinenav.pipeline.groundtruth import GroundTruthMethod, GroundTruthRequest, run_groundtruth
 from vinenav.types import Trajectory
 
@@ -53,7 +53,7 @@ def test_least_squares_ground_truth_is_within_3_cm(thesis_run, tmp_path):
     assert rmse <= 0.03
     assert rmse < 0.015  # measured 8.3 mm
     # The per-pose covariances against the errors (NEES of x, y, yaw; χ²(3) has mean 3).
-    poses = [s for _, s in read_samples(tmp_path / "gt", ["/groundtruth/pose"])]
+    poses = [m.sample for m in read_samples(tmp_path / "gt", ["/groundtruth/pose"])]
     truth = read_pose_topic(thesis_run, "/ground_truth/odom")
     index = np.searchsorted(truth.stamps_s, [p.stamp_s for p in poses])
     nees = []

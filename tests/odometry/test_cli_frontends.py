@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 
 from tests.odometry.drive import DATUM, make_drive
 from vinenav.cli import app
-from vinenav.io.raw_bags import BagWriter, read_samples, topic_types
+from vinenav.io.rosbag.read import list_topics, read_samples
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import read_tum
 from vinenav.types import NavSatFixSample, OdometrySample
 
@@ -46,14 +47,14 @@ def test_gnss_on_the_trimble_log_writes_tum_and_a_replayable_bag(test_data, tmp_
     assert "quality 4 (rtk fixed)" in result.output and "104" in result.output
     assert "distance travelled (m)" in result.output and "first fix" in result.output
     assert len(read_tum(tmp_path / "g.tum")) == 122
-    types = topic_types(tmp_path / "g")
+    types = list_topics(tmp_path / "g")
     assert types == {
         "/gps/fix": "sensor_msgs/msg/NavSatFix",
         "/odometry/gps": "nav_msgs/msg/Odometry",
     }
-    samples = list(read_samples(tmp_path / "g"))
-    assert sum(isinstance(s, NavSatFixSample) for _, s in samples) == 122
-    assert sum(isinstance(s, OdometrySample) for _, s in samples) == 122
+    samples = [m.sample for m in read_samples(tmp_path / "g")]
+    assert sum(isinstance(s, NavSatFixSample) for s in samples) == 122
+    assert sum(isinstance(s, OdometrySample) for s in samples) == 122
 
 
 def test_gnss_on_rtklib_in_utm_and_rejecting_single(test_data):
@@ -88,7 +89,7 @@ def test_wheel_odom_and_gnss_on_a_recording(short_recording, tmp_path):
     assert result.exit_code == 0, result.output
     assert "distance travelled (m)" in result.output
     assert len(read_tum(tmp_path / "w.tum")) == len(drive.joints)
-    odometry = [s for _, s in read_samples(tmp_path / "w", ["/odometry/wheel"])]
+    odometry = [m.sample for m in read_samples(tmp_path / "w", ["/odometry/wheel"])]
     assert odometry[-1].position_xyz[0] == pytest.approx(9.2, abs=0.3)  # 0.8 m/s for ~11.5 s
     result = run("gnss", bag, "--datum", *DATUM, "--tum", tmp_path / "g.tum")
     assert result.exit_code == 0, result.output

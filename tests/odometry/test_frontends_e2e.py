@@ -14,7 +14,8 @@ import pymap3d
 import pytest
 
 from tests.odometry.drive import DATUM, make_drive, truth_at
-from vinenav.io.raw_bags import BagWriter, read_samples
+from vinenav.io.rosbag.read import read_samples
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.frontends import GnssRequest, WheelOdomRequest, run_gnss, run_wheel_odometry
 from vinenav.pipeline.fuse import FuseRequest, run_fuse
@@ -92,7 +93,7 @@ def test_wheel_and_gnss_front_ends_feed_the_thesis_gps_filter(recording, capsys)
     # The fused poses written back as latitude/longitude (/gps/filtered) land on the truth too.
     back = run_gnss(GnssRequest(bag, out_bag=folder / "filtered", filtered_bag=folder / "fused"))
     assert back.filtered_fixes == outcome.outputs
-    filtered = [s for _, s in read_samples(folder / "filtered", ["/gps/filtered"])]
+    filtered = [m.sample for m in read_samples(folder / "filtered", ["/gps/filtered"])]
     late = [s for s in filtered if s.stamp_s > drive.stamps_s[0] + 5.0]
     lat, lon, alt = (np.array([getattr(s, k) for s in late])
                      for k in ("latitude_deg", "longitude_deg", "altitude_m"))  # fmt: skip
@@ -105,7 +106,7 @@ def test_gnss_bag_round_trip_keeps_rtk_quality(recording, tmp_path):
     drive, bag = recording
     out = tmp_path / "gps"
     run_gnss(GnssRequest(bag, out_bag=out))
-    odometry = [s for _, s in read_samples(out, ["/odometry/gps"])]
+    odometry = [m.sample for m in read_samples(out, ["/odometry/gps"])]
     assert len(odometry) == len(drive.fixes)
     assert all(s.frame_id == "odom" and s.child_frame_id == "base_link" for s in odometry)
     assert max(np.sqrt(s.pose_cov[0, 0]) for s in odometry) < 0.03

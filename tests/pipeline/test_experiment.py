@@ -131,7 +131,7 @@ def test_typo_in_experiment_yaml_names_the_key(tmp_path):
 
 
 def test_bag_without_any_usable_topic_is_an_error(tmp_path, cache_dir):
-    from vinenav.io.raw_bags import BagWriter
+    from vinenav.io.rosbag.write import BagWriter
     from vinenav.types import StaticTransform
 
     bag = tmp_path / "empty_bag"

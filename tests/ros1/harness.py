@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from vinenav.io.bags import read_pose_topic
+from vinenav.io.rosbag.poses import read_pose_topic
 
 STATIC_TF = ("base_link", "imu_link", "0", "-0.3", "0.52", "-1.570796327", "0", "1.570796327")
 """test2.bag's IMU mounting (as in test_cli_fuse.py): PARENT CHILD X Y Z YAW PITCH ROLL."""

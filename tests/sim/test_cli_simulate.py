@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from vinenav.io.raw_bags import read_bag_metadata, topic_types
+from vinenav.io.rosbag.read import list_topics, read_bag_metadata
 
 
 def vinenav(*args: str | Path) -> subprocess.CompletedProcess[str]:
@@ -22,7 +22,7 @@ def test_preset_run_records_a_bag_and_prints_the_rates(tmp_path: Path):
                    "--duration", "1", "--no-camera")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "/imu/data" in proc.stdout and "real-time factor" in proc.stdout
-    assert "/camera/color/image_raw" not in topic_types(out)
+    assert "/camera/color/image_raw" not in list_topics(out)
     assert read_bag_metadata(out)["seed"] == "3"
     assert (out / "metadata.yaml").is_file() and (out / "landmarks.csv").is_file()
     again = vinenav("simulate", "--preset", "row_uturn", "--out", out, "--duration", "1")

@@ -8,7 +8,8 @@ import numpy as np
 import pymap3d
 import pytest
 
-from vinenav.io.raw_bags import read_samples
+from vinenav.io.rosbag.read import read_samples
+from vinenav.odometry.gnss import fix_quality_of
 from vinenav.sim.runner import run_scenario
 from vinenav.sim.scenario import Datum, Gnss
 from vinenav.sim.scenario_files import scenario_from_dict
@@ -83,9 +84,10 @@ def test_fix_drops_under_the_canopy_and_returns_in_the_headland(tmp_path: Path):
     })  # fmt: skip
     run_scenario(scenario, tmp_path / "run")
     fixes, xs = [], []
-    for topic, sample in read_samples(tmp_path / "run", [TOPIC_GNSS, TOPIC_GROUND_TRUTH]):
+    for message in read_samples(tmp_path / "run", [TOPIC_GNSS, TOPIC_GROUND_TRUTH]):
+        topic, sample = message.topic, message.sample
         if topic == TOPIC_GNSS:
-            fixes.append(sample.fix_quality)
+            fixes.append(fix_quality_of(sample))
         else:
             xs.append(sample.position_xyz[0])
     q, x = np.array(fixes), np.array(xs)

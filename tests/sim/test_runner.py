@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 import yaml
 
-from vinenav.io.raw_bags import read_bag_metadata, read_samples, read_static_transforms, topic_types
+from vinenav.io.rosbag.read import (
+    list_topics,
+    read_bag_metadata,
+    read_samples,
+    read_static_transforms,
+)
 from vinenav.sim import runner, streams
 from vinenav.sim.presets import preset
 from vinenav.sim.scenario import Scenario
@@ -27,8 +32,8 @@ def _short(seed: int = 0, camera_rate: float = 15.0) -> Scenario:
 
 def _messages(bag: Path) -> dict[str, list]:
     out: dict[str, list] = {}
-    for topic, sample in read_samples(bag):
-        out.setdefault(topic, []).append(sample)
+    for message in read_samples(bag):
+        out.setdefault(message.topic, []).append(message.sample)
     return out
 
 
@@ -61,7 +66,7 @@ def test_every_topic_at_its_rate_with_monotonic_stamps(recorded):
 
 def test_topic_types_frames_and_static_transforms(recorded):
     bag, _, messages = recorded
-    types = topic_types(bag)
+    types = list_topics(bag)
     assert types[streams.TOPIC_IMU] == "sensor_msgs/msg/Imu"
     assert types[streams.TOPIC_GNSS] == "sensor_msgs/msg/NavSatFix"
     assert types[streams.TOPIC_SCAN] == "sensor_msgs/msg/LaserScan"
@@ -137,7 +142,7 @@ def test_interrupted_run_leaves_a_valid_shorter_bag(tmp_path, jobs):
     summary = runner.run_scenario(_short(), bag, on_progress=stop, jobs=jobs)
     assert summary.interrupted
     assert 1.0 <= summary.duration_s < 1.5
-    gt = [s for _, s in read_samples(bag, [streams.TOPIC_GROUND_TRUTH])]
+    gt = [m.sample for m in read_samples(bag, [streams.TOPIC_GROUND_TRUTH])]
     # with render workers, what followed the frames still in flight is dropped too
     held_back_s = 0.0 if jobs == 0 else (2 * jobs + 1) / 15.0
     assert 100 * (summary.duration_s - held_back_s) <= len(gt) <= 100 * summary.duration_s + 1
@@ -151,7 +156,9 @@ def test_camera_at_30_fps(tmp_path):
         data["sensors"][name]["enabled"] = False
     data["duration_s"] = 2.0
     runner.run_scenario(scenario_from_dict(data), tmp_path / "cam")
-    stamps = np.array([s.stamp_s for _, s in read_samples(tmp_path / "cam", [streams.TOPIC_COLOR])])
+    stamps = np.array(
+        [m.sample.stamp_s for m in read_samples(tmp_path / "cam", [streams.TOPIC_COLOR])]
+    )
     assert stamps.size == 61
     np.testing.assert_allclose(np.diff(stamps), 1.0 / 30.0, atol=1e-9)
 

@@ -1,1 +1,2 @@
-"""File formats: trajectories, bags. Formats only, no algorithms."""
+"""File formats: trajectories, ROS bags (:mod:`vinenav.io.rosbag`), GNSS logs, parameters.
+Formats only, no algorithms."""

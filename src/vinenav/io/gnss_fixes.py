@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vinenav.io.ros_convert import STATUS_OF_FIX_QUALITY
+from vinenav.io.rosbag.convert import STATUS_OF_FIX_QUALITY
 from vinenav.types import NavSatFixSample
 
 COV_APPROXIMATED, COV_DIAGONAL_KNOWN, COV_KNOWN = 1, 2, 3

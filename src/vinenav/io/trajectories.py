@@ -1,4 +1,4 @@
-"""Trajectory files: TUM, KITTI and EuRoC ground truth; ROS bags through :mod:`vinenav.io.bags`.
+"""Trajectory files: TUM, KITTI and EuRoC ground truth; ROS bags through :mod:`vinenav.io.rosbag`.
 
 Every reader returns a :class:`~vinenav.types.Trajectory` of poses ``T_frame_body`` (positions in
 metres, unit quaternions xyzw, stamps in float64 seconds) exactly as the file states them; no frame
@@ -333,17 +333,18 @@ def read_trajectory(
     if fmt == "euroc":
         return read_euroc(path, name)
     # rosbags is imported only for bags: it costs text-file users a fifth of a second at start-up.
-    from vinenav.io import bags
+    from vinenav.io.rosbag.poses import read_pose_topic
 
     if topic is None:
         raise InputError(_missing_topic_message(path), path=path)
-    return bags.read_pose_topic(path, topic, name)
+    return read_pose_topic(path, topic, name)
 
 
 def _missing_topic_message(path: Path) -> str:
     """Why a bag cannot be read without a topic, listing its pose topics."""
-    from vinenav.io import bags
+    from vinenav.io.rosbag.poses import POSE_MSGTYPES
+    from vinenav.io.rosbag.read import list_topics
 
-    poses = [t for t, kind in bags.list_topics(path).items() if kind in bags.SUPPORTED_MSGTYPES]
+    poses = [t for t, kind in list_topics(path).items() if kind in POSE_MSGTYPES]
     found = ", ".join(poses) if poses else "none"
     return f"reading a bag needs a pose topic; pose topics in this bag: {found}"

@@ -19,9 +19,10 @@ Every later good fix becomes ``nav_msgs/Odometry`` (``frame_id`` the world frame
 antenna lever arm (``T_base_gps`` from ``/tf_static``) rotated by the robot's latest orientation;
 orientation identity; position covariance rotated from ENU into the world frame;
 ``zero_altitude`` zeroes z. NO_FIX, NaN and out-of-range fixes are rejected (counted by reason),
-as are fixes of ``rejected_qualities``. Fix quality is carried into the covariance: receivers'
-covariances are multiplied by ``quality_scale[fix_quality]`` and unknown covariances (type 0)
-are replaced by the nominal 1-σ of the quality (RTK fixed 2 cm … single 2.5 m).
+as are fixes of ``rejected_qualities``. Fix quality (:func:`fix_quality_of`: the one a receiver
+log states, else inferred from the ``NavSatFix`` fields) is carried into the covariance:
+receivers' covariances are multiplied by ``quality_scale[fix_quality]`` and unknown covariances
+(type 0) are replaced by the nominal 1-σ of the quality (RTK fixed 2 cm … single 2.5 m).
 :meth:`NavsatTransform.fix_from_world` is the inverse (filtered odometry → latitude/longitude),
 as ``navsat_transform`` publishes ``/gps/filtered``.
 """
@@ -31,6 +32,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 import numpy as np
 
@@ -39,9 +41,64 @@ from vinenav.odometry import geodesy
 from vinenav.types import Array, ImuSample, NavSatFixSample, OdometrySample, StaticTransform
 
 STATUS_NO_FIX = -1
+STATUS_FIX = 0
+STATUS_SBAS_FIX = 1
 STATUS_GBAS_FIX = 2
 COVARIANCE_TYPE_UNKNOWN = 0
 COVARIANCE_TYPE_KNOWN = 3
+
+
+class FixQuality(IntEnum):
+    """NMEA GGA fix quality (field 6 of ``$GPGGA``)."""
+
+    INVALID = 0
+    SINGLE = 1
+    DGPS = 2
+    PPS = 3
+    RTK_FIXED = 4
+    RTK_FLOAT = 5
+    DEAD_RECKONING = 6
+    MANUAL = 7
+    SIMULATION = 8
+    SBAS = 9
+
+
+RTK_FIXED_MAX_STD_M = 0.05
+"""A GBAS fix reads as RTK fixed below this horizontal 1-σ (m), else as RTK float."""
+
+_QUALITY_OF_STATUS = {
+    STATUS_NO_FIX: FixQuality.INVALID,
+    STATUS_FIX: FixQuality.SINGLE,
+    STATUS_SBAS_FIX: FixQuality.DGPS,
+}
+
+
+def fix_quality_from_navsat(status: int, position_cov: Array, cov_type: int) -> FixQuality:
+    """The GGA quality a ``NavSatFix`` implies, which the message cannot state itself.
+
+    NavSatStatus -1 → invalid, 0 → single, 1 (SBAS) → DGPS, other unknown statuses → invalid;
+    2 (GBAS) → RTK fixed when the covariance is known (``cov_type`` > 0), finite, and its largest
+    horizontal standard deviation (square root of the largest eigenvalue of the east/north block
+    of ``position_cov``, ENU, m²) is below :data:`RTK_FIXED_MAX_STD_M`, else RTK float. Dead
+    reckoning therefore reads as single.
+    """
+    if status != STATUS_GBAS_FIX:
+        return _QUALITY_OF_STATUS.get(status, FixQuality.INVALID)
+    horizontal = np.asarray(position_cov, dtype=np.float64).reshape(3, 3)[:2, :2]
+    if cov_type <= 0 or not np.all(np.isfinite(horizontal)):
+        return FixQuality.RTK_FLOAT
+    largest_std_m = math.sqrt(max(float(np.linalg.eigvalsh(horizontal)[-1]), 0.0))
+    return FixQuality.RTK_FIXED if largest_std_m < RTK_FIXED_MAX_STD_M else FixQuality.RTK_FLOAT
+
+
+def fix_quality_of(fix: NavSatFixSample) -> int:
+    """The GGA quality of ``fix``: the one its source states (receiver log, simulator), else
+    the one its ``NavSatFix`` fields imply (:func:`fix_quality_from_navsat`)."""
+    if fix.fix_quality is not None:
+        return int(fix.fix_quality)
+    return int(fix_quality_from_navsat(fix.status, fix.position_cov, fix.cov_type))
+
+
 # Nominal horizontal 1-σ (m) by GGA quality, used when a fix carries no covariance; vertical is 2x.
 NOMINAL_SIGMA_M = {1: 2.5, 2: 0.7, 3: 2.5, 4: 0.02, 5: 0.3, 6: 10.0, 9: 1.0}
 
@@ -234,26 +291,26 @@ class NavsatTransform:
             return None
         return _rz(gamma + self._yaw_correction()) @ self._R_enu_base
 
-    def _reason_to_reject(self, fix: NavSatFixSample) -> str | None:
-        if fix.status <= STATUS_NO_FIX or fix.fix_quality == 0:
+    def _reason_to_reject(self, fix: NavSatFixSample, quality: int) -> str | None:
+        if fix.status <= STATUS_NO_FIX or quality == FixQuality.INVALID:
             return "no_fix"
         values = (fix.latitude_deg, fix.longitude_deg, fix.altitude_m)
         if not all(math.isfinite(v) for v in values):
             return "nan"
         if abs(fix.latitude_deg) > 90.0 or abs(fix.longitude_deg) > 180.0:
             return "out_of_range"
-        if fix.fix_quality in self.config.rejected_qualities:
+        if quality in self.config.rejected_qualities:
             return "rejected_quality"
         if not fix.stamp_s > self._last_stamp:
             return "stale_stamp"
         return None
 
-    def _enu_covariance(self, fix: NavSatFixSample) -> Array:
+    def _enu_covariance(self, fix: NavSatFixSample, quality: int) -> Array:
         cov = np.asarray(fix.position_cov, dtype=np.float64).reshape(3, 3)
         if fix.cov_type == COVARIANCE_TYPE_UNKNOWN or not math.isfinite(float(cov.sum())):
-            sigma = NOMINAL_SIGMA_M.get(fix.fix_quality, NOMINAL_SIGMA_M[1])
+            sigma = NOMINAL_SIGMA_M.get(quality, NOMINAL_SIGMA_M[1])
             cov = np.diag([sigma**2, sigma**2, (2.0 * sigma) ** 2])
-        cov = (cov + cov.T) * (0.5 * self.config.quality_scale.get(fix.fix_quality, 1.0))
+        cov = (cov + cov.T) * (0.5 * self.config.quality_scale.get(quality, 1.0))
         floor = self.config.min_variance_m2
         for i in range(3):
             if not cov[i, i] >= floor:
@@ -262,7 +319,8 @@ class NavsatTransform:
 
     def update(self, fix: NavSatFixSample) -> OdometrySample | None:
         """Convert one fix; ``None`` if it is rejected or no heading is known yet for the datum."""
-        reason = self._reason_to_reject(fix)
+        quality = fix_quality_of(fix)
+        reason = self._reason_to_reject(fix, quality)
         if reason is not None:
             self.counts[reason] += 1
             return None
@@ -290,9 +348,9 @@ class NavsatTransform:
             position[2] = 0.0
         R = datum.R_world_cart if gamma == 0.0 else datum.R_world_cart @ _rz(gamma)
         pose_cov = np.eye(6) * self.config.unobserved_variance
-        pose_cov[:3, :3] = R @ self._enu_covariance(fix) @ R.T
+        pose_cov[:3, :3] = R @ self._enu_covariance(fix, quality) @ R.T
         self.counts["used"] += 1
-        self.qualities[fix.fix_quality] += 1
+        self.qualities[quality] += 1
         self._last_stamp = fix.stamp_s
         return OdometrySample(
             stamp_s=fix.stamp_s,
@@ -348,5 +406,5 @@ class NavsatTransform:
             status=STATUS_GBAS_FIX,
             position_cov=cov,
             cov_type=COVARIANCE_TYPE_KNOWN,
-            fix_quality=6,
+            fix_quality=int(FixQuality.DEAD_RECKONING),
         )

@@ -28,7 +28,8 @@ import yaml
 from vinenav.errors import EvaluationError, InputError, VinenavError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
-from vinenav.io.bags import list_topics, read_pose_topic
+from vinenav.io.rosbag.poses import read_pose_topic
+from vinenav.io.rosbag.read import list_topics
 from vinenav.io.trajectories import read_tum, write_tum
 from vinenav.output_files import (
     Output,

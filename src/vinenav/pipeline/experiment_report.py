@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
-from vinenav.io.bags import list_topics
-from vinenav.io.raw_bags import read_samples
+from vinenav.io.rosbag.read import list_topics, read_samples
+from vinenav.odometry.gnss import fix_quality_of
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.stage_files import FILTER_COUNTS, VO_FRAMES
 from vinenav.report.experiment_data import ExperimentReportData, Series
@@ -35,10 +35,11 @@ def gnss_quality(bag: Path, topics: set[str]) -> Series | None:
     if "/gps/fix" not in topics:
         return None
     stamps, quality = [], []
-    for _, sample in read_samples(bag, ["/gps/fix"]):
+    for message in read_samples(bag, ["/gps/fix"]):
+        sample = message.sample
         if isinstance(sample, NavSatFixSample):
             stamps.append(sample.stamp_s)
-            quality.append(float(sample.fix_quality))
+            quality.append(float(fix_quality_of(sample)))
     return Series(np.asarray(stamps), np.asarray(quality))
 
 

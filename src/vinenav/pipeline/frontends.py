@@ -27,15 +27,15 @@ from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.io.gnss_fixes import LogStats
 from vinenav.io.gnss_logs import read_gnss_log
-from vinenav.io.raw_bags import (
-    BagWriter,
+from vinenav.io.rosbag.convert import Sample
+from vinenav.io.rosbag.read import (
+    bag_time_range,
+    list_topics,
     read_bag_metadata,
     read_samples,
     read_static_transforms,
-    topic_types,
 )
-from vinenav.io.ros_convert import Sample
-from vinenav.io.ros_messages import bag_time_range
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import write_tum
 from vinenav.odometry.config_files import read_navsat_config, read_wheel_config
 from vinenav.odometry.gnss import NavsatConfig, NavsatTransform
@@ -133,7 +133,7 @@ def run_wheel_odometry(
     metadata = {"source": str(request.bag)}
     writer_of = _maybe_writer(request.out_bag, request.overwrite, metadata, "wheel-odom")
     with writer_of as writer, stop:
-        for _, sample in read_samples(request.bag, [request.joint_topic]):
+        for sample in (m.sample for m in read_samples(request.bag, [request.joint_topic])):
             if not isinstance(sample, JointStateSample):
                 raise InputError(
                     f"expected sensor_msgs/JointState, got {type(sample).__name__}",
@@ -291,14 +291,14 @@ def _navsat_config(request: GnssRequest) -> tuple[NavsatConfig, str]:
 
 
 def _bag_stream(request: GnssRequest) -> tuple[Iterator[Sample], bool, list[StaticTransform]]:
-    types = topic_types(request.source)
+    types = list_topics(request.source)
     if request.fix_topic not in types:
         listing = ", ".join(sorted(types)) or "none"
         raise InputError(f"topic not in the bag; topics are: {listing}", path=request.source,
                          field=request.fix_topic)  # fmt: skip
     with_imu = request.imu_topic in types
     topics = [request.fix_topic] + ([request.imu_topic] if with_imu else [])
-    stream = (s for _, s in read_samples(request.source, topics))
+    stream = (m.sample for m in read_samples(request.source, topics))
     return stream, with_imu, read_static_transforms(request.source)
 
 
@@ -404,7 +404,7 @@ def _write_filtered(request: GnssRequest, navsat: NavsatTransform, writer: BagWr
         raise InputError("--filtered needs --out-bag to write /gps/filtered to",
                          path=request.filtered_bag)  # fmt: skip
     count = 0
-    for _, sample in read_samples(request.filtered_bag, [request.filtered_topic]):
+    for sample in (m.sample for m in read_samples(request.filtered_bag, [request.filtered_topic])):
         if not isinstance(sample, OdometrySample):
             raise InputError(f"expected nav_msgs/Odometry, got {type(sample).__name__}",
                              path=request.filtered_bag, field=request.filtered_topic)  # fmt: skip

@@ -1,7 +1,7 @@
 """``vinenav fuse``: run a robot_localization-configured filter over recorded bags.
 
 Reads the parameter YAML (:mod:`vinenav.io.rl_params`), the sensor topics and ``/tf_static`` of
-the bags (:mod:`vinenav.io.ros_messages`), feeds the messages in record order to the
+the bags (:mod:`vinenav.io.rosbag.read`), feeds the messages in record order to the
 :class:`~vinenav.stream.core.StreamCore` (the core the live ``vinenav node`` runs), and writes
 the published states as a TUM trajectory and/or ``/odometry/filtered`` (``nav_msgs/Odometry``
 with covariances) in a rosbag2 MCAP directory.
@@ -21,13 +21,9 @@ from vinenav.errors import InputError
 from vinenav.fusion.config import LocalizerConfig, SensorConfig
 from vinenav.fusion.filter import ControlConfig
 from vinenav.fusion.model import quat_from_rpy
-from vinenav.io.raw_bags import BagWriter
 from vinenav.io.rl_params import RlParams, read_rl_params
-from vinenav.io.ros_messages import (
-    bag_time_range,
-    read_sensor_messages,
-    read_static_transforms,
-)
+from vinenav.io.rosbag.read import bag_time_range, read_sensor_messages, read_static_transforms
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import write_tum
 from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.stream.core import CoreOutput, StreamCore

@@ -38,13 +38,13 @@ from vinenav.groundtruth.scan_localizer import ScanPoses, localize_scans, reloca
 from vinenav.groundtruth.smoothing import odometry_motions, smooth_poses
 from vinenav.groundtruth.thesis_method import THESIS_ASSUMPTIONS, thesis_trajectory
 from vinenav.groundtruth.tracking import LocalizerOptions
-from vinenav.io.raw_bags import (
-    BagWriter,
+from vinenav.io.rosbag.read import (
+    list_topics,
     read_bag_metadata,
     read_samples,
     read_static_transforms,
-    topic_types,
 )
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import write_tum
 from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.types import (
@@ -322,7 +322,8 @@ def _read_reflectors(
         if on_progress is not None:
             on_progress(len(out))
 
-    for topic, sample in read_samples(request.bag, [request.scan_topic]):
+    for message in read_samples(request.bag, [request.scan_topic]):
+        topic, sample = message.topic, message.sample
         if not isinstance(sample, LaserScanSample):
             raise InputError(
                 f"expected sensor_msgs/LaserScan, got {type(sample).__name__}",
@@ -353,7 +354,7 @@ def _prior(
     """A rough start pose: the user's, else the first GNSS fix in the map frame (no yaw)."""
     if request.initial_pose is not None:
         return np.array(request.initial_pose, dtype=np.float64)
-    if landmarks is None or request.gnss_topic not in topic_types(request.bag):
+    if landmarks is None or request.gnss_topic not in list_topics(request.bag):
         return None
     meta = read_bag_metadata(request.bag)
     try:
@@ -362,7 +363,7 @@ def _prior(
         return None
     import pymap3d
 
-    for _, fix in read_samples(request.bag, [request.gnss_topic]):
+    for fix in (m.sample for m in read_samples(request.bag, [request.gnss_topic])):
         if not isinstance(fix, NavSatFixSample) or fix.status < 0:
             continue
         if fix.stamp_s > t0 + _PRIOR_WINDOW_S:
@@ -401,12 +402,12 @@ def _smoothed(request: GroundTruthRequest, poses: PlanarPoses, notes: list[str])
 def _odometry(request: GroundTruthRequest) -> tuple[Array, Array]:
     """Odometry stamps (M,) and planar poses (M, 3) from the odometry topic or the wheels."""
     if request.odometry_topic is not None:
-        samples = [s for _, s in read_samples(request.bag, [request.odometry_topic])]
+        samples = [m.sample for m in read_samples(request.bag, [request.odometry_topic])]
         odom = [s for s in samples if isinstance(s, OdometrySample)]
     else:
         from vinenav.odometry.wheel import wheel_odometry_from_joint_states
 
-        joints = [s for _, s in read_samples(request.bag, [request.joint_states_topic])]
+        joints = [m.sample for m in read_samples(request.bag, [request.joint_states_topic])]
         odom = wheel_odometry_from_joint_states(
             s for s in joints if isinstance(s, JointStateSample)
         )

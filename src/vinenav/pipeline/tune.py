@@ -38,9 +38,9 @@ from vinenav.fusion.config import LocalizerConfig
 from vinenav.fusion.consistency import InnovationLog
 from vinenav.fusion.localizer import FilteredState, Localizer, make_filter
 from vinenav.fusion.model import STATE_SIZE, Array, quat_from_rpy
-from vinenav.io.bags import list_topics, read_pose_topic
 from vinenav.io.rl_params import read_rl_params, tuned_params_text
-from vinenav.io.ros_messages import read_sensor_messages, read_static_transforms
+from vinenav.io.rosbag.poses import read_pose_topic
+from vinenav.io.rosbag.read import list_topics, read_sensor_messages, read_static_transforms
 from vinenav.output_files import Output, check_outputs, json_text, write_text
 from vinenav.pipeline.fuse import localizer_config_from_params
 from vinenav.types import StaticTransform, Trajectory

@@ -24,7 +24,9 @@ from scipy.spatial.transform import Rotation
 from vinenav import geometry, interrupts
 from vinenav.errors import InputError
 from vinenav.fusion.frames import TransformTree
-from vinenav.io import raw_bags, tum_rgbd
+from vinenav.io import tum_rgbd
+from vinenav.io.rosbag.read import list_topics, read_samples, read_static_transforms
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import write_tum
 from vinenav.odometry.visual.camera import PinholeCamera
 from vinenav.odometry.visual.covariance import covariance_in_body
@@ -163,7 +165,7 @@ class _BagCamera:
 
 def _bag_frames(request: VoRequest, checker: FrameChecker, seen: _BagCamera) -> Iterator[RgbdFrame]:
     bag, topics = request.input_path, request.topics
-    available = raw_bags.topic_types(bag)
+    available = list_topics(bag)
     wanted = [topics.colour, topics.depth]
     if request.camera is None:
         if topics.camera_info not in available:
@@ -187,7 +189,8 @@ def _bag_frames(request: VoRequest, checker: FrameChecker, seen: _BagCamera) -> 
             if frame is not None:
                 yield frame
 
-    for topic, sample in raw_bags.read_samples(bag, wanted):
+    for message in read_samples(bag, wanted):
+        topic, sample = message.topic, message.sample
         if topic == topics.camera_info and isinstance(sample, CameraInfoSample):
             if seen.info is None:
                 seen.info = sample
@@ -215,7 +218,7 @@ def _camera(request: VoRequest, info: CameraInfoSample | None, is_tum: bool) -> 
 
 def _mount(request: VoRequest, camera_frame: str, warnings: list[str]) -> Array:
     """``T_base_cam`` from the bag's ``/tf_static`` (identity when there is no chain)."""
-    tree = TransformTree(raw_bags.read_static_transforms(request.input_path))
+    tree = TransformTree(read_static_transforms(request.input_path))
     found = tree.lookup(request.base_frame, camera_frame)
     if found is None:
         warnings.append(
@@ -370,7 +373,7 @@ def run_vo(request: VoRequest, on_progress: Progress | None = None) -> VoOutcome
         if request.tum_path is not None:
             write_tum(trajectory, request.tum_path, replace=request.overwrite)
         if request.out_bag is not None:
-            with raw_bags.BagWriter(
+            with BagWriter(
                 request.out_bag, overwrite=request.overwrite, kind=bag_kind("vo")
             ) as writer:
                 for sample in odometry:

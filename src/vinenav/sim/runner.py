@@ -3,7 +3,7 @@
 The vehicle advances in fixed steps of :data:`STEP_S`; every sensor has its own schedule
 ``k / rate_hz`` from t = 0 (:mod:`vinenav.sim.streams`), and each of its samples is made from the
 true state interpolated at its exact stamp, so every topic keeps its rate and messages are written
-in stamp order. Messages go to a :class:`~vinenav.io.raw_bags.BagWriter` as they are made; only
+in stamp order. Messages go to a :class:`~vinenav.io.rosbag.write.BagWriter` as they are made; only
 the few camera frames in flight in render workers (:mod:`vinenav.sim.render_pool`) hold back what
 follows them. ``landmarks.csv`` and ``scenario.yaml`` go into the bag folder before it is moved
 into place, so it appears complete. A ``KeyboardInterrupt`` (Ctrl-C, SIGTERM, SIGHUP) ends the
@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from vinenav.io.raw_bags import STATIC_TF_TOPIC, BagWriter
+from vinenav.io.rosbag.convert import STATIC_TF_TOPIC
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.output_files import bag_kind
 from vinenav.sim.plans import PathFollower, plan_path
 from vinenav.sim.render_pool import RenderPool, usable_jobs

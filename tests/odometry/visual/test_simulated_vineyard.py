@@ -13,7 +13,7 @@ import pytest
 from vinenav import geometry
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EvaluationOptions, evaluate
-from vinenav.io.bags import read_pose_topic
+from vinenav.io.rosbag.poses import read_pose_topic
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 from vinenav.pipeline.vo import VoOutcome, VoRequest, run_vo
 

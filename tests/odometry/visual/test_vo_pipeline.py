@@ -10,7 +10,8 @@ from typer.testing import CliRunner
 
 from tests.odometry.visual.scene import CAMERA, HEIGHT, WIDTH, Corridor, drive_poses, texture
 from vinenav.cli import app
-from vinenav.io.raw_bags import BagWriter, read_samples
+from vinenav.io.rosbag.read import read_samples
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.vo import VoRequest, run_vo
 from vinenav.types import CameraInfoSample, ImageSample, OdometrySample, StaticTransform
@@ -79,7 +80,7 @@ def test_bag_odometry_is_base_link_motion_through_the_mount(corridor_bag, tmp_pa
     assert np.linalg.norm(est - truth[:, :3, 3], axis=1).max() < 0.035
     assert truth[-1, 0, 3] > 0.8  # base_link drove forward along its x axis
     assert outcome.stats.lost == 0 and outcome.stats.frames == N
-    odo = [s for _, s in read_samples(tmp_path / "out", ["/odometry/vo"])]
+    odo = [m.sample for m in read_samples(tmp_path / "out", ["/odometry/vo"])]
     assert len(odo) == N and all(isinstance(s, OdometrySample) for s in odo)
     assert odo[3].frame_id == "odom" and odo[3].child_frame_id == "base_link"
     assert 0.0 < odo[3].pose_cov[0, 0] < 1e-2

@@ -1,4 +1,5 @@
-"""Tests of vinenav.io.bags on ROS 1 and ROS 2 (sqlite3, mcap) bags written here with rosbags."""
+"""Pose topics as trajectories (vinenav.io.rosbag.poses) and the bag errors, on ROS 1 and ROS 2
+(sqlite3, mcap) bags written here with rosbags."""
 
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ from rosbags.typesys.store import Typestore
 from scipy.spatial.transform import Rotation
 
 from vinenav.errors import InputError
-from vinenav.io.bags import SUPPORTED_MSGTYPES, list_topics, read_pose_topic
+from vinenav.io.rosbag.poses import POSE_MSGTYPES, read_pose_topic
+from vinenav.io.rosbag.read import list_topics
 from vinenav.io.trajectories import detect_format, read_trajectory
 
 KINDS = ["ros1", "ros2-sqlite3", "ros2-mcap"]
@@ -134,7 +136,7 @@ def assert_bag_error(excinfo: pytest.ExceptionInfo[InputError], path: Path, fiel
         assert f"field '{field}'" in str(excinfo.value)
 
 
-@pytest.mark.parametrize("msgtype", SUPPORTED_MSGTYPES)
+@pytest.mark.parametrize("msgtype", POSE_MSGTYPES)
 @pytest.mark.parametrize("kind", KINDS)
 def test_round_trip_each_container_and_type(tmp_path: Path, kind: str, msgtype: str) -> None:
     stamps_ns = random_stamps_ns(50, seed=1)
@@ -145,7 +147,7 @@ def test_round_trip_each_container_and_type(tmp_path: Path, kind: str, msgtype: 
     assert traj.name == "robot_pose"
     assert traj.frame_id == "odom"
     assert len(traj) == 50
-    np.testing.assert_array_equal(traj.stamps_s, [ns / 1e9 for ns in stamps_ns])
+    np.testing.assert_array_equal(traj.stamps_s, [ns / 10**9 for ns in stamps_ns])  # nearest
     np.testing.assert_array_equal(traj.positions_xyz, poses[:, :3])
     np.testing.assert_allclose(traj.quats_xyzw, poses[:, 3:], rtol=0, atol=4e-16)
     assert list_topics(path) == {"/imu/data": IMU, "/robot/pose": msgtype}
@@ -165,7 +167,7 @@ def test_sorted_by_header_stamp_and_duplicates_dropped(
     poses[:, 0] = np.arange(6)
     poses[:, 6] = 1.0
     path = write_bag(tmp_path / "b", kind, {"/odom": Topic(ODOMETRY, stamps_ns, poses)})
-    with caplog.at_level(logging.WARNING, logger="vinenav.io.bags"):
+    with caplog.at_level(logging.WARNING, logger="vinenav.io.rosbag.poses"):
         traj = read_pose_topic(path, "/odom")
     np.testing.assert_array_equal(traj.stamps_s, [1.0, 2.000000005, 3.0, 5.0])
     np.testing.assert_array_equal(traj.positions_xyz[:, 0], [1, 2, 0, 4])  # first of each kept
@@ -179,7 +181,7 @@ def test_no_warning_without_duplicates(tmp_path: Path, caplog: pytest.LogCapture
     path = write_bag(
         tmp_path / "b", "ros1", {"/p": Topic(POSE_STAMPED, random_stamps_ns(5), random_poses(5))}
     )
-    with caplog.at_level(logging.WARNING, logger="vinenav.io.bags"):
+    with caplog.at_level(logging.WARNING, logger="vinenav.io.rosbag.poses"):
         read_pose_topic(path, "/p")
     assert caplog.records == []
 
@@ -230,7 +232,7 @@ def test_unsupported_message_type(tmp_path: Path, kind: str) -> None:
         read_pose_topic(path, "/imu")
     assert_bag_error(excinfo, path, "/imu")
     assert f"unsupported message type {IMU}" in str(excinfo.value)
-    for supported in SUPPORTED_MSGTYPES:
+    for supported in POSE_MSGTYPES:
         assert supported in str(excinfo.value)
 
 

@@ -1,4 +1,5 @@
-"""Raw sensor bags: written as rosbag2 MCAP and read back (ROS 1, ROS 2 sqlite3/MCAP, real data)."""
+"""Sensor bags: written as rosbag2 MCAP (BagWriter) and read back (ROS 1, ROS 2 sqlite3/MCAP,
+real data)."""
 
 from __future__ import annotations
 
@@ -17,17 +18,18 @@ from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from tests.io.test_ros_convert import assert_same_sample, example_samples
+from tests.io.rosbag.test_convert import assert_same_sample, example_samples
 from vinenav.errors import InputError
-from vinenav.io import ros_convert
-from vinenav.io.raw_bags import (
-    BagWriter,
+from vinenav.io.rosbag import convert
+from vinenav.io.rosbag.convert import Sample
+from vinenav.io.rosbag.read import (
+    list_topics,
     read_bag_metadata,
     read_samples,
     read_static_transforms,
-    topic_types,
 )
-from vinenav.io.ros_convert import Sample
+from vinenav.io.rosbag.time import nanoseconds_from_seconds, time_from_seconds
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.types import ImageSample, ImuSample, LaserScanSample, StaticTransform
 
 T0 = 1_700_000_000.0
@@ -49,6 +51,11 @@ def _recording(n: int) -> list[tuple[str, Sample]]:
     return out
 
 
+def _pairs(path: Path, topics: list[str] | None = None) -> list[tuple[str, Sample]]:
+    """``(topic, sample)`` of every message :func:`read_samples` yields."""
+    return [(m.topic, m.sample) for m in read_samples(path, topics)]
+
+
 def _restamp(sample: Sample, stamp_s: float) -> Sample:
     return dataclasses.replace(sample, stamp_s=stamp_s)
 
@@ -68,7 +75,7 @@ def test_every_type_round_trips_through_mcap_in_log_time_order(tmp_path: Path, c
 
     assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "run.mcap"]
     assert not [p for p in tmp_path.iterdir() if p.name != "run"]  # staging removed
-    back = list(read_samples(bag))
+    back = _pairs(bag)
     assert [topic for topic, _ in back] == [topic for topic, _ in recording]
     for (_, got), (_, want) in zip(back, recording, strict=True):
         assert_same_sample(got, want)
@@ -77,7 +84,7 @@ def test_every_type_round_trips_through_mcap_in_log_time_order(tmp_path: Path, c
     assert len(statics) == 2
     for got, want in zip(statics, TRANSFORMS, strict=True):
         assert_same_sample(got, want)
-    types = topic_types(bag)
+    types = list_topics(bag)
     assert types["/tf_static"] == "tf2_msgs/msg/TFMessage"
     assert types["/camera/color/image_raw"] == "sensor_msgs/msg/Image"
     assert types["/gps/fix"] == "sensor_msgs/msg/NavSatFix"
@@ -103,7 +110,7 @@ def test_metadata_yaml_is_what_ros2_humble_parses(tmp_path: Path):
 def test_selected_topics_only_and_duplicates_ignored(tmp_path: Path):
     bag = tmp_path / "run"
     _write(bag, _recording(3))
-    back = list(read_samples(bag, ["/scan", "/imu/data", "/scan"]))
+    back = _pairs(bag, ["/scan", "/imu/data", "/scan"])
     assert [t for t, _ in back] == ["/imu/data", "/scan"] * 3
     assert isinstance(back[1][1], LaserScanSample)
 
@@ -117,10 +124,10 @@ def test_out_of_order_stamps_are_read_in_log_time_order(tmp_path: Path):
         for stamp in stamps:
             bag.write("/scan", _restamp(scan, float(stamp)))
             bag.write("/imu/data", _restamp(imu, float(stamp) + 0.001))
-    back = [(topic, s.stamp_s) for topic, s in read_samples(tmp_path / "late")]
+    back = [(topic, s.stamp_s) for topic, s in _pairs(tmp_path / "late")]
     # stamps come back as the float nearest their nanosecond (1.0 + 0.02 * 7 -> 1.14)
     written = [float(t) for t in stamps] + [float(t) + 0.001 for t in stamps]
-    to_ns = ros_convert.nanoseconds_from_seconds
+    to_ns = nanoseconds_from_seconds
     assert [stamp for _, stamp in back] == sorted(to_ns(t) / 1e9 for t in written)
     assert back[14][1] == 1.14 != 1.0 + 0.02 * 7
     assert [topic for topic, _ in back[:2]] == ["/scan", "/imu/data"]
@@ -138,7 +145,7 @@ def test_interrupted_writer_leaves_a_valid_shorter_bag(tmp_path: Path):
     recording = _recording(5)
     bag = tmp_path / "run"
     _write_until(bag, recording, KeyboardInterrupt(), 17)  # Ctrl-C, SIGTERM or SIGHUP
-    back = list(read_samples(bag))
+    back = _pairs(bag)
     assert len(back) == 17
     for (_, got), (_, want) in zip(back, recording[:17], strict=True):
         assert_same_sample(got, want)
@@ -172,9 +179,9 @@ def test_static_transforms_wait_for_first_stamp_or_use_given_one(tmp_path: Path)
     with AnyReader([tmp_path / "c"]) as reader:
         conns = reader.topics["/tf_static"].connections
         [(_, log_ns, raw)] = list(reader.messages(connections=conns))
-        stamp = reader.deserialize(raw, ros_convert.TF_MESSAGE).transforms[0].header.stamp
-    assert log_ns == ros_convert.nanoseconds_from_seconds(odd)
-    assert (stamp.sec, stamp.nanosec) == ros_convert.time_from_seconds(odd)
+        stamp = reader.deserialize(raw, convert.TF_MESSAGE).transforms[0].header.stamp
+    assert log_ns == nanoseconds_from_seconds(odd)
+    assert (stamp.sec, stamp.nanosec) == time_from_seconds(odd)
     with BagWriter(tmp_path / "b") as bag:
         bag.write_static_transforms(TRANSFORMS)
     assert len(read_static_transforms(tmp_path / "b")) == 2
@@ -190,7 +197,7 @@ def test_existing_target_is_kept_unless_overwrite(tmp_path: Path):
         pass
     with BagWriter(bag, overwrite=True) as writer:
         writer.write("/only", imu)
-    assert topic_types(bag) == {"/only": "sensor_msgs/msg/Imu"}
+    assert list_topics(bag) == {"/only": "sensor_msgs/msg/Imu"}
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
     with pytest.raises(InputError, match="writes one bag"), writer:
         pass
@@ -209,7 +216,7 @@ def test_compression_shrinks_a_constant_image_stream(tmp_path: Path):
     packed = (tmp_path / "True" / "True.mcap").stat().st_size
     assert plain > 20 * 480 * 640
     assert packed < plain / 100
-    back = [s for _, s in read_samples(tmp_path / "True")]
+    back = [s for _, s in _pairs(tmp_path / "True")]
     assert len(back) == 20
     assert_same_sample(back[-1], frames[-1])
 
@@ -237,18 +244,18 @@ def test_missing_topic_and_unsupported_type_are_named(tmp_path: Path):
     bag = tmp_path / "run"
     _write(bag, _recording(1))
     with pytest.raises(InputError, match="topics are: /camera") as info:
-        list(read_samples(bag, ["/gps/fix", "/gnss"]))
+        _pairs(bag, ["/gps/fix", "/gnss"])
     assert info.value.path == str(bag)
     assert info.value.field == "/gnss"
     with pytest.raises(
         InputError, match=r"tf2_msgs/msg/TFMessage \(read it with read_static_transforms\)"
     ):
-        list(read_samples(bag, ["/tf_static"]))
-    assert "/tf_static" not in {t for t, _ in read_samples(bag)}  # skipped when reading all
+        _pairs(bag, ["/tf_static"])
+    assert "/tf_static" not in {t for t, _ in _pairs(bag)}  # skipped when reading all
     with pytest.raises(InputError, match="expected tf2_msgs/msg/TFMessage"):
         read_static_transforms(bag, "/scan")
     with pytest.raises(InputError, match="no such bag"):
-        list(read_samples(tmp_path / "absent"))
+        _pairs(tmp_path / "absent")
 
 
 def test_truncated_mcap_raises_input_error_with_path(tmp_path: Path):
@@ -264,13 +271,13 @@ def test_truncated_mcap_raises_input_error_with_path(tmp_path: Path):
         text = (broken / "metadata.yaml").read_text().replace("run.mcap", f"cut{keep}.mcap")
         (broken / "metadata.yaml").write_text(text)
         with pytest.raises(InputError) as info:
-            list(read_samples(broken))
+            _pairs(broken)
         assert info.value.path == str(broken)
         assert "not a readable ROS bag" in str(info.value)
     garbage = tmp_path / "garbage.bag"
     garbage.write_bytes(b"#ROSBAG V2.0\n" + bytes(range(256)) * 8)
     with pytest.raises(InputError, match="not a readable ROS bag") as info:
-        list(read_samples(garbage))
+        _pairs(garbage)
     assert info.value.path == str(garbage)
 
 
@@ -278,12 +285,12 @@ def test_ros2_sqlite3_bag_is_read(tmp_path: Path):
     store = get_typestore(Stores.ROS2_HUMBLE)
     samples = [s for t, s in _recording(3) if t == "/scan"]
     with Writer2(tmp_path / "db", version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
-        conn = writer.add_connection("/scan", ros_convert.LASER_SCAN, typestore=store)
+        conn = writer.add_connection("/scan", convert.LASER_SCAN, typestore=store)
         for sample in samples:
-            _, msg = ros_convert.message_from_sample(sample)
-            ns = ros_convert.nanoseconds_from_seconds(sample.stamp_s)
-            writer.write(conn, ns, store.serialize_cdr(msg, ros_convert.LASER_SCAN))
-    back = list(read_samples(tmp_path / "db"))
+            _, msg = convert.message_from_sample(sample)
+            ns = nanoseconds_from_seconds(sample.stamp_s)
+            writer.write(conn, ns, store.serialize_cdr(msg, convert.LASER_SCAN))
+    back = _pairs(tmp_path / "db")
     assert len(back) == 3
     for (_, got), want in zip(back, samples, strict=True):
         assert_same_sample(got, want)
@@ -291,23 +298,23 @@ def test_ros2_sqlite3_bag_is_read(tmp_path: Path):
 
 def _ros1_message(store: Typestore, msgtype: str, sample: Sample) -> object:
     """The ROS 1 (noetic) message with the fields of the ROS 2 one ``message_from_sample`` built."""
-    _, ros2 = ros_convert.message_from_sample(sample)
+    _, ros2 = convert.message_from_sample(sample)
     types = store.types
 
-    def convert(value: object, typename: str) -> object:
+    def rebuild(value: object, typename: str) -> object:
         fields = dict(store.fielddefs[typename][1])
         kwargs = {}
         for name, (kind, detail) in fields.items():
-            source = name.lower() if msgtype == ros_convert.CAMERA_INFO and len(name) == 1 else name
+            source = name.lower() if msgtype == convert.CAMERA_INFO and len(name) == 1 else name
             if name == "seq":
                 kwargs[name] = 0
             elif kind.name == "NAME":
-                kwargs[name] = convert(getattr(value, source), detail)
+                kwargs[name] = rebuild(getattr(value, source), detail)
             else:
                 kwargs[name] = getattr(value, source)
         return types[typename](**kwargs)
 
-    return convert(ros2, msgtype)
+    return rebuild(ros2, msgtype)
 
 
 def test_ros1_bag_is_read_with_its_own_definitions(tmp_path: Path):
@@ -328,13 +335,13 @@ def test_ros1_bag_is_read_with_its_own_definitions(tmp_path: Path):
         for k in range(3):
             samples = example_samples(T0 + k, rng)
             for topic in topics:
-                msgtype = ros_convert.MSGTYPE_OF_SAMPLE[type(samples[topic])]
+                msgtype = convert.MSGTYPE_OF_SAMPLE[type(samples[topic])]
                 if topic not in conns:
                     conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
                 msg = _ros1_message(store, msgtype, samples[topic])
                 writer.write(conns[topic], int(T0 + k) * 10**9, store.serialize_ros1(msg, msgtype))
                 written.append((topic, samples[topic]))
-    back = list(read_samples(tmp_path / "old.bag"))
+    back = _pairs(tmp_path / "old.bag")
     assert sorted(t for t, _ in back) == sorted(t for t, _ in written)
     by_topic = {t: [s for tt, s in back if tt == t] for t in topics}
     for topic in topics:
@@ -348,7 +355,7 @@ def test_real_ros1_bag_counts_and_first_imu(test_data: Path):
     counts: dict[str, int] = {}
     previous = -np.inf
     first_imu = None
-    for topic, sample in read_samples(bag):
+    for topic, sample in _pairs(bag):
         counts[topic] = counts.get(topic, 0) + 1
         if first_imu is None and isinstance(sample, ImuSample):
             first_imu = sample

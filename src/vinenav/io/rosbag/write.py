@@ -1,28 +1,21 @@
-"""Recordings of raw sensor topics: rosbag2 (MCAP) written from, and any ROS bag read as, samples.
+"""Writing rosbag2 (MCAP) recordings of vinenav samples: :class:`BagWriter`.
 
-Writing (:class:`BagWriter`) produces what ``ros2 bag record -o PATH -s mcap`` would: a directory
-``PATH`` holding ``PATH.mcap`` and ``metadata.yaml`` (format version 8, whose QoS block ROS 2
-Humble parses), standard ROS 2 Humble messages with their definitions embedded, so the bag opens
-in ``ros2 bag``, Foxglove and rosbags. The log time of every message is its header stamp.
-
-Reading (:func:`read_samples`) takes ROS 1 ``.bag`` files and ROS 2 bags (directory or storage
-file, sqlite3 or MCAP), decodes each message with the bag's own definitions (rosbags' ``AnyReader``
-normalises ROS 1 type names to the ROS 2 spelling) and yields vinenav samples one at a time, in log
-time order. The per-type conversions and their conventions (stamps exact to the nanosecond, GNSS fix
-quality carried in ``NavSatStatus``…) are those of :mod:`vinenav.io.ros_convert`.
+A bag is what ``ros2 bag record -o PATH -s mcap`` would write: a directory ``PATH`` holding
+``PATH.mcap`` and ``metadata.yaml`` (format version 8, whose QoS block ROS 2 Humble parses),
+standard ROS 2 Humble messages (:mod:`vinenav.io.rosbag.convert`) with their definitions
+embedded, so the bag opens in ``ros2 bag``, Foxglove and rosbags. The log time of every message
+is its header stamp (exact nanoseconds, :func:`~vinenav.io.rosbag.time.nanoseconds_from_seconds`).
 """
 
 from __future__ import annotations
 
 import contextlib
-import os
 import shutil
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Literal
 
-from rosbags.highlevel import AnyReader
 from rosbags.interfaces import (
     Connection,
     Qos,
@@ -36,19 +29,15 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 
 from vinenav import interrupts
 from vinenav.errors import InputError
-from vinenav.io.bags import list_topics, open_bag, reading_bag
-from vinenav.io.ros_convert import (
-    SAMPLE_MSGTYPES,
+from vinenav.io.rosbag.convert import (
+    STATIC_TF_TOPIC,
     TF_MESSAGE,
     Sample,
-    humble_typestore,
     message_from_sample,
-    nanoseconds_from_seconds,
-    sample_from_message,
-    static_transforms_from_message,
     tf_message_from_static_transforms,
 )
-from vinenav.io.yaml_files import load_yaml
+from vinenav.io.rosbag.open import PathLike, humble_typestore
+from vinenav.io.rosbag.time import nanoseconds_from_seconds
 from vinenav.output_files import (
     mark_folder,
     new_folder_mode,
@@ -58,12 +47,8 @@ from vinenav.output_files import (
 )
 from vinenav.types import StaticTransform
 
-PathLike = str | os.PathLike[str]
-
 BAG_VERSION: Literal[8] = 8
 """rosbag2 metadata version written: QoS profiles as a YAML string, as ROS 2 Humble reads them."""
-
-STATIC_TF_TOPIC = "/tf_static"
 
 _NO_DURATION = QosTime(sec=0, nsec=0)
 _LATCHED_QOS = Qos(
@@ -311,128 +296,3 @@ class BagWriter:
             ) from exc
         finally:
             self._writer = None
-
-
-# --- reading --------------------------------------------------------------------------------------
-
-
-def _select(reader: AnyReader, bag: Path, topics: Sequence[str] | None) -> list[Connection]:
-    """The connections to read: of ``topics`` (all checked), or of every supported topic."""
-    available = reader.topics
-    if topics is None:
-        return [c for c in reader.connections if c.msgtype in SAMPLE_MSGTYPES]
-    chosen: list[Connection] = []
-    for topic in dict.fromkeys(topics):
-        if topic not in available:
-            listing = ", ".join(sorted(available)) or "none"
-            raise InputError(
-                f"topic not in the bag; its topics are: {listing}", path=bag, field=topic
-            )
-        for connection in available[topic].connections:
-            if connection.msgtype not in SAMPLE_MSGTYPES:
-                hint = (
-                    " (read it with read_static_transforms)"
-                    if connection.msgtype == TF_MESSAGE
-                    else ""
-                )
-                raise InputError(
-                    f"unsupported message type {connection.msgtype}{hint}; supported: "
-                    f"{', '.join(SAMPLE_MSGTYPES)}",
-                    path=bag,
-                    field=topic,
-                )
-            chosen.append(connection)
-    return chosen
-
-
-def read_samples(
-    path: PathLike, topics: Sequence[str] | None = None
-) -> Iterator[tuple[str, Sample]]:
-    """Stream ``(topic, sample)`` for every message of ``topics``, in log time order.
-
-    Messages are decoded one at a time as the iterator advances (nothing is preloaded).
-
-    Args:
-        path: a ROS 1 ``.bag`` file, or a ROS 2 bag directory or storage file (sqlite3, MCAP).
-        topics: the topics to read; ``None`` reads every topic whose type
-            :mod:`vinenav.io.ros_convert` converts and skips the others (``/tf_static``, logs…).
-
-    Raises:
-        InputError: missing or unreadable bag (damaged, truncated), a requested topic absent
-            (the bag's topics are listed) or of an unsupported type (named), or a message that
-            cannot be decoded; ``path`` is the bag, ``field`` the topic when known.
-    """
-    with open_bag(path) as (bag, reader):
-        connections = _select(reader, bag, topics)
-        if not connections:
-            return  # (rosbags reads every connection when given none)
-        with reading_bag(bag):
-            messages = reader.messages(connections=connections)
-        while True:
-            with reading_bag(bag):
-                item = next(messages, None)
-            if item is None:
-                return
-            connection, _, raw = item
-            with reading_bag(bag, connection.topic):
-                message = reader.deserialize(raw, connection.msgtype)
-            try:
-                sample = sample_from_message(message, connection.msgtype)
-            except InputError as exc:
-                raise InputError(exc.reason, path=bag, field=connection.topic) from exc
-            yield connection.topic, sample
-
-
-def read_static_transforms(path: PathLike, topic: str = STATIC_TF_TOPIC) -> list[StaticTransform]:
-    """Every transform recorded on ``topic`` (none if the topic is absent), in log time order.
-
-    Raises:
-        InputError: missing or unreadable bag, or ``topic`` not of type ``tf2_msgs/msg/TFMessage``.
-    """
-    with open_bag(path) as (bag, reader):
-        if topic not in reader.topics:
-            return []
-        connections = reader.topics[topic].connections
-        wrong = sorted({c.msgtype for c in connections} - {TF_MESSAGE})
-        if wrong:
-            raise InputError(
-                f"expected {TF_MESSAGE}, found {', '.join(wrong)}", path=bag, field=topic
-            )
-        out: list[StaticTransform] = []
-        with reading_bag(bag, topic):
-            for connection, _, raw in reader.messages(connections=connections):
-                out.extend(
-                    static_transforms_from_message(reader.deserialize(raw, connection.msgtype))
-                )
-        return out
-
-
-def topic_types(path: PathLike) -> dict[str, str]:
-    """Topic -> message type (ROS 2 spelling; several types joined by ``", "``) of a bag.
-
-    Raises:
-        InputError: missing or unreadable bag.
-    """
-    return list_topics(path)
-
-
-def read_bag_metadata(path: PathLike) -> dict[str, str]:
-    """The ``custom_data`` of a ROS 2 bag directory's ``metadata.yaml`` ({} if it has none).
-
-    ROS 1 bags and bare storage files carry no such block and give {}.
-
-    Raises:
-        InputError: missing path, or a ``metadata.yaml`` that is not valid YAML.
-    """
-    bag = Path(path)
-    if not bag.exists():
-        raise InputError("no such bag file or directory", path=bag)
-    meta = bag / "metadata.yaml"
-    if not meta.is_file():
-        return {}
-    doc = load_yaml(meta, "bag metadata file")
-    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
-    custom = info.get("custom_data") if isinstance(info, dict) else None
-    if not isinstance(custom, dict):
-        return {}
-    return {str(key): str(value) for key, value in custom.items()}

@@ -2,7 +2,8 @@
 
 Writing builds ROS 2 Humble messages (:func:`message_from_sample`); reading accepts the objects
 ``rosbags`` deserialises from a bag's own definitions, ROS 1 or ROS 2 (:func:`sample_from_message`),
-with message types spelled the ROS 2 way (``sensor_msgs/msg/Imu``).
+with message types spelled the ROS 2 way (``sensor_msgs/msg/Imu``). Each message type has one
+converter each way; stamps follow :mod:`vinenav.io.rosbag.time`.
 
 | vinenav | ROS |
 |---|---|
@@ -17,25 +18,15 @@ with message types spelled the ROS 2 way (``sensor_msgs/msg/Imu``).
 | ImageSample | sensor_msgs/msg/Image (rgb8, bgr8, mono8, 16UC1, 32FC1) |
 | list[StaticTransform] | tf2_msgs/msg/TFMessage |
 
-Stamps: float64 seconds become ``builtin_interfaces/Time`` exactly, i.e. the binary value of the
-float is rounded to the nearest nanosecond, halves away from zero; ``(sec, nanosec)`` become the
-float64 nearest to ``sec + nanosec·1e-9``. So a ``Time`` survives Time → float → Time below 2²² s
-(48 days); epoch stamps (~1.7e9 s) are resolved to 2.4e-7 s by float64 itself. A float survives
-float → Time → float when it is the float nearest its own nanosecond: always from 2²³ s on (every
-epoch stamp), and below that for stamps made as ``ns / 1e9``, but not for sums such as
-``1.0 + 0.02 * 7`` (1.1400000000000001 reads back as 1.14).
-
-GNSS fix quality, which ``NavSatFix`` lacks, travels in ``status`` (NMEA GGA quality → status):
-0 → -1, 1 → 0, 2 → 1, 4 and 5 → 2, 6 → 0 (other qualities keep the sample's ``status``). Reading
-infers it back: -1 → 0, 0 → 1, 1 → 2, 2 → 4 (RTK fixed) when the covariance is known
-(``cov_type`` > 0) and the largest horizontal standard deviation (square root of the largest
-eigenvalue of the east/north block) is below :data:`RTK_FIXED_MAX_STD_M`, else 5 (RTK float).
-Dead reckoning (6) therefore reads back as 1 and DGPS-less single fixes stay 1.
+GNSS fix quality, which ``NavSatFix`` lacks, travels in ``status`` when a sample states it (NMEA
+GGA quality → status, :data:`STATUS_OF_FIX_QUALITY`): 0 → -1, 1 → 0, 2 → 1, 4 and 5 → 2, 6 → 0;
+other qualities, and samples without one, keep the sample's ``status``. Reading keeps the raw
+fields (``status``, ``service``, covariance and its type) and leaves ``fix_quality`` ``None``:
+inferring a quality from them is a policy, :func:`vinenav.odometry.gnss.fix_quality_of`.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 from collections.abc import Callable, Sequence
 from functools import cache
@@ -43,12 +34,12 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from vinenav.errors import InputError
-from vinenav.io import ros_messages
-from vinenav.io.ros_messages import IMU, ODOMETRY, POSE, TF, TWIST, seconds_from_time
+from vinenav.io.rosbag.images import image_rows, pixels_from_image
+from vinenav.io.rosbag.open import humble_typestore
+from vinenav.io.rosbag.time import seconds_from_time, time_from_seconds
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,
@@ -73,13 +64,21 @@ Sample = (
     | CameraInfoSample
     | ImageSample
 )
+SensorSample = ImuSample | OdometrySample | PoseSample | TwistSample
+"""The samples the fusion stage consumes."""
 
+IMU = "sensor_msgs/msg/Imu"
+ODOMETRY = "nav_msgs/msg/Odometry"
+POSE = "geometry_msgs/msg/PoseWithCovarianceStamped"
+TWIST = "geometry_msgs/msg/TwistWithCovarianceStamped"
 NAVSATFIX = "sensor_msgs/msg/NavSatFix"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
 IMAGE = "sensor_msgs/msg/Image"
-TF_MESSAGE = TF
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+STATIC_TF_TOPIC = "/tf_static"
+"""Where tf2 publishes and records fixed transforms (``TF_MESSAGE``, latched)."""
 
 MSGTYPE_OF_SAMPLE: dict[type[Sample], str] = {
     ImuSample: IMU,
@@ -97,66 +96,18 @@ MSGTYPE_OF_SAMPLE: dict[type[Sample], str] = {
 SAMPLE_MSGTYPES: tuple[str, ...] = tuple(MSGTYPE_OF_SAMPLE.values())
 """Message types :func:`sample_from_message` converts."""
 
-IMAGE_ENCODINGS: dict[str, tuple[type[np.generic], int]] = {
-    "rgb8": (np.uint8, 3),
-    "bgr8": (np.uint8, 3),
-    "mono8": (np.uint8, 1),
-    "16UC1": (np.uint16, 1),
-    "32FC1": (np.float32, 1),
-}
-"""Image encoding -> (pixel dtype, channels)."""
+SENSOR_MSGTYPES: tuple[str, ...] = (IMU, ODOMETRY, POSE, TWIST)
+"""Message types of :data:`SensorSample`."""
 
 STATUS_OF_FIX_QUALITY: dict[int, int] = {0: -1, 1: 0, 2: 1, 4: 2, 5: 2, 6: 0}
 """NMEA GGA fix quality -> NavSatStatus ``status`` when writing."""
 
-RTK_FIXED_MAX_STD_M = 0.05
-"""A GBAS fix reads as RTK fixed (4) below this horizontal standard deviation, else float (5)."""
 
-_NS_PER_S = 1_000_000_000
-_INT32_MIN, _INT32_MAX = -(2**31), 2**31 - 1
-_SERVICE_GPS = 1
-
-
-@cache
-def humble_typestore() -> Typestore:
-    """ROS 2 Humble types: those messages are written with, and for bags without definitions."""
-    return get_typestore(Stores.ROS2_HUMBLE)
-
-
-# --- stamps -------------------------------------------------------------------------------------
-
-
-def nanoseconds_from_seconds(stamp_s: float) -> int:
-    """The exact value of ``stamp_s`` (seconds) in integer nanoseconds, halves away from zero.
-
-    Raises:
-        InputError: the stamp is NaN or infinite (field ``stamp_s``).
-    """
-    if not math.isfinite(stamp_s):
-        raise InputError(f"stamp {stamp_s!r} is not finite", field="stamp_s")
-    numerator, denominator = stamp_s.as_integer_ratio()  # exact; denominator a power of 2
-    whole, remainder = divmod(abs(numerator) * _NS_PER_S, denominator)
-    if 2 * remainder >= denominator:
-        whole += 1
-    return whole if numerator >= 0 else -whole
-
-
-def time_from_seconds(stamp_s: float) -> tuple[int, int]:
-    """``(sec, nanosec)`` of a ``builtin_interfaces/Time`` for ``stamp_s`` seconds.
-
-    ``nanosec`` is in [0, 1e9); ``sec`` may be negative but must fit ROS 2's int32.
-
-    Raises:
-        InputError: non-finite stamp or one outside the int32 seconds of ROS 2 time.
-    """
-    sec, nanosec = divmod(nanoseconds_from_seconds(stamp_s), _NS_PER_S)
-    if not _INT32_MIN <= sec <= _INT32_MAX:
-        raise InputError(f"stamp {stamp_s!r} s is outside ROS 2 time (int32 s)", field="stamp_s")
-    return sec, nanosec
-
-
-def _stamp_s(header: Any) -> float:
-    return seconds_from_time(header.stamp.sec, header.stamp.nanosec)
+def status_of_fix(fix: NavSatFixSample) -> int:
+    """The NavSatStatus ``status`` written for ``fix``: that of its stated quality, else its own."""
+    if fix.fix_quality is None:
+        return int(fix.status)
+    return STATUS_OF_FIX_QUALITY.get(int(fix.fix_quality), int(fix.status))
 
 
 # --- writing --------------------------------------------------------------------------------------
@@ -175,17 +126,6 @@ def _vector1d(values: Any, field: str, dtype: type[np.generic] = np.float64) -> 
     if array.ndim != 1:
         raise InputError(f"expected a 1-D array, got shape {array.shape}", field=field)
     return array
-
-
-def _pixel_format(encoding: str) -> tuple[np.dtype[Any], int]:
-    """Native pixel dtype and channel count of an image ``encoding``, or InputError."""
-    if encoding not in IMAGE_ENCODINGS:
-        raise InputError(
-            f"unsupported image encoding {encoding!r}; supported: {', '.join(IMAGE_ENCODINGS)}",
-            field="encoding",
-        )
-    base, channels = IMAGE_ENCODINGS[encoding]
-    return np.dtype(base), channels
 
 
 class _Builder:
@@ -262,8 +202,7 @@ class _Builder:
 
     def navsatfix(self, s: NavSatFixSample) -> Any:
         status = self.t["sensor_msgs/msg/NavSatStatus"](
-            status=STATUS_OF_FIX_QUALITY.get(int(s.fix_quality), int(s.status)),
-            service=_SERVICE_GPS,
+            status=status_of_fix(s), service=int(s.service)
         )
         return self.t[NAVSATFIX](
             header=self.header(s.stamp_s, s.frame_id),
@@ -322,25 +261,15 @@ class _Builder:
         )
 
     def image(self, s: ImageSample) -> Any:
-        dtype, channels = _pixel_format(s.encoding)
-        pixels = np.asarray(s.data)
-        ndim = 3 if channels > 1 else 2
-        native = pixels.dtype.newbyteorder("=")
-        if native != dtype or pixels.ndim != ndim or (ndim == 3 and pixels.shape[2] != 3):
-            expected = "(H, W, 3)" if channels > 1 else "(H, W)"
-            raise InputError(
-                f"{s.encoding} needs {expected} {dtype.name}, got {pixels.shape} {pixels.dtype}",
-                field="data",
-            )
-        height, width = pixels.shape[:2]
+        height, width, step, data = image_rows(s)
         return self.t[IMAGE](
             header=self.header(s.stamp_s, s.frame_id),
             height=height,
             width=width,
             encoding=s.encoding,
             is_bigendian=int(sys.byteorder == "big"),
-            step=width * channels * dtype.itemsize,
-            data=np.ascontiguousarray(pixels, dtype=dtype).reshape(-1).view(np.uint8),
+            step=step,
+            data=data,
         )
 
     def tf_message(self, transforms: Sequence[StaticTransform], stamp_s: float) -> Any:
@@ -397,6 +326,18 @@ def tf_message_from_static_transforms(transforms: Sequence[StaticTransform], sta
 # --- reading --------------------------------------------------------------------------------------
 
 
+def _stamp_s(header: Any) -> float:
+    return seconds_from_time(header.stamp.sec, header.stamp.nanosec)
+
+
+def _vec(v: Any) -> NDArray[np.float64]:
+    return np.array([v.x, v.y, v.z], dtype=np.float64)
+
+
+def _quat(q: Any) -> NDArray[np.float64]:
+    return np.array([q.x, q.y, q.z, q.w], dtype=np.float64)
+
+
 def _matrix(values: Any, n: int) -> NDArray[np.float64]:
     return np.array(values, dtype=np.float64).reshape(n, n)
 
@@ -405,41 +346,76 @@ def _array(values: Any) -> NDArray[np.float64]:
     return np.array(values, dtype=np.float64)
 
 
-def fix_quality_from_navsat(status: int, position_cov: NDArray[np.float64], cov_type: int) -> int:
-    """NMEA GGA quality implied by a NavSatFix ``status`` and ENU ``position_cov`` (3, 3), m²."""
-    if status != 2:
-        return {-1: 0, 0: 1, 1: 2}.get(status, 0)
-    horizontal = position_cov[:2, :2]
-    if cov_type <= 0 or not np.all(np.isfinite(horizontal)):
-        return 5
-    largest_std_m = math.sqrt(max(float(np.linalg.eigvalsh(horizontal)[-1]), 0.0))
-    return 4 if largest_std_m < RTK_FIXED_MAX_STD_M else 5
+def _imu(msg: Any) -> ImuSample:
+    return ImuSample(
+        _stamp_s(msg.header),
+        msg.header.frame_id,
+        _quat(msg.orientation),
+        _matrix(msg.orientation_covariance, 3),
+        _vec(msg.angular_velocity),
+        _matrix(msg.angular_velocity_covariance, 3),
+        _vec(msg.linear_acceleration),
+        _matrix(msg.linear_acceleration_covariance, 3),
+    )
 
 
-def _navsatfix(msg: Any, _: str) -> NavSatFixSample:
-    status = int(msg.status.status)
-    cov = _matrix(msg.position_covariance, 3)
-    cov_type = int(msg.position_covariance_type)
+def _odometry(msg: Any) -> OdometrySample:
+    pose, twist = msg.pose, msg.twist
+    return OdometrySample(
+        _stamp_s(msg.header),
+        msg.header.frame_id,
+        msg.child_frame_id,
+        _vec(pose.pose.position),
+        _quat(pose.pose.orientation),
+        _matrix(pose.covariance, 6),
+        _vec(twist.twist.linear),
+        _vec(twist.twist.angular),
+        _matrix(twist.covariance, 6),
+    )
+
+
+def _pose(msg: Any) -> PoseSample:
+    return PoseSample(
+        _stamp_s(msg.header),
+        msg.header.frame_id,
+        _vec(msg.pose.pose.position),
+        _quat(msg.pose.pose.orientation),
+        _matrix(msg.pose.covariance, 6),
+    )
+
+
+def _twist(msg: Any) -> TwistSample:
+    return TwistSample(
+        _stamp_s(msg.header),
+        msg.header.frame_id,
+        _vec(msg.twist.twist.linear),
+        _vec(msg.twist.twist.angular),
+        _matrix(msg.twist.covariance, 6),
+    )
+
+
+def _navsatfix(msg: Any) -> NavSatFixSample:
     return NavSatFixSample(
         _stamp_s(msg.header),
         msg.header.frame_id,
         float(msg.latitude),
         float(msg.longitude),
         float(msg.altitude),
-        status,
-        cov,
-        cov_type,
-        fix_quality_from_navsat(status, cov, cov_type),
+        int(msg.status.status),
+        _matrix(msg.position_covariance, 3),
+        int(msg.position_covariance_type),
+        None,
+        int(msg.status.service),
     )
 
 
-def _joint_state(msg: Any, _: str) -> JointStateSample:
+def _joint_state(msg: Any) -> JointStateSample:
     return JointStateSample(
         _stamp_s(msg.header), tuple(msg.name), _array(msg.position), _array(msg.velocity)
     )
 
 
-def _laser_scan(msg: Any, _: str) -> LaserScanSample:
+def _laser_scan(msg: Any) -> LaserScanSample:
     return LaserScanSample(
         _stamp_s(msg.header),
         msg.header.frame_id,
@@ -454,7 +430,7 @@ def _laser_scan(msg: Any, _: str) -> LaserScanSample:
     )
 
 
-def _camera_info(msg: Any, _: str) -> CameraInfoSample:
+def _camera_info(msg: Any) -> CameraInfoSample:
     ros1 = hasattr(msg, "K")  # ROS 1 spells the matrices in capitals
     return CameraInfoSample(
         _stamp_s(msg.header),
@@ -467,45 +443,17 @@ def _camera_info(msg: Any, _: str) -> CameraInfoSample:
     )
 
 
-def pixels_from_image(msg: Any) -> NDArray[np.generic]:
-    """The pixels of a ``sensor_msgs/Image`` as a new native-order array (one copy of the data).
-
-    Rows are read ``step`` bytes apart (padding skipped), in the byte order ``is_bigendian`` says.
-
-    Raises:
-        InputError: unsupported encoding (field ``encoding``), or ``step``/``data`` too short for
-            ``height`` × ``width`` (field ``data``).
-    """
-    encoding = msg.encoding
-    base, channels = _pixel_format(encoding)
-    dtype = base.newbyteorder(">" if msg.is_bigendian else "<")
-    height, width, step = int(msg.height), int(msg.width), int(msg.step)
-    row_bytes = width * channels * dtype.itemsize
-    data = np.asarray(msg.data, dtype=np.uint8)
-    needed = step * (height - 1) + row_bytes if height else 0
-    if step < row_bytes or data.size < needed:
-        raise InputError(
-            f"{encoding} image {width}x{height} needs step >= {row_bytes} and {needed} bytes, "
-            f"got step {step} and {data.size} bytes",
-            field="data",
-        )
-    shape: tuple[int, ...] = (height, width, channels) if channels > 1 else (height, width)
-    strides = (step, channels * dtype.itemsize, dtype.itemsize)[: len(shape)]
-    view = np.ndarray(shape, dtype=dtype, buffer=data, strides=strides)
-    return view.astype(dtype.newbyteorder("="), order="C", copy=True)
-
-
-def _image(msg: Any, _: str) -> ImageSample:
+def _image(msg: Any) -> ImageSample:
     return ImageSample(
         _stamp_s(msg.header), msg.header.frame_id, msg.encoding, pixels_from_image(msg)
     )
 
 
-_READ: dict[str, Callable[[Any, str], Sample]] = {
-    IMU: ros_messages.sample_from_message,
-    ODOMETRY: ros_messages.sample_from_message,
-    POSE: ros_messages.sample_from_message,
-    TWIST: ros_messages.sample_from_message,
+_READ: dict[str, Callable[[Any], Sample]] = {
+    IMU: _imu,
+    ODOMETRY: _odometry,
+    POSE: _pose,
+    TWIST: _twist,
     NAVSATFIX: _navsatfix,
     JOINT_STATE: _joint_state,
     LASER_SCAN: _laser_scan,
@@ -527,20 +475,18 @@ def sample_from_message(msg: Any, msgtype: str) -> Sample:
             f"unsupported message type {msgtype}; supported: {', '.join(SAMPLE_MSGTYPES)}",
             field="msgtype",
         )
-    return convert(msg, msgtype)
+    return convert(msg)
 
 
 def static_transforms_from_message(msg: Any) -> list[StaticTransform]:
-    """The transforms of a ``tf2_msgs/msg/TFMessage`` (ROS 1 ``tf/tfMessage`` alike)."""
-    out: list[StaticTransform] = []
-    for tf in msg.transforms:
-        t, q = tf.transform.translation, tf.transform.rotation
-        out.append(
-            StaticTransform(
-                tf.header.frame_id,
-                tf.child_frame_id,
-                np.array([t.x, t.y, t.z], dtype=np.float64),
-                np.array([q.x, q.y, q.z, q.w], dtype=np.float64),
-            )
+    """The transforms ``T_parent_child`` of a ``tf2_msgs/msg/TFMessage`` (ROS 1 ``tf/tfMessage``
+    alike): translation in metres, rotation as a quaternion xyzw."""
+    return [
+        StaticTransform(
+            tf.header.frame_id,
+            tf.child_frame_id,
+            _vec(tf.transform.translation),
+            _quat(tf.transform.rotation),
         )
-    return out
+        for tf in msg.transforms
+    ]

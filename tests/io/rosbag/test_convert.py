@@ -14,18 +14,21 @@ from hypothesis import strategies as st
 from rosbags.typesys import Stores, get_typestore
 
 from vinenav.errors import InputError
-from vinenav.io import ros_convert
-from vinenav.io.ros_convert import (
-    IMAGE_ENCODINGS,
+from vinenav.io.rosbag import convert
+from vinenav.io.rosbag.convert import (
     Sample,
     message_from_sample,
-    nanoseconds_from_seconds,
     sample_from_message,
     static_transforms_from_message,
     tf_message_from_static_transforms,
+)
+from vinenav.io.rosbag.images import IMAGE_ENCODINGS, pixels_from_image
+from vinenav.io.rosbag.time import (
+    nanoseconds_from_seconds,
+    seconds_from_time,
     time_from_seconds,
 )
-from vinenav.io.ros_messages import seconds_from_time
+from vinenav.odometry.gnss import FixQuality, fix_quality_from_navsat, fix_quality_of
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,
@@ -138,10 +141,16 @@ def example_samples(stamp_s: float, rng: np.random.Generator) -> dict[str, Sampl
 
 
 def assert_same_sample(actual: Any, expected: Any) -> None:
-    """Field by field equality (arrays exactly, NaN equal to NaN, same image dtype)."""
+    """Field by field equality (arrays exactly, NaN equal to NaN, same image dtype).
+
+    A NavSatFix read from a bag states no fix quality; its quality is the one its fields imply
+    (:func:`~vinenav.odometry.gnss.fix_quality_of`), which must be the one written.
+    """
     assert type(actual) is type(expected)
     for field in dataclasses.fields(expected):
         got, want = getattr(actual, field.name), getattr(expected, field.name)
+        if field.name == "fix_quality" and got is None:
+            got, want = fix_quality_of(actual), fix_quality_of(expected)
         if isinstance(want, np.ndarray):
             got = np.asarray(got)
             assert got.shape == want.shape, field.name
@@ -246,15 +255,35 @@ def test_fix_quality_maps_to_status_and_back(
     assert msg.status.status == status
     back = _round_trip(_fix(quality, std_m))
     assert isinstance(back, NavSatFixSample)
-    assert (back.status, back.fix_quality) == (status, read_quality)
+    assert (back.status, back.fix_quality) == (status, None)  # the raw fields only
+    assert fix_quality_of(back) == read_quality
 
 
 def test_rtk_quality_uses_largest_horizontal_axis_and_known_covariance():
     # 1 cm east, 6 cm along the NE diagonal's major axis: the ellipse is too wide for "fixed".
     cov = np.array([[0.0019, 0.0017, 0], [0.0017, 0.0019, 0], [0, 0, 1e-4]])
-    assert ros_convert.fix_quality_from_navsat(2, cov, 3) == 5
-    assert ros_convert.fix_quality_from_navsat(2, np.diag([1e-4, 1e-4, 1e-4]), 0) == 5
-    assert ros_convert.fix_quality_from_navsat(2, np.diag([1e-4, 1e-4, 1.0]), 2) == 4
+    assert fix_quality_from_navsat(2, cov, 3) == 5 == FixQuality.RTK_FLOAT
+    assert fix_quality_from_navsat(2, np.diag([1e-4, 1e-4, 1e-4]), 0) == 5
+    assert fix_quality_from_navsat(2, np.diag([1e-4, 1e-4, 1.0]), 2) == 4 == FixQuality.RTK_FIXED
+
+
+def test_navsatfix_read_back_keeps_the_raw_fields_and_states_no_quality():
+    cov = np.diag([0.49, 0.49, 1.96])
+    fix = NavSatFixSample(10.0, "gps", 38.0, 23.8, 120.0, 1, cov, 1, None, 1 | 8)  # GPS+Galileo
+    _, msg = message_from_sample(fix)
+    assert (msg.status.status, msg.status.service) == (1, 9)  # no stated quality: own status
+    back = _round_trip(fix)
+    assert isinstance(back, NavSatFixSample)
+    assert (back.status, back.service, back.cov_type, back.fix_quality) == (1, 9, 1, None)
+    assert fix_quality_of(back) == FixQuality.DGPS
+
+
+def test_stated_fix_quality_wins_over_the_inferred_one():
+    stated_float = _fix(5, 0.01)  # a receiver says float although its covariance is small
+    assert fix_quality_from_navsat(2, stated_float.position_cov, 2) == FixQuality.RTK_FIXED
+    assert fix_quality_of(stated_float) == 5
+    assert fix_quality_of(dataclasses.replace(stated_float, fix_quality=None, status=2)) == 4
+    assert fix_quality_from_navsat(-2, stated_float.position_cov, 2) == FixQuality.INVALID
 
 
 # --- images -------------------------------------------------------------------------------------
@@ -299,7 +328,7 @@ def test_image_decoding_honours_step_padding_and_big_endian():
     depth = np.array([[1000, 2000, 3000], [4000, 5000, 65535]], dtype=np.uint16)
     rows = [depth[r].astype(">u2").tobytes() + b"\xaa\xbb" for r in range(2)]  # 2 pad bytes
     msg = _image_message("16UC1", b"".join(rows), 2, 3, 8, 1)
-    pixels = ros_convert.pixels_from_image(msg)
+    pixels = pixels_from_image(msg)
     assert pixels.dtype == np.dtype(np.uint16)  # native order
     np.testing.assert_array_equal(pixels, depth)
 
@@ -319,11 +348,11 @@ def test_image_writing_accepts_foreign_byte_order_and_strided_views():
 
 def test_image_decoding_rejects_short_data_and_unknown_encoding():
     with pytest.raises(InputError, match="needs step >= 9"):
-        ros_convert.pixels_from_image(_image_message("rgb8", bytes(18), 2, 3, 8, 0))
+        pixels_from_image(_image_message("rgb8", bytes(18), 2, 3, 8, 0))
     with pytest.raises(InputError, match="bytes"):
-        ros_convert.pixels_from_image(_image_message("rgb8", bytes(17), 2, 3, 9, 0))
+        pixels_from_image(_image_message("rgb8", bytes(17), 2, 3, 9, 0))
     with pytest.raises(InputError, match="yuv422") as info:
-        ros_convert.pixels_from_image(_image_message("yuv422", bytes(12), 2, 3, 6, 0))
+        pixels_from_image(_image_message("yuv422", bytes(12), 2, 3, 6, 0))
     assert info.value.field == "encoding"
 
 
@@ -375,8 +404,8 @@ def test_static_transforms_round_trip():
         StaticTransform("base_link", "laser", np.array([0.4, 0.0, 0.6]), np.array([0, 0, 0, 1.0])),
     ]
     msg = tf_message_from_static_transforms(transforms, 5.25)
-    raw = HUMBLE.serialize_cdr(msg, ros_convert.TF_MESSAGE)
-    back = static_transforms_from_message(HUMBLE.deserialize_cdr(raw, ros_convert.TF_MESSAGE))
+    raw = HUMBLE.serialize_cdr(msg, convert.TF_MESSAGE)
+    back = static_transforms_from_message(HUMBLE.deserialize_cdr(raw, convert.TF_MESSAGE))
     assert [tf.child_frame for tf in back] == ["imu_link", "laser"]
     assert msg.transforms[0].header.stamp.nanosec == 250_000_000
     for got, want in zip(back, transforms, strict=True):

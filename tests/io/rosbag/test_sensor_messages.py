@@ -8,10 +8,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from vinenav.errors import InputError
-from vinenav.io.ros_messages import (
-    read_sensor_messages,
-    read_static_transforms,
-)
+from vinenav.io.rosbag.read import read_sensor_messages, read_static_transforms
 from vinenav.types import ImuSample, OdometrySample, PoseSample, TwistSample
 
 STORE = get_typestore(Stores.ROS2_HUMBLE)
