@@ -137,10 +137,12 @@ def read_records(
     topics = {c.topic for c in connections}
     only = next(iter(topics)) if len(topics) == 1 else None
     counts = dict.fromkeys(topics, 0)
-    with reading(bag_of(reader, connections[0] if only else None), only):
+    # A record that cannot be read is of the one bag holding every connection, else of the first.
+    one_bag = len({id(c.owner) for c in connections}) == 1
+    where = bag_of(reader, connections[0] if one_bag else None)
+    with reading(where, only):
         records = reader.messages(connections=connections)
     while True:
-        where = bag_of(reader, connections[0] if only else None)
         with reading(where, only, None if only is None else counts[only]):
             item = next(records, None)
         if item is None:
