@@ -30,6 +30,7 @@ from vinenav.io.gnss_logs import read_gnss_log
 from vinenav.io.rosbag.convert import Sample
 from vinenav.io.rosbag.read import (
     bag_time_range,
+    describe_topics,
     list_topics,
     read_bag_metadata,
     read_samples,
@@ -292,10 +293,9 @@ def _navsat_config(request: GnssRequest) -> tuple[NavsatConfig, str]:
 
 def _bag_stream(request: GnssRequest) -> tuple[Iterator[Sample], bool, list[StaticTransform]]:
     types = list_topics(request.source)
-    if request.fix_topic not in types:
-        listing = ", ".join(sorted(types)) or "none"
-        raise InputError(f"topic not in the bag; topics are: {listing}", path=request.source,
-                         field=request.fix_topic)  # fmt: skip
+    if request.fix_topic not in types:  # checked now: the stream is read lazily
+        raise InputError(f"topic not in bag; its topics are: {describe_topics(types)}",
+                         path=request.source, field=request.fix_topic)  # fmt: skip
     with_imu = request.imu_topic in types
     topics = [request.fix_topic] + ([request.imu_topic] if with_imu else [])
     stream = (m.sample for m in read_samples(request.source, topics))
