@@ -18,7 +18,8 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
-from vinenav.io.raw_bags import BagWriter, read_bag_metadata, read_samples, read_static_transforms
+from vinenav.io.rosbag.read import read_bag_metadata, read_samples, read_static_transforms
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import CONFIGS_DIR, experiment_from_dict
@@ -130,8 +131,8 @@ def native_and_foreign(tmp_path_factory: pytest.TempPathFactory, cache_dir: Path
     with BagWriter(foreign) as writer:
         stream = [*read_samples(sim, [SIM_TOPICS.imu, SIM_TOPICS.gnss, SIM_TOPICS.ground_truth]),
                   *read_samples(wheel, None)]  # fmt: skip
-        stream.sort(key=lambda item: item[1].stamp_s)
-        for topic, sample in stream:
+        stream.sort(key=lambda message: message.sample.stamp_s)
+        for topic, sample in ((m.topic, m.sample) for m in stream):
             if isinstance(sample, ImuSample):
                 writer.write(FOREIGN["imu"], _rotated_imu(sample, "/imu_rotated"))
             elif isinstance(sample, NavSatFixSample):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vinenav.errors import InputError
-from vinenav.io.raw_bags import BagWriter
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.pipeline.recording_plan import RecordingPlan, check_frames, choose_roles
 from vinenav.pipeline.robot_config import (
     ROBOTS_DIR,

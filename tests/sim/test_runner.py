@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 import yaml
 
-from vinenav.io.raw_bags import read_bag_metadata, read_samples, read_static_transforms, topic_types
+from vinenav.io.rosbag.read import (
+    list_topics,
+    read_bag_metadata,
+    read_samples,
+    read_static_transforms,
+)
 from vinenav.recording import SIM_TOPICS
 from vinenav.sim import runner
 from vinenav.sim.presets import preset
@@ -28,8 +33,8 @@ def _short(seed: int = 0, camera_rate: float = 15.0) -> Scenario:
 
 def _messages(bag: Path) -> dict[str, list]:
     out: dict[str, list] = {}
-    for topic, sample in read_samples(bag):
-        out.setdefault(topic, []).append(sample)
+    for message in read_samples(bag):
+        out.setdefault(message.topic, []).append(message.sample)
     return out
 
 
@@ -62,7 +67,7 @@ def test_every_topic_at_its_rate_with_monotonic_stamps(recorded):
 
 def test_topic_types_frames_and_static_transforms(recorded):
     bag, _, messages = recorded
-    types = topic_types(bag)
+    types = list_topics(bag)
     assert types[SIM_TOPICS.imu] == "sensor_msgs/msg/Imu"
     assert types[SIM_TOPICS.gnss] == "sensor_msgs/msg/NavSatFix"
     assert types[SIM_TOPICS.scan] == "sensor_msgs/msg/LaserScan"
@@ -138,7 +143,7 @@ def test_interrupted_run_leaves_a_valid_shorter_bag(tmp_path, jobs):
     summary = runner.run_scenario(_short(), bag, on_progress=stop, jobs=jobs)
     assert summary.interrupted
     assert 1.0 <= summary.duration_s < 1.5
-    gt = [s for _, s in read_samples(bag, [SIM_TOPICS.ground_truth])]
+    gt = [m.sample for m in read_samples(bag, [SIM_TOPICS.ground_truth])]
     # with render workers, what followed the frames still in flight is dropped too
     held_back_s = 0.0 if jobs == 0 else (2 * jobs + 1) / 15.0
     assert 100 * (summary.duration_s - held_back_s) <= len(gt) <= 100 * summary.duration_s + 1
@@ -152,7 +157,9 @@ def test_camera_at_30_fps(tmp_path):
         data["sensors"][name]["enabled"] = False
     data["duration_s"] = 2.0
     runner.run_scenario(scenario_from_dict(data), tmp_path / "cam")
-    stamps = np.array([s.stamp_s for _, s in read_samples(tmp_path / "cam", [SIM_TOPICS.colour])])
+    stamps = np.array(
+        [m.sample.stamp_s for m in read_samples(tmp_path / "cam", [SIM_TOPICS.colour])]
+    )
     assert stamps.size == 61
     np.testing.assert_allclose(np.diff(stamps), 1.0 / 30.0, atol=1e-9)
 

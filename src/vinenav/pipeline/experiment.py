@@ -32,8 +32,10 @@ from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
 from vinenav.evaluation.intervals import degraded_intervals, max_error_inside
 from vinenav.evaluation.result import EstimateScores, ExperimentResult, GnssDegraded, Score
-from vinenav.io.bags import list_topics, read_pose_topic
+from vinenav.io.rosbag.poses import read_pose_topic
+from vinenav.io.rosbag.read import list_topics
 from vinenav.io.trajectories import read_tum, write_tum
+from vinenav.odometry.gnss import FixQuality
 from vinenav.output_files import (
     Output,
     check_outputs,
@@ -44,7 +46,6 @@ from vinenav.output_files import (
 )
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.experiment_setup import (
-    RTK_FIXED,
     Setup,
     fix_qualities,
     plan_recording,
@@ -255,7 +256,7 @@ def degraded_gnss_errors(
     if stamps.size < 2:
         return None
     period = float(np.median(np.diff(stamps)))
-    intervals = degraded_intervals(stamps, quality != RTK_FIXED, period)
+    intervals = degraded_intervals(stamps, quality != FixQuality.RTK_FIXED, period)
     if not intervals:
         return None
     by_est = next(iter(vs_truth.values()))

@@ -17,9 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from vinenav.errors import InputError
-from vinenav.io.bags import read_pose_topic
-from vinenav.io.raw_bags import read_samples, read_static_transforms
 from vinenav.io.rl_params import read_rl_params
+from vinenav.io.rosbag.poses import read_pose_topic
+from vinenav.io.rosbag.read import read_samples, read_static_transforms
+from vinenav.odometry.gnss import FixQuality, fix_quality_of
 from vinenav.pipeline.experiment_config import CONFIGS_DIR, ExperimentConfig
 from vinenav.pipeline.fuse import remapped
 from vinenav.pipeline.recording_plan import (
@@ -39,8 +40,6 @@ from vinenav.types import NavSatFixSample, StaticTransform, Trajectory
 
 SIM_ROBOT = ROBOTS_DIR / "husky_sim.yaml"
 NAVSAT_GLOBAL = CONFIGS_DIR / "navsat_global.yaml"
-RTK_FIXED = 4
-"""NMEA GGA quality of an RTK fixed solution."""
 FRAME_ROLES = {"imu": "frame_id", "gnss": "frame_id", "wheel_odom": "child_frame_id",
                "rgb": "frame_id", "scan": "frame_id"}  # fmt: skip
 """Roles whose messages must be placed on ``base_link``, and the field naming their frame."""
@@ -108,8 +107,8 @@ def _sensor_frames(bag: Path, plan: RecordingPlan) -> dict[str, str]:
     """The frame of each placed role's first message."""
     topics = {t: role for role in FRAME_ROLES if (t := plan.topic(role)) is not None}
     frames: dict[str, str] = {}
-    for topic, sample in read_samples(bag, list(topics)):
-        role = topics[topic]
+    for message in read_samples(bag, list(topics)):
+        role, sample = topics[message.topic], message.sample
         if role not in frames:
             frames[role] = str(getattr(sample, FRAME_ROLES[role]))
         if len(frames) == len(topics):
@@ -192,16 +191,17 @@ def _reference_kind(config: ExperimentConfig, plan: RecordingPlan, bag: Path) ->
     if gnss is None:
         return "none"
     qualities = fix_qualities(bag, gnss)[1]
-    return "rtk_gnss" if np.any(qualities == RTK_FIXED) else "gnss"
+    return "rtk_gnss" if np.any(qualities == FixQuality.RTK_FIXED) else "gnss"
 
 
 def fix_qualities(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray]:
     """Stamps (s) and NMEA GGA qualities of the fixes on ``topic``."""
     stamps, quality = [], []
-    for _, sample in read_samples(bag, [topic]):
+    for message in read_samples(bag, [topic]):
+        sample = message.sample
         if isinstance(sample, NavSatFixSample):
             stamps.append(sample.stamp_s)
-            quality.append(sample.fix_quality)
+            quality.append(int(fix_quality_of(sample)))
     return np.asarray(stamps, dtype=np.float64), np.asarray(quality, dtype=np.int64)
 
 
@@ -222,7 +222,7 @@ def reference_trajectory(
         topic = plan.topic("gnss")
         if kind == "rtk_gnss" and topic is not None:
             stamps, quality = fix_qualities(bag, topic)
-            fixed = stamps[quality == RTK_FIXED]
+            fixed = stamps[quality == FixQuality.RTK_FIXED]
             keep = np.isin(np.round(gnss.stamps_s, 6), np.round(fixed, 6))
             return dataclasses.replace(gnss.select(np.flatnonzero(keep)), name=kind)
         return dataclasses.replace(gnss, name=kind)

@@ -2,7 +2,7 @@
 
 Reads the parameter YAML into a :class:`~vinenav.filter_params.FilterParams`
 (:mod:`vinenav.io.rl_params`), the sensor topics and ``/tf_static`` of the bags
-(:mod:`vinenav.io.ros_messages`), feeds the messages in record order to the
+(:mod:`vinenav.io.rosbag.read`), feeds the messages in record order to the
 :class:`~vinenav.stream.core.StreamCore` (the core the live ``vinenav node`` runs), and writes
 the published states (:meth:`~vinenav.fusion.localizer.FilteredState.odometry`) as a TUM
 trajectory and/or ``/odometry/filtered`` (``nav_msgs/Odometry`` with covariances) in a rosbag2
@@ -22,13 +22,9 @@ from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.filter_params import FilterParams
 from vinenav.geometry import quat_from_rpy
-from vinenav.io.raw_bags import BagWriter
 from vinenav.io.rl_params import read_rl_params
-from vinenav.io.ros_messages import (
-    bag_time_range,
-    read_sensor_messages,
-    read_static_transforms,
-)
+from vinenav.io.rosbag.read import bag_time_range, read_sensor_messages, read_static_transforms
+from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import write_tum
 from vinenav.output_files import Output, bag_kind, check_outputs
 from vinenav.recording import FILTERED_TOPIC

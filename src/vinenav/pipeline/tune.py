@@ -38,9 +38,9 @@ from vinenav.filter_params import STATE_SIZE, FilterParams
 from vinenav.fusion.consistency import InnovationLog
 from vinenav.fusion.localizer import FilteredState, Localizer, make_filter
 from vinenav.fusion.model import Array
-from vinenav.io.bags import list_topics, read_pose_topic
 from vinenav.io.rl_params import read_rl_params, tuned_params_text
-from vinenav.io.ros_messages import read_sensor_messages, read_static_transforms
+from vinenav.io.rosbag.poses import read_pose_topic
+from vinenav.io.rosbag.read import list_topics, read_sensor_messages, read_static_transforms
 from vinenav.output_files import Output, check_outputs, json_text, write_text
 from vinenav.recording import SIM_TOPICS
 from vinenav.types import StaticTransform, Trajectory
