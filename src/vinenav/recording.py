@@ -97,6 +97,14 @@ class FrameNames:
 
 FRAMES = FrameNames()
 
+
+def normalise_frame(frame_id: str) -> str:
+    """A frame id without its leading ``/``: tf2's rule, so that ``/gps`` (common in ROS 1
+    bags) and ``gps`` are one frame. Every frame id read from a recording or a description
+    passes through here."""
+    return frame_id.lstrip("/")
+
+
 LANDMARKS_FILE = "landmarks.csv"
 """Side file of a recording: the reflector map ``id,x_m,y_m,radius_m`` (``map`` frame)."""
 SCENARIO_FILE = "scenario.yaml"

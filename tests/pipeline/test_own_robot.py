@@ -28,6 +28,7 @@ from vinenav.pipeline.fuse import FuseRequest, run_fuse
 from vinenav.pipeline.robot_config import ROBOTS_DIR
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 from vinenav.recording import DATUM_KEYS, SIM_TOPICS
+from vinenav.sim.presets import preset
 from vinenav.types import ImuSample, NavSatFixSample, OdometrySample, StaticTransform
 
 FOREIGN = {"wheel_odom": "/husky_velocity_controller/odom", "imu": "/imu/raw",
@@ -123,7 +124,12 @@ def _words(t: StaticTransform, child: str, turn: Rotation | None = None) -> list
 def native_and_foreign(tmp_path_factory: pytest.TempPathFactory, cache_dir: Path):
     root = tmp_path_factory.mktemp("foreign")
     sim = root / "sim"
-    run_simulate(SimulateRequest(out=sim, preset="thesis_straight", duration_s=10.0, camera=False))
+    scenario = preset("thesis_straight").model_dump(mode="json")
+    scenario["duration_s"] = 10.0
+    scenario["sensors"]["camera"]["enabled"] = False
+    scenario["sensors"]["gnss"]["fix_reacquire_s"] = 0.0  # RTK fixed from the start
+    (root / "scenario.yaml").write_text(yaml.safe_dump(scenario), encoding="utf-8")
+    run_simulate(SimulateRequest(out=sim, scenario_path=root / "scenario.yaml"))
     wheel = root / "wheel"
     run_wheel_odometry(WheelOdomRequest(bag=sim, out_bag=wheel))
     tf = {t.child_frame: t for t in read_static_transforms(sim)}

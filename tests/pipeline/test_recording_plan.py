@@ -17,9 +17,9 @@ from vinenav.pipeline.robot_config import (
     RobotDescription,
     RobotTopics,
     load_robot,
-    normalise_frame,
     robot_from_dict,
 )
+from vinenav.recording import normalise_frame
 from vinenav.types import ImuSample, PoseSample, StaticTransform
 
 VINENAV = str(Path(sys.executable).parent / "vinenav")

@@ -14,13 +14,14 @@ from typing import Any
 
 from vinenav.errors import InputError
 from vinenav.fusion.frames import TransformTree
-from vinenav.pipeline.robot_config import ROLES, RobotDescription, normalise_frame
+from vinenav.pipeline.robot_config import ROLES, RobotDescription
 from vinenav.recording import (
     GNSS_ODOM_TOPIC,
     ROLE_TYPES,
     SIM_TOPICS,
     VO_ODOM_TOPIC,
     WHEEL_ODOM_TOPIC,
+    normalise_frame,
 )
 from vinenav.types import StaticTransform
 

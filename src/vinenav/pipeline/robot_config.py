@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from vinenav.errors import InputError
 from vinenav.geometry import quat_from_rpy
 from vinenav.io.yaml_files import load_yaml
-from vinenav.recording import FRAMES
+from vinenav.recording import FRAMES, normalise_frame
 from vinenav.types import StaticTransform
 
 ROBOTS_DIR = Path(str(resources.files("vinenav") / "configs" / "robots"))
@@ -39,11 +39,6 @@ ROBOTS_DIR = Path(str(resources.files("vinenav") / "configs" / "robots"))
 ROLES = ("wheel_odom", "joint_states", "imu", "gnss", "rgb", "depth", "camera_info", "scan",
          "ground_truth")  # fmt: skip
 """The sensor roles, in the order a plan lists them."""
-
-
-def normalise_frame(frame_id: str) -> str:
-    """A frame id without its leading ``/`` (tf2's rule: ``/gps`` and ``gps`` are one frame)."""
-    return frame_id.lstrip("/")
 
 
 class RobotTopics(BaseModel):

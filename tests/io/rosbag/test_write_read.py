@@ -367,3 +367,43 @@ def test_real_ros1_bag_counts_and_first_imu(test_data: Path):
     assert np.linalg.norm(first_imu.quat_xyzw) == pytest.approx(1.0, abs=1e-6)
     assert first_imu.linear_acceleration[2] == pytest.approx(9.70382752, abs=1e-8)
     assert read_static_transforms(bag) == []
+
+
+def test_messages_logged_at_the_same_time_come_in_the_order_of_the_bags(tmp_path):
+    """rosbags merges bags by log time with ties in memory-address order; a filter fed that way
+    is not reproducible, so vinenav breaks ties by the order the bags are given."""
+    from vinenav.io.rosbag.read import read_samples
+    from vinenav.io.rosbag.write import BagWriter
+    from vinenav.types import PoseSample
+
+    def pose(stamp: float) -> PoseSample:
+        return PoseSample(stamp, "map", np.zeros(3), np.array([0, 0, 0, 1.0]), np.eye(6))
+
+    names = [f"bag{k}" for k in range(6)]
+    for name in names:
+        with BagWriter(tmp_path / name) as writer:
+            for stamp in (0.0, 0.5, 1.0):
+                writer.write(f"/{name}", pose(stamp))
+    for order in (names, names[::-1], names[2:] + names[:2]):
+        topics = [m.topic for m in read_samples([tmp_path / n for n in order], None)]
+        assert topics == [f"/{n}" for n in order] * 3
+
+
+def test_frame_ids_lose_their_leading_slash_when_read(tmp_path):
+    """tf2's rule: '/gps' and 'gps' are one frame (robot_localization's navsat_transform
+    publishes all-zero odometry on '/gps' without a word; vinenav reads it as 'gps')."""
+    from vinenav.io.rosbag.read import read_samples, read_static_transforms
+    from vinenav.io.rosbag.write import BagWriter
+    from vinenav.types import OdometrySample, StaticTransform
+
+    odom = OdometrySample(1.0, "/odom", "//base_link", np.zeros(3), np.array([0, 0, 0, 1.0]),
+                          np.eye(6), np.zeros(3), np.zeros(3), np.eye(6))  # fmt: skip
+    with BagWriter(tmp_path / "slashes") as writer:
+        writer.write_static_transforms(
+            [StaticTransform("/base_link", "/gps", np.ones(3), np.array([0, 0, 0, 1.0]))]
+        )
+        writer.write("/odom", odom)
+    (sample,) = [m.sample for m in read_samples(tmp_path / "slashes", ["/odom"])]
+    assert (sample.frame_id, sample.child_frame_id) == ("odom", "base_link")
+    (tf,) = read_static_transforms(tmp_path / "slashes")
+    assert (tf.parent_frame, tf.child_frame) == ("base_link", "gps")

@@ -40,6 +40,7 @@ from vinenav.errors import InputError
 from vinenav.io.rosbag.images import image_rows, pixels_from_image
 from vinenav.io.rosbag.open import humble_typestore
 from vinenav.io.rosbag.time import seconds_from_time, time_from_seconds
+from vinenav.recording import normalise_frame
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,
@@ -349,7 +350,7 @@ def _array(values: Any) -> NDArray[np.float64]:
 def _imu(msg: Any) -> ImuSample:
     return ImuSample(
         _stamp_s(msg.header),
-        msg.header.frame_id,
+        normalise_frame(msg.header.frame_id),
         _quat(msg.orientation),
         _matrix(msg.orientation_covariance, 3),
         _vec(msg.angular_velocity),
@@ -363,8 +364,8 @@ def _odometry(msg: Any) -> OdometrySample:
     pose, twist = msg.pose, msg.twist
     return OdometrySample(
         _stamp_s(msg.header),
-        msg.header.frame_id,
-        msg.child_frame_id,
+        normalise_frame(msg.header.frame_id),
+        normalise_frame(msg.child_frame_id),
         _vec(pose.pose.position),
         _quat(pose.pose.orientation),
         _matrix(pose.covariance, 6),
@@ -377,7 +378,7 @@ def _odometry(msg: Any) -> OdometrySample:
 def _pose(msg: Any) -> PoseSample:
     return PoseSample(
         _stamp_s(msg.header),
-        msg.header.frame_id,
+        normalise_frame(msg.header.frame_id),
         _vec(msg.pose.pose.position),
         _quat(msg.pose.pose.orientation),
         _matrix(msg.pose.covariance, 6),
@@ -387,7 +388,7 @@ def _pose(msg: Any) -> PoseSample:
 def _twist(msg: Any) -> TwistSample:
     return TwistSample(
         _stamp_s(msg.header),
-        msg.header.frame_id,
+        normalise_frame(msg.header.frame_id),
         _vec(msg.twist.twist.linear),
         _vec(msg.twist.twist.angular),
         _matrix(msg.twist.covariance, 6),
@@ -397,7 +398,7 @@ def _twist(msg: Any) -> TwistSample:
 def _navsatfix(msg: Any) -> NavSatFixSample:
     return NavSatFixSample(
         _stamp_s(msg.header),
-        msg.header.frame_id,
+        normalise_frame(msg.header.frame_id),
         float(msg.latitude),
         float(msg.longitude),
         float(msg.altitude),
@@ -418,7 +419,7 @@ def _joint_state(msg: Any) -> JointStateSample:
 def _laser_scan(msg: Any) -> LaserScanSample:
     return LaserScanSample(
         _stamp_s(msg.header),
-        msg.header.frame_id,
+        normalise_frame(msg.header.frame_id),
         float(msg.angle_min),
         float(msg.angle_increment),
         float(msg.range_min),
@@ -434,7 +435,7 @@ def _camera_info(msg: Any) -> CameraInfoSample:
     ros1 = hasattr(msg, "K")  # ROS 1 spells the matrices in capitals
     return CameraInfoSample(
         _stamp_s(msg.header),
-        msg.header.frame_id,
+        normalise_frame(msg.header.frame_id),
         int(msg.width),
         int(msg.height),
         _matrix(msg.K if ros1 else msg.k, 3),
@@ -445,7 +446,10 @@ def _camera_info(msg: Any) -> CameraInfoSample:
 
 def _image(msg: Any) -> ImageSample:
     return ImageSample(
-        _stamp_s(msg.header), msg.header.frame_id, msg.encoding, pixels_from_image(msg)
+        _stamp_s(msg.header),
+        normalise_frame(msg.header.frame_id),
+        msg.encoding,
+        pixels_from_image(msg),
     )
 
 
@@ -483,8 +487,8 @@ def static_transforms_from_message(msg: Any) -> list[StaticTransform]:
     alike): translation in metres, rotation as a quaternion xyzw."""
     return [
         StaticTransform(
-            tf.header.frame_id,
-            tf.child_frame_id,
+            normalise_frame(tf.header.frame_id),
+            normalise_frame(tf.child_frame_id),
             _vec(tf.transform.translation),
             _quat(tf.transform.rotation),
         )

@@ -9,8 +9,10 @@ cannot be read, its 0-based index in the topic. Messages are converted by
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 from rosbags.highlevel import AnyReader
@@ -121,6 +123,23 @@ def select_connections(
     return chosen
 
 
+def _merged(
+    reader: AnyReader, connections: Sequence[Connection]
+) -> Iterator[tuple[Connection, int, bytes]]:
+    """The records of ``connections`` by log time; messages logged at the same time come in
+    the order of the bags as given, then in each bag's own order. (rosbags merges several bags
+    in an order that changes from run to run on ties; a filter fed in that order would not be
+    reproducible.)"""
+    rank = {Path(str(path)): k for k, path in enumerate(reader.paths)}
+    groups: dict[int, list[Connection]] = {}
+    for connection in connections:
+        groups.setdefault(rank.get(bag_of(reader, connection), 0), []).append(connection)
+    streams = [reader.messages(connections=groups[k]) for k in sorted(groups)]
+    if len(streams) == 1:
+        return streams[0]
+    return heapq.merge(*streams, key=lambda record: record[1])
+
+
 def read_records(
     reader: AnyReader, connections: Sequence[Connection]
 ) -> Iterator[tuple[Connection, int, int, Any]]:
@@ -141,7 +160,7 @@ def read_records(
     one_bag = len({id(c.owner) for c in connections}) == 1
     where = bag_of(reader, connections[0] if one_bag else None)
     with reading(where, only):
-        records = reader.messages(connections=connections)
+        records = _merged(reader, connections)
     while True:
         with reading(where, only, None if only is None else counts[only]):
             item = next(records, None)
