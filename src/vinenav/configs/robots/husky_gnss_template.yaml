@@ -1,0 +1,21 @@
+# A template for a Clearpath Husky with GNSS and an IMU (ROS 1 or ROS 2 recording). Copy it, put
+# your topic names and mounts in, and run:
+#   vinenav experiment --bag RUN.bag --robot my_husky.yaml --out report
+# A role you leave out is detected by message type (and named in the plan); give `null` to say
+# there is none. Transforms are [parent, child, x, y, z, yaw, pitch, roll] in metres and radians
+# (static_transform_publisher's order, frames first) and override the recording's /tf_static.
+name: my_husky
+topics:
+  wheel_odom: /husky_velocity_controller/odom   # nav_msgs/Odometry of the base controller
+  imu: /imu/data                                # sensor_msgs/Imu
+  gnss: /navsat/fix                             # sensor_msgs/NavSatFix
+static_transforms:
+  - [base_link, imu_link, 0.19, 0.0, 0.149, 0.0, 0.0, 0.0]   # measure yours
+  - [base_link, gps_link, -0.2, 0.0, 0.6, 0.0, 0.0, 0.0]     # the antenna's lever arm
+# Frames that are base_link itself (no transform needed), e.g. an IMU reporting in base_link:
+identity_frames: []
+gnss:
+  params: ../navsat_global.yaml    # every fix, GNSS odometry in the map frame (ekf_global)
+  # datum: [lat_deg, lon_deg, alt_m]   # default: the first good fix
+# landmarks: reflectors.csv        # id,x_m,y_m,radius_m, for the LiDAR reference (with a scan)
+# filters: {}                      # default: ekf_local and ekf_global (configs/ekf_*.yaml)
