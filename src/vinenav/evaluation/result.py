@@ -17,10 +17,11 @@ from typing import Any
 
 from vinenav.errors import InputError
 from vinenav.evaluation.evaluate import EstimateEvaluation
+from vinenav.recording import STAGES
 
 SCHEMA_VERSION = 1
 Stats = dict[str, float]
-_KEY_OF = {"lidar_lsq": "vs_lidar", "lidar_thesis": "vs_lidar_thesis"}
+_KEY_OF = {STAGES.lidar("lsq"): "vs_lidar", STAGES.lidar("thesis"): "vs_lidar_thesis"}
 _REFERENCE_OF = {key: name for name, key in _KEY_OF.items()}
 
 
@@ -114,7 +115,7 @@ class ExperimentResult:
     estimates: dict[str, EstimateScores]
     notes: list[str] = field(default_factory=list)
     gnss_degraded: GnssDegraded | None = None
-    reference: str = "truth"
+    reference: str = STAGES.truth
     plan: dict[str, Any] = field(default_factory=dict)
 
     def primary(self, estimate: str, reference: str) -> Score | None:
@@ -141,7 +142,7 @@ class ExperimentResult:
             for scores in self.estimates.values()
             for ref in scores.by_alignment.get(self.primary_alignment, {})
         }
-        return sorted(found, key=lambda r: (r != "truth", r))
+        return sorted(found, key=lambda r: (r != STAGES.truth, r))
 
     def to_json(self) -> dict[str, Any]:
         """``summary.json`` (see the module's docstring)."""

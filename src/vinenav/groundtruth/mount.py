@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from vinenav import geometry
 from vinenav.errors import InputError
+from vinenav.recording import TF_STATIC_TOPIC
 from vinenav.types import StaticTransform
 
 Array = NDArray[np.float64]
@@ -39,7 +40,7 @@ def scanner_mount(
             raise InputError(
                 f"no static transform chain from '{base_frame}' to the scanner frame "
                 f"'{laser_frame}' (transforms: {known or 'none'})",
-                field="/tf_static",
+                field=TF_STATIC_TOPIC,
             )
         rot = geometry.matrices_from_quats_xyzw(link.quat_xyzw[None, :])[0]
         matrix = geometry.poses_from_parts(link.translation_xyz[None, :], rot[None])[0] @ matrix
@@ -48,7 +49,7 @@ def scanner_mount(
         raise InputError(
             f"the scanner '{laser_frame}' is tilted by more than 5° from '{base_frame}' (or "
             "mounted upside down): its scans are not in the robot's plane",
-            field="/tf_static",
+            field=TF_STATIC_TOPIC,
         )
     planar = np.array([matrix[0, 3], matrix[1, 3], math.atan2(matrix[1, 0], matrix[0, 0])])
     return planar, float(matrix[2, 3])

@@ -21,6 +21,7 @@ import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.stats import Statistics
+from vinenav.recording import STAGES
 from vinenav.report.experiment_data import ExperimentReportData
 from vinenav.report.thesis_tables import (
     THESIS_ATE,
@@ -58,15 +59,15 @@ def _primary(data: ExperimentReportData) -> dict[str, Evaluations]:
 
 def _main_reference(primary: Mapping[str, Evaluations]) -> str | None:
     """The truth when evaluated against, else the first reference in page order."""
-    if "truth" in primary:
-        return "truth"
+    if STAGES.truth in primary:
+        return STAGES.truth
     return next(iter(primary), None)
 
 
 def _versus(reference: str) -> str:
     """``against the true pose``, with a remark when the truth is absent."""
     text = f"against {reference_description(reference)}"
-    return text if reference == "truth" else f"{text} (this run has no true pose)"
+    return text if reference == STAGES.truth else f"{text} (this run has no true pose)"
 
 
 def most_accurate_filter(evaluations: Evaluations) -> tuple[str, float] | None:
@@ -146,17 +147,19 @@ def _drift_sentence(evs: Evaluations, reference: str) -> str:
 
 def _lidar_sentence(primary: Mapping[str, Evaluations]) -> str:
     lidar = [
-        n for n in ("lidar_lsq", "lidar_thesis") if "truth" in primary and n in primary["truth"]
+        n
+        for n in (STAGES.lidar("lsq"), STAGES.lidar("thesis"))
+        if STAGES.truth in primary and n in primary[STAGES.truth]
     ]
-    if "truth" not in primary:
+    if STAGES.truth not in primary:
         return "Without a true pose, the accuracy of the LiDAR reference itself is not measured."
     if not lidar:
         return "No LiDAR reference was compared with the true pose."
     values = " and ".join(f"{_m(_rmse(primary['truth'][n]))} ({n})" for n in lidar)
     sentence = f"Against the true pose, the LiDAR reference itself has an ATE RMSE of {values}"
     if len(lidar) == 2:
-        lsq, thesis = (_rmse(primary["truth"][n]) for n in lidar)
-        closer = "lidar_lsq" if lsq <= thesis else "lidar_thesis"
+        lsq, thesis = (_rmse(primary[STAGES.truth][n]) for n in lidar)
+        closer = STAGES.lidar("lsq") if lsq <= thesis else STAGES.lidar("thesis")
         sentence += f", {closer} being the closer of the two by {_m(abs(thesis - lsq))}"
     return sentence + "."
 
@@ -171,7 +174,10 @@ def _factor(mine: float, theirs: float) -> str:
 
 
 def _thesis_sentence(primary: Mapping[str, Evaluations]) -> str | None:
-    reference = next((r for r in ("lidar_thesis", "lidar_lsq", "truth") if r in primary), None)
+    reference = next(
+        (r for r in (STAGES.lidar("thesis"), STAGES.lidar("lsq"), STAGES.truth) if r in primary),
+        None,
+    )
     if reference is None:
         return None
     evs = primary[reference]
@@ -194,7 +200,7 @@ def _no_truth_sentences(primary: Mapping[str, Evaluations]) -> list[str]:
     """Without ground truth: say so, then how far the estimates are from the base filter."""
     sentences = ["This recording has no ground truth (no true pose, GNSS or reference file), so "
                  "nothing in this report measures accuracy."]  # fmt: skip
-    base = next((r for r in primary if not r.startswith("lidar_")), None)
+    base = next((r for r in primary if not r.startswith(STAGES.lidar_prefix)), None)
     if base is None:
         return sentences
     others = sorted((_rmse(ev), name) for name, ev in primary[base].items() if name != base)

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
+from vinenav.recording import STAGES
 from vinenav.types import Trajectory
 
 Array = NDArray[np.float64]
@@ -64,5 +65,5 @@ class ExperimentReportData:
     stage_seconds: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     thesis_tables: bool = True
-    reference: str = "truth"
+    reference: str = STAGES.truth
     plan_lines: list[str] = field(default_factory=list)

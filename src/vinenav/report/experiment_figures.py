@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.result import reference_key
+from vinenav.recording import STAGES
 from vinenav.report.experiment_data import ExperimentReportData, Series
 from vinenav.report.figures import (
     REFERENCE_COLOUR,
@@ -63,9 +64,9 @@ FIX_STATES: dict[int, tuple[str, str]] = {
 
 def trajectory_colours(names: Iterable[str]) -> dict[str, str]:
     """One colour per trajectory name, by its place in the page's order; ``truth`` is black."""
-    ordered = ordered_estimates(n for n in names if n != "truth")
+    ordered = ordered_estimates(n for n in names if n != STAGES.truth)
     colours = dict(zip(ordered, estimate_colours(len(ordered)), strict=True))
-    colours["truth"] = REFERENCE_COLOUR
+    colours[STAGES.truth] = REFERENCE_COLOUR
     return colours
 
 

@@ -22,6 +22,7 @@ from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.result import reference_key
 from vinenav.evaluation.stats import Statistics
 from vinenav.output_files import write_bytes
+from vinenav.recording import STAGES
 from vinenav.report.conclusion import conclusion_sentences
 from vinenav.report.experiment_data import ExperimentReportData
 from vinenav.report.experiment_figures import (
@@ -268,7 +269,7 @@ def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
         "notes": list(data.notes),
         "primary_alignment": data.primary_alignment,
         "group_descriptions": {reference_key(r): reference_description(r) for r in evaluated},
-        "has_truth": "truth" in evaluated,
+        "has_truth": STAGES.truth in evaluated,
         "table2": table2,
         "table3": table3,
         "stat_columns": STAT_COLUMNS,

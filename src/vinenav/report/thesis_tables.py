@@ -20,11 +20,12 @@ from typing import Literal
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.evaluation.result import reference_key
 from vinenav.evaluation.stats import Statistics
+from vinenav.recording import STAGES
 
 STAT_COLUMNS = ("rmse", "mean", "median", "std", "min", "max")
 
 ESTIMATE_ORDER = ("ekf_gps", "ekf_vo", "ekf_fused", "wheel", "vo", "gnss")
-REFERENCE_ORDER = ("truth", "lidar_lsq", "lidar_thesis")
+REFERENCE_ORDER = (STAGES.truth, STAGES.lidar("lsq"), STAGES.lidar("thesis"))
 FILTER_PREFIX = "ekf_"
 
 THESIS_COUNTERPARTS = {"ekf_gps": "GPS", "ekf_vo": "VO"}
@@ -81,9 +82,9 @@ Metric = Literal["ate", "re"]
 
 
 REFERENCE_DESCRIPTIONS = {
-    "truth": "the true pose",
-    "lidar_lsq": "the LiDAR reference (least squares)",
-    "lidar_thesis": "the LiDAR reference (the thesis' method)",
+    STAGES.truth: "the true pose",
+    STAGES.lidar("lsq"): "the LiDAR reference (least squares)",
+    STAGES.lidar("thesis"): "the LiDAR reference (the thesis' method)",
     "rtk_gnss": "the RTK-fixed GNSS fixes",
     "gnss": "every GNSS fix (a weak reference)",
     "file": "the given reference file",

@@ -27,6 +27,7 @@ from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
 from vinenav.filter_params import FilterParams
+from vinenav.recording import TF_STATIC_TOPIC
 from vinenav.ros1 import messages
 from vinenav.stream.core import CoreOutput, NodeSetup, StampedTransform, StreamCore
 
@@ -83,7 +84,7 @@ class _Node:
             )
             for topic, kind in kinds.items()
         ]
-        self.subscribers.append(rospy.Subscriber("/tf_static", TFMessage, self.on_tf_static))
+        self.subscribers.append(rospy.Subscriber(TF_STATIC_TOPIC, TFMessage, self.on_tf_static))
         self.map_filters = [
             f
             for f in self.filters

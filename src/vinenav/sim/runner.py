@@ -22,10 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.io.landmarks import LandmarkTable, landmarks_text
-from vinenav.io.rosbag.convert import STATIC_TF_TOPIC
 from vinenav.io.rosbag.write import BagWriter
 from vinenav.output_files import bag_kind
-from vinenav.recording import DATUM_KEYS, LANDMARKS_FILE, SCENARIO_FILE
+from vinenav.recording import DATUM_KEYS, LANDMARKS_FILE, SCENARIO_FILE, TF_STATIC_TOPIC
 from vinenav.sim.plans import PathFollower, plan_path
 from vinenav.sim.render_pool import RenderPool, usable_jobs
 from vinenav.sim.scenario import Scenario
@@ -148,7 +147,7 @@ def run_scenario(
         with bag_writer as bag:
             bag.write_static_transforms(mounts.static_transforms(scenario.sensors))
             recorder = _Recorder(bag, FRAMES_IN_FLIGHT_PER_JOB * max(jobs, 1))
-            recorder.counts[STATIC_TF_TOPIC] = 1
+            recorder.counts[TF_STATIC_TOPIC] = 1
             try:
                 prev = vehicle.state
                 for stream in streams:

@@ -78,7 +78,6 @@ LASER_SCAN = "sensor_msgs/msg/LaserScan"
 CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
 IMAGE = "sensor_msgs/msg/Image"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
-STATIC_TF_TOPIC = "/tf_static"
 """Where tf2 publishes and records fixed transforms (``TF_MESSAGE``, latched)."""
 
 MSGTYPE_OF_SAMPLE: dict[type[Sample], str] = {

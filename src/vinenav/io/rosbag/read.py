@@ -22,7 +22,6 @@ from vinenav.errors import InputError
 from vinenav.io.rosbag.convert import (
     SAMPLE_MSGTYPES,
     SENSOR_MSGTYPES,
-    STATIC_TF_TOPIC,
     TF_MESSAGE,
     Sample,
     SensorSample,
@@ -32,6 +31,7 @@ from vinenav.io.rosbag.convert import (
 from vinenav.io.rosbag.open import BagPaths, PathLike, bag_of, bag_paths, open_bags, reading
 from vinenav.io.rosbag.time import record_seconds
 from vinenav.io.yaml_files import load_yaml
+from vinenav.recording import TF_STATIC_TOPIC
 from vinenav.types import ImuSample, OdometrySample, PoseSample, StaticTransform, TwistSample
 
 S = TypeVar("S", bound=Sample)
@@ -231,7 +231,7 @@ def read_sensor_messages(
             yield BagMessage(message.topic, message.receive_s, sample)
 
 
-def read_static_transforms(paths: BagPaths, topic: str = STATIC_TF_TOPIC) -> list[StaticTransform]:
+def read_static_transforms(paths: BagPaths, topic: str = TF_STATIC_TOPIC) -> list[StaticTransform]:
     """Every transform ``T_parent_child`` recorded on ``topic``, in record order (later ones
     last); none if the topic is absent.
 

@@ -30,7 +30,6 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.io.rosbag.convert import (
-    STATIC_TF_TOPIC,
     TF_MESSAGE,
     Sample,
     message_from_sample,
@@ -45,6 +44,7 @@ from vinenav.output_files import (
     temp_sibling,
     write_text,
 )
+from vinenav.recording import TF_STATIC_TOPIC
 from vinenav.types import StaticTransform
 
 BAG_VERSION: Literal[8] = 8
@@ -204,7 +204,7 @@ class BagWriter:
         transforms: Sequence[StaticTransform],
         *,
         stamp_s: float | None = None,
-        topic: str = STATIC_TF_TOPIC,
+        topic: str = TF_STATIC_TOPIC,
     ) -> None:
         """Record ``transforms`` as one latched ``tf2_msgs/msg/TFMessage`` on ``topic``.
 
