@@ -62,6 +62,7 @@ def _experiment_config(
         apply_settings,
         load_experiment,
     )
+    from vinenav.pipeline.robot_config import is_shipped_name
 
     path = experiment or DEFAULT_EXPERIMENT
     config = load_experiment(path)
@@ -71,8 +72,7 @@ def _experiment_config(
         if experiment is None:  # the default experiment's robot is the simulator's
             extra["robot"] = None
     if robot is not None:
-        named = robot.parent == Path() and robot.suffix == "" and not robot.exists()
-        extra["robot"] = str(robot if named else robot.resolve())
+        extra["robot"] = str(robot if is_shipped_name(robot) else robot.resolve())
     if reference is not None:
         extra["reference"] = str(reference.resolve())
     if seed is not None:

@@ -41,3 +41,9 @@ def load_yaml(path: Path, what: str = "file") -> Any:
         ) from None
     except yaml.YAMLError as exc:
         raise InputError(f"not valid YAML: {str(exc).splitlines()[0]}", path=path) from None
+
+
+def resolve_relative(base: Path, path: Path | None) -> Path | None:
+    """``path`` as written in a settings file in folder ``base``: an absolute path as it is, a
+    relative one against ``base`` (resolved); ``None`` stays ``None``."""
+    return None if path is None else (path if path.is_absolute() else (base / path).resolve())

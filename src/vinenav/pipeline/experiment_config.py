@@ -31,7 +31,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from vinenav.errors import InputError
 from vinenav.evaluation.alignment import AlignMethod
-from vinenav.io.yaml_files import load_yaml
+from vinenav.io.yaml_files import load_yaml, resolve_relative
+from vinenav.pipeline.robot_config import is_shipped_name
 
 CONFIGS_DIR = Path(str(resources.files("vinenav") / "configs"))
 """The shipped configurations (package data; ``configs/`` in a checkout links here)."""
@@ -86,15 +87,11 @@ class ExperimentConfig(BaseModel):
         return value
 
 
-def _resolve(base: Path, path: Path | None) -> Path | None:
-    return None if path is None else (path if path.is_absolute() else (base / path).resolve())
-
-
 def _resolve_robot(base: Path, robot: Path | None) -> Path | None:
     """A robot description path, or a shipped robot's name (a bare word) kept as it is."""
-    if robot is None or (robot.parent == Path() and robot.suffix == ""):
+    if robot is None or is_shipped_name(robot):
         return robot
-    return _resolve(base, robot)
+    return resolve_relative(base, robot)
 
 
 def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> ExperimentConfig:
@@ -111,15 +108,15 @@ def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> Ex
         raise InputError("give exactly one of 'scenario' and 'bag'", path=source, field="scenario")
     base = source.parent if source is not None else Path.cwd()
     changes: dict[str, Any] = {
-        "bag": _resolve(base, config.bag),
-        "gnss_params": _resolve(base, config.gnss_params),
+        "bag": resolve_relative(base, config.bag),
+        "gnss_params": resolve_relative(base, config.gnss_params),
         "robot": _resolve_robot(base, config.robot),
-        "reference": _resolve(base, config.reference),
-        "filters": {name: _resolve(base, path) for name, path in config.filters.items()},
+        "reference": resolve_relative(base, config.reference),
+        "filters": {name: resolve_relative(base, path) for name, path in config.filters.items()},
     }
     if config.scenario is not None and config.scenario.path is not None:
         changes["scenario"] = config.scenario.model_copy(
-            update={"path": _resolve(base, config.scenario.path)}
+            update={"path": resolve_relative(base, config.scenario.path)}
         )
     return config.model_copy(update=changes)
 

@@ -19,7 +19,7 @@ from vinenav.errors import VinenavError
 from vinenav.output_files import write_json
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.experiment_setup import Setup, landmarks_path
-from vinenav.pipeline.recording_plan import RecordingPlan
+from vinenav.pipeline.recording_plan import PlannedStage, RecordingPlan
 from vinenav.pipeline.stage_cache import StageCache, file_fingerprint
 from vinenav.pipeline.stage_files import FILTER_COUNTS, FILTERED, REFERENCE, VO_FRAMES
 from vinenav.recording import STAGES
@@ -81,6 +81,15 @@ class StageRunner:
         self.notes.append(f"{name} skipped: {why}")
         self.on_stage(name, "skipped", 0.0)
 
+    def planned(self, plan: RecordingPlan, name: str) -> PlannedStage | None:
+        """The stage ``name`` if the plan runs it; a planned stage that does not run is noted
+        as skipped with the plan's reason (``None`` for both)."""
+        stage = plan.planned(name)
+        if stage is not None and not stage.runs:
+            self.skip(name, stage.reason)
+            return None
+        return stage
+
     def attempt(
         self, name: str, params: dict[str, Any], inputs: list[str], produce: Callable[[Path], None]
     ) -> Path | None:
@@ -120,13 +129,9 @@ def run_front_ends(
 
     robot = setup.robot
     out: dict[str, Path] = {}
-    for stage in plan.stages:
-        if stage.name not in FRONT_END_FILES:
-            continue
-        if not stage.runs:
-            run.skip(stage.name, stage.reason)
-            continue
-        if stage.note:  # the recording's own odometry: nothing to compute
+    for name in FRONT_END_FILES:
+        stage = run.planned(plan, name)
+        if stage is None or stage.note:  # a note: the recording's own odometry, used as is
             continue
         if stage.name == STAGES.wheel:
             topic = stage.inputs[0]
@@ -187,11 +192,8 @@ def run_filters(
     remap = plan.remap()
     out: dict[str, Path] = {}
     for name, params_path in (setup.filters or {}).items():
-        stage = plan.planned(name)
+        stage = run.planned(plan, name)
         if stage is None:
-            continue
-        if not stage.runs:
-            run.skip(name, stage.reason)
             continue
 
         def produce(folder: Path, params_path: Path = params_path) -> None:
@@ -222,11 +224,8 @@ def run_lidar(
     out: dict[str, Path] = {}
     for method in run.config.groundtruth_methods:
         name = STAGES.lidar(method)
-        stage = plan.planned(name)
+        stage = run.planned(plan, name)
         if stage is None:
-            continue
-        if not stage.runs:
-            run.skip(name, stage.reason)
             continue
         scan = stage.inputs[0]
 

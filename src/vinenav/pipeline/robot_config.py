@@ -30,7 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from vinenav.errors import InputError
 from vinenav.geometry import quat_from_rpy
-from vinenav.io.yaml_files import load_yaml
+from vinenav.io.yaml_files import load_yaml, resolve_relative
 from vinenav.recording import FRAMES, normalise_frame
 from vinenav.types import StaticTransform
 
@@ -138,10 +138,6 @@ class RobotDescription(BaseModel):
         return out
 
 
-def _resolve(base: Path, path: Path | None) -> Path | None:
-    return None if path is None else (path if path.is_absolute() else (base / path).resolve())
-
-
 def robot_from_dict(data: dict[str, Any], source: Path | None = None) -> RobotDescription:
     """Validate ``data``; relative paths are resolved against ``source``'s folder.
 
@@ -155,12 +151,20 @@ def robot_from_dict(data: dict[str, Any], source: Path | None = None) -> RobotDe
     base = source.parent if source is not None else Path.cwd()
     return robot.model_copy(
         update={
-            "wheel_params": _resolve(base, robot.wheel_params),
-            "landmarks": _resolve(base, robot.landmarks),
-            "gnss": robot.gnss.model_copy(update={"params": _resolve(base, robot.gnss.params)}),
-            "filters": {name: _resolve(base, path) for name, path in robot.filters.items()},
+            "wheel_params": resolve_relative(base, robot.wheel_params),
+            "landmarks": resolve_relative(base, robot.landmarks),
+            "gnss": robot.gnss.model_copy(
+                update={"params": resolve_relative(base, robot.gnss.params)}
+            ),
+            "filters": {name: resolve_relative(base, path) for name, path in robot.filters.items()},
         }
     )
+
+
+def is_shipped_name(path: Path) -> bool:
+    """Whether ``path`` is a bare word (``jackal_test2``) naming a shipped description rather
+    than a file."""
+    return path.parent == Path() and path.suffix == "" and not path.exists()
 
 
 def load_robot(path: Path) -> RobotDescription:
@@ -169,10 +173,8 @@ def load_robot(path: Path) -> RobotDescription:
     Raises:
         InputError: no such file or shipped robot, or an invalid description.
     """
-    if not path.is_file() and path.parent == Path() and path.suffix == "":
-        shipped = ROBOTS_DIR / f"{path.name}.yaml"
-        if shipped.is_file():
-            path = shipped
+    if is_shipped_name(path) and (ROBOTS_DIR / f"{path.name}.yaml").is_file():
+        path = ROBOTS_DIR / f"{path.name}.yaml"
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml")))
         raise InputError(f"no such robot description (shipped: {known})", path=path)
