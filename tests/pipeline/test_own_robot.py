@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import CONFIGS_DIR, experiment_from_dict
+from vinenav.pipeline.experiment_setup import constant_transforms
 from vinenav.pipeline.frontends import WheelOdomRequest, run_wheel_odometry
 from vinenav.pipeline.fuse import FuseRequest, run_fuse
 from vinenav.pipeline.robot_config import ROBOTS_DIR
@@ -147,13 +149,17 @@ def native_and_foreign(tmp_path_factory: pytest.TempPathFactory, cache_dir: Path
                 writer.write(FOREIGN["ground_truth"], _odom_frames(sample, "/map", "/base_link"))
             elif isinstance(sample, OdometrySample):
                 writer.write(FOREIGN["wheel_odom"], _odom_frames(sample, "/odom", "/base_link"))
+        # The antenna's lever arm only as a constant transform on /tf (no /tf_static), beside
+        # one that moves (which is no mount).
+        gps = tf["gps_link"]
+        for k in range(10):
+            mount = StaticTransform("/base_link", "/gps", gps.translation_xyz, gps.quat_xyzw)
+            drift = StaticTransform("/odom", "/wobble", np.array([0.01 * k, 0, 0]), gps.quat_xyzw)
+            writer.write_static_transforms([mount, drift], stamp_s=float(k), topic="/tf")
     robot = {
         "name": "foreign_husky",
         "topics": FOREIGN,
-        "static_transforms": [
-            _words(tf["imu_link"], "/imu_rotated", R_X90),
-            _words(tf["gps_link"], "gps"),
-        ],
+        "static_transforms": [_words(tf["imu_link"], "/imu_rotated", R_X90)],
         # A real robot's datum is surveyed or the first fix; here it is the simulator's.
         "gnss": {
             "params": str(CONFIGS_DIR / "navsat_rtk.yaml"),
@@ -188,6 +194,9 @@ def test_foreign_robot_gives_the_native_trajectories(native_and_foreign):
     plan = outcomes["foreign"].plan
     assert plan is not None
     assert plan.frames["imu"] == "imu_rotated" and plan.frames["gnss"] == "gps"
+    sources = "\n".join(plan.transforms)
+    assert "base_link -> gps" in sources and "constant on /tf" in sources
+    assert "wobble" not in sources  # a transform that moves is not a mount
     assert plan.frames["wheel_odom"].startswith("base_link")
     for name in ("wheel", "gnss", "ekf_gps"):
         native, foreign = _tum(root / "report_native", name), _tum(root / "report_foreign", name)
@@ -219,7 +228,7 @@ def test_user_filter_gets_the_descriptions_imu_mount(native_and_foreign, cache_d
     )
     assert outcome.result.ate_rmse("mine", "truth") < 0.05
     # Without the rotation in the description the IMU frame has no transform: refused.
-    robot["static_transforms"] = robot["static_transforms"][1:]
+    robot["static_transforms"] = []
     (root / "no_mount.yaml").write_text(yaml.safe_dump(robot), encoding="utf-8")
     config = experiment_from_dict({"name": "user", "bag": str(root / "foreign"),
                                    "robot": str(root / "no_mount.yaml"),
@@ -230,3 +239,45 @@ def test_user_filter_gets_the_descriptions_imu_mount(native_and_foreign, cache_d
         run_experiment(ExperimentRequest(config=config, out_dir=root / "x", cache_dir=cache_dir))
     assert not (root / "x").exists()
     assert math.isfinite(outcome.result.ate_rmse("mine", "truth") or math.nan)
+
+
+def test_without_truth_the_rtk_fixes_are_the_reference(native_and_foreign, cache_dir: Path):
+    root, outcomes = native_and_foreign
+    robot = yaml.safe_load((root / "robot.yaml").read_text(encoding="utf-8"))
+    robot["topics"]["ground_truth"] = ""  # this robot has no motion capture
+    (root / "no_truth.yaml").write_text(yaml.safe_dump(robot), encoding="utf-8")
+    common = {"bag": str(root / "foreign"), "robot": str(root / "no_truth.yaml"),
+              "groundtruth_methods": [], "alignments": ["posyaw"]}  # fmt: skip
+    config = experiment_from_dict({"name": "rtk", **common})
+    rtk = run_experiment(
+        ExperimentRequest(config=config, out_dir=root / "report_rtk", cache_dir=cache_dir)
+    )
+    assert rtk.result.reference == "rtk_gnss"
+    assert rtk.plan is not None and rtk.plan.roles["ground_truth"].note == "none on this robot"
+    assert "gnss" not in rtk.result.estimates  # not scored against itself
+    # Every fix of this run is RTK fixed: the reference is the GNSS odometry itself, a few cm
+    # from the truth, so the filter's score against it is close to its score against the truth.
+    vs_rtk = rtk.result.ate_rmse("ekf_gps", "rtk_gnss")
+    vs_truth = outcomes["native"].result.ate_rmse("ekf_gps", "truth")
+    assert vs_rtk is not None and vs_truth is not None and vs_rtk < 0.05
+    page = (root / "report_rtk" / "index.html").read_text(encoding="utf-8")
+    assert 'data-reference="rtk_gnss"' in page
+    # A reference file (the truth as TUM) gives the truth's numbers.
+    truth = root / "truth.tum"
+    shutil.copy(root / "report_native" / "truth.tum", truth)
+    given = run_experiment(ExperimentRequest(
+        config=experiment_from_dict({"name": "file", **common, "reference": str(truth)}),
+        out_dir=root / "report_file", cache_dir=cache_dir))  # fmt: skip
+    assert given.result.reference == "file"
+    assert given.result.ate_rmse("ekf_gps", "file") == pytest.approx(vs_truth, abs=1e-6)
+
+
+def test_constant_transforms_on_tf_are_mounts_and_moving_ones_are_not():
+    q = np.array([0.0, 0.0, 0.0, 1.0])
+    fixed = [StaticTransform("base_link", "gps", np.array([0.1, 0, 0.5]), sign * q)
+             for sign in (1.0, -1.0, 1.0)]  # fmt: skip
+    moving = [StaticTransform("odom", "base_link", np.array([0.1 * k, 0, 0]), q) for k in range(3)]
+    found = constant_transforms([*fixed, *moving])
+    assert [(t.parent_frame, t.child_frame) for t in found] == [("base_link", "gps")]
+    shaken = [*fixed, StaticTransform("base_link", "gps", np.array([0.1, 0, 0.5 + 1e-3]), q)]
+    assert constant_transforms(shaken) == []

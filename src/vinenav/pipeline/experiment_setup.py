@@ -35,7 +35,7 @@ from vinenav.pipeline.robot_config import (
     RobotTopics,
     load_robot,
 )
-from vinenav.recording import LANDMARKS_FILE, STAGES
+from vinenav.recording import LANDMARKS_FILE, STAGES, TF_STATIC_TOPIC, TF_TOPIC
 from vinenav.types import NavSatFixSample, StaticTransform, Trajectory
 
 SIM_ROBOT = ROBOTS_DIR / "husky_sim.yaml"
@@ -127,10 +127,17 @@ def plan_recording(
     """
     robot = setup.robot
     plan = RecordingPlan(robot.name, bag, choose_roles(types, robot, bag))
-    given = robot.transforms()
-    check_frames(
-        plan, _sensor_frames(bag, plan), [*read_static_transforms(bag), *given], robot.base_frame
-    )
+    recorded = read_static_transforms(bag)
+    moving = read_static_transforms(bag, TF_TOPIC) if TF_TOPIC in types else []
+    constant = constant_transforms(moving)
+    described = robot.transforms()
+    given = [*constant, *described]
+    plan.transforms = [
+        *(_transform_line(t, TF_STATIC_TOPIC) for t in recorded),
+        *(_transform_line(t, f"constant on {TF_TOPIC}") for t in constant),
+        *(_transform_line(t, "robot description") for t in described),
+    ]
+    check_frames(plan, _sensor_frames(bag, plan), [*recorded, *given], robot.base_frame)
     if setup.filters is None:
         setup = Setup(robot, default_filters(plan.topic("rgb") is not None), setup.gnss_params)
     _plan_front_ends(plan)
@@ -138,6 +145,29 @@ def plan_recording(
     _plan_lidar(plan, config, robot, bag)
     plan.reference = _reference_kind(config, plan, bag)
     return plan, setup, given
+
+
+def constant_transforms(
+    transforms: list[StaticTransform], tolerance: float = 1e-6
+) -> list[StaticTransform]:
+    """The transforms of ``transforms`` (``/tf``, in record order) that never change: every
+    translation within ``tolerance`` metres and every quaternion within ``tolerance`` (up to
+    sign) of the first of its ``parent -> child`` pair."""
+    first: dict[tuple[str, str], StaticTransform] = {}
+    moving: set[tuple[str, str]] = set()
+    for tf in transforms:
+        key = (tf.parent_frame, tf.child_frame)
+        ref = first.setdefault(key, tf)
+        dq = min(np.abs(tf.quat_xyzw - ref.quat_xyzw).max(),
+                 np.abs(tf.quat_xyzw + ref.quat_xyzw).max())  # fmt: skip
+        if np.abs(tf.translation_xyz - ref.translation_xyz).max() > tolerance or dq > tolerance:
+            moving.add(key)
+    return [tf for key, tf in first.items() if key not in moving]
+
+
+def _transform_line(tf: StaticTransform, source: str) -> str:
+    x, y, z = tf.translation_xyz.tolist()
+    return f"{tf.parent_frame} -> {tf.child_frame} ({x:.3f}, {y:.3f}, {z:.3f}) m, {source}"
 
 
 def _plan_front_ends(plan: RecordingPlan) -> None:

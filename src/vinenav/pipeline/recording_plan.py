@@ -76,6 +76,8 @@ class RecordingPlan:
         roles: per role, the choice.
         frames: per role with a topic, ``frame -> how it reaches base_link``.
         stages: in run order.
+        transforms: every transform known, with where it came from (``/tf_static``, constant
+            on ``/tf``, the robot description; later ones win).
         reference: what estimates are scored against (``truth``, ``file``, ``rtk_gnss``,
             ``gnss``, ``none``); set once the GNSS stage has run.
     """
@@ -85,6 +87,7 @@ class RecordingPlan:
     roles: dict[str, RoleChoice]
     frames: dict[str, str] = field(default_factory=dict)
     stages: list[PlannedStage] = field(default_factory=list)
+    transforms: list[str] = field(default_factory=list)
     reference: str = "none"
 
     def topic(self, role: str) -> str | None:
@@ -128,6 +131,9 @@ class RecordingPlan:
             frame = self.frames.get(role)
             frame_text = f"  frame {frame}" if frame else ""
             out.append(f"  {role:<13} {choice.topic or '-':<42} {choice.source}{where}{frame_text}")
+        if self.transforms:
+            out.append("transforms:")
+            out.extend(f"  {line}" for line in self.transforms)
         out.append("stages:")
         for stage in self.stages:
             if stage.runs:
@@ -149,6 +155,7 @@ class RecordingPlan:
                 if c.topic is not None or c.note
             },
             "frames": dict(self.frames),
+            "transforms": list(self.transforms),
             "stages": [
                 {
                     "name": s.name,
@@ -192,6 +199,9 @@ def choose_roles(
     roles: dict[str, RoleChoice] = {}
     for role in ROLES:
         expected = ROLE_TYPES[role]
+        if role in robot.topics.absent():
+            roles[role] = RoleChoice(role, None, "robot description", "none on this robot")
+            continue
         topic = given.get(role)
         if topic is not None:
             if topic not in types:

@@ -42,7 +42,8 @@ ROLES = ("wheel_odom", "joint_states", "imu", "gnss", "rgb", "depth", "camera_in
 
 
 class RobotTopics(BaseModel):
-    """The topic of each role; ``None`` = detect it from the recording.
+    """The topic of each role; ``None`` = detect it from the recording, ``""`` = the robot has
+    no such sensor (nothing is detected for it).
 
     Attributes:
         wheel_odom: ``nav_msgs/Odometry`` of the wheels (a base controller's odometry).
@@ -70,6 +71,10 @@ class RobotTopics(BaseModel):
     def given(self) -> dict[str, str]:
         """The roles the description names, ``role -> topic``."""
         return {role: topic for role, topic in self.model_dump().items() if topic}
+
+    def absent(self) -> set[str]:
+        """The roles the description says the robot does not have (``""``)."""
+        return {role for role, topic in self.model_dump().items() if topic == ""}
 
 
 class GnssSettings(BaseModel):

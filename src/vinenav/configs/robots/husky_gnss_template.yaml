@@ -1,8 +1,8 @@
 # A template for a Clearpath Husky with GNSS and an IMU (ROS 1 or ROS 2 recording). Copy it, put
 # your topic names and mounts in, and run:
 #   vinenav experiment --bag RUN.bag --robot my_husky.yaml --out report
-# A role you leave out is detected by message type (and named in the plan); give `null` to say
-# there is none. Transforms are [parent, child, x, y, z, yaw, pitch, roll] in metres and radians
+# A role you leave out is detected by message type (and named in the plan); give "" to say the
+# robot has no such sensor. Transforms are [parent, child, x, y, z, yaw, pitch, roll] in metres and radians
 # (static_transform_publisher's order, frames first) and override the recording's /tf_static.
 name: my_husky
 topics:
