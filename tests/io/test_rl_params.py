@@ -212,3 +212,19 @@ def test_a_yaml_syntax_error_is_one_line_with_line_and_column(tmp_path):
     message = str(info.value)
     assert "\n" not in message
     assert message.startswith(f"{path}:4: column ") and "not valid YAML" in message
+
+
+def test_frame_names_lose_their_leading_slash(tmp_path):
+    path = tmp_path / "slashes.yaml"
+    path.write_text(
+        "ekf:\n  ros__parameters:\n    odom0: /odom\n    map_frame: /map\n"
+        "    odom_frame: /odom\n    base_link_frame: //base_link\n",
+        encoding="utf-8",
+    )
+    params = read_rl_params(path)
+    assert (params.map_frame, params.odom_frame, params.base_link_frame) == (
+        "map",
+        "odom",
+        "base_link",
+    )
+    assert params.world_frame == "odom"

@@ -42,6 +42,7 @@ from vinenav.filter_params import (
     SensorParams,
 )
 from vinenav.io.yaml_files import load_yaml
+from vinenav.recording import normalise_frame
 
 Array = NDArray[np.float64]
 _T = TypeVar("_T")
@@ -384,6 +385,9 @@ def read_rl_params(
     values |= {k: reader.string(k, _DEFAULTS[k]) for k in _STRINGS}
     values |= {k: reader.matrix(k) for k in _MATRICES}
     values["world_frame"] = reader.string("world_frame", "") or values["odom_frame"]
+    for key in ("map_frame", "odom_frame", "base_link_frame", "base_link_frame_output",
+                "world_frame"):  # fmt: skip
+        values[key] = normalise_frame(values[key])  # '/odom' is 'odom', as tf2 has it
     values["initial_state"] = reader.numbers("initial_state", (STATE_SIZE,))
     control = reader.bools("control_config", 6)
     values["control_config"] = control if control is not None else _DEFAULTS["control_config"]

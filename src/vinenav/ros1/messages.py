@@ -23,6 +23,7 @@ from tf2_msgs.msg import TFMessage
 
 from vinenav.fusion.localizer import FilteredState
 from vinenav.fusion.prepare import Sample
+from vinenav.recording import normalise_frame
 from vinenav.stream.core import SensorDiagnostics, StampedTransform
 from vinenav.types import ImuSample, OdometrySample, PoseSample, StaticTransform, TwistSample
 
@@ -62,7 +63,7 @@ def _mat(values: Sequence[float], n: int) -> np.ndarray:
 def sample_from_message(kind: str, msg: Any) -> Sample:
     """The vinenav sample of one message of sensor kind ``kind`` (see :data:`MESSAGE_CLASSES`)."""
     stamp = seconds_from_stamp(msg.header.stamp)
-    frame = msg.header.frame_id
+    frame = normalise_frame(msg.header.frame_id)
     if kind == "imu":
         return ImuSample(
             stamp,
@@ -78,7 +79,7 @@ def sample_from_message(kind: str, msg: Any) -> Sample:
         return OdometrySample(
             stamp,
             frame,
-            msg.child_frame_id,
+            normalise_frame(msg.child_frame_id),
             _vec(msg.pose.pose.position),
             _quat(msg.pose.pose.orientation),
             _mat(msg.pose.covariance, 6),
@@ -101,7 +102,7 @@ def pose_from_message(msg: PoseWithCovarianceStamped) -> PoseSample:
     """A ``geometry_msgs/PoseWithCovarianceStamped`` (a sensor's, or ``set_pose``)."""
     return PoseSample(
         seconds_from_stamp(msg.header.stamp),
-        msg.header.frame_id,
+        normalise_frame(msg.header.frame_id),
         _vec(msg.pose.pose.position),
         _quat(msg.pose.pose.orientation),
         _mat(msg.pose.covariance, 6),
@@ -113,8 +114,8 @@ def transforms_from_message(msg: TFMessage) -> list[StampedTransform]:
     return [
         StampedTransform(
             seconds_from_stamp(tf.header.stamp),
-            tf.header.frame_id,
-            tf.child_frame_id,
+            normalise_frame(tf.header.frame_id),
+            normalise_frame(tf.child_frame_id),
             _vec(tf.transform.translation),
             _quat(tf.transform.rotation),
         )
