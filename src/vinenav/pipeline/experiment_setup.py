@@ -142,7 +142,7 @@ def plan_recording(
         setup = Setup(robot, default_filters(plan.topic("rgb") is not None), setup.gnss_params)
     _plan_front_ends(plan)
     _plan_filters(plan, setup)
-    _plan_lidar(plan, config, robot, bag)
+    _plan_lidar(plan, config)
     plan.reference = _reference_kind(config, plan, bag)
     return plan, setup, given
 
@@ -200,9 +200,7 @@ def _plan_filters(plan: RecordingPlan, setup: Setup) -> None:
         plan.add(name, topics, f"its topics {missing} are in no input" if missing else "")
 
 
-def _plan_lidar(
-    plan: RecordingPlan, config: ExperimentConfig, robot: RobotDescription, bag: Path
-) -> None:
+def _plan_lidar(plan: RecordingPlan, config: ExperimentConfig) -> None:
     scan = plan.topic("scan")
     for method in config.groundtruth_methods:
         name = STAGES.lidar(method)
