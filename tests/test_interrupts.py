@@ -23,6 +23,13 @@ from vinenav.io.trajectories import read_tum
 VINENAV = str(Path(sys.executable).parent / "vinenav")
 
 
+def _default_signals() -> None:
+    """The child starts with the default handlers, as from an interactive shell: a suite run
+    under ``nohup`` would otherwise hand it an ignored SIGHUP, which vinenav keeps ignored."""
+    for sig in (signal.SIGHUP, signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def start(*args: object) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [VINENAV, *map(str, args)],
@@ -30,6 +37,7 @@ def start(*args: object) -> subprocess.Popen[str]:
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,  # its own process group, as a shell job is
+        preexec_fn=_default_signals,
     )
 
 
