@@ -189,7 +189,7 @@ INPUT_OPTIONS = {
     ("evaluate", "ref"), ("evaluate", "est"), ("fuse", "--params"), ("wheel-odom", "bag"),
     ("wheel-odom", "--config"), ("gnss", "source"), ("gnss", "--params"), ("gnss", "--filtered"),
     ("vo", "input_path"), ("vo", "--association"), ("groundtruth", "bag"),
-    ("groundtruth", "--landmarks"), ("simulate", "scenario"), ("experiment", "experiment"),
+    ("groundtruth", "--landmarks"), ("simulate", "scenario"),
     ("experiment", "--bag"), ("experiment", "--robot"), ("experiment", "--reference"),
     ("sweep", "experiment"), ("tune", "bags"), ("tune", "--params"),
     ("node", "--params"),

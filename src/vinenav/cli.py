@@ -285,7 +285,8 @@ def fuse_command(
     from rich.progress import Progress
     from rich.table import Table
 
-    from vinenav.pipeline.fuse import FuseRequest, run_fuse, static_transforms_from_words
+    from vinenav.pipeline.fuse import FuseRequest, run_fuse
+    from vinenav.pipeline.static_tf import static_transforms_from_words
 
     bag_paths, transforms = static_transforms_from_words(bags)
     request = FuseRequest(

@@ -13,7 +13,7 @@ from vinenav import geometry
 from vinenav.errors import InputError
 from vinenav.io.rosbag.poses import read_pose_topic
 from vinenav.io.trajectories import read_tum
-from vinenav.pipeline.fuse import static_transforms_from_words
+from vinenav.pipeline.static_tf import static_transforms_from_words
 
 
 def vinenav(*args, cwd):

@@ -190,3 +190,29 @@ def test_cli_no_usable_topic_exit_2(tmp_path: Path):
     assert done.returncode == 2
     assert "no usable topic" in done.stderr and "/pose" in done.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_cli_static_tf_places_a_sensor_frame(tmp_path: Path):
+    bag = _bag(tmp_path / "imu_link", {"/imu/data": _imu(1.0, "/imu_link")})
+    done = _experiment(bag, tmp_path / "out")
+    assert done.returncode == 2 and "imu frame 'imu_link'" in done.stderr
+    done = _experiment(
+        bag,
+        tmp_path / "out",
+        "--static-tf",
+        "base_link",
+        "imu_link",
+        "0",
+        "0",
+        "0.1",
+        "0",
+        "0",
+        "0",
+    )
+    assert done.returncode == 0, done.stderr
+    line = "base_link -> imu_link (0.000, 0.000, 0.100) m, robot description or --static-tf"
+    assert line in done.stdout
+    done = _experiment(bag, tmp_path / "out2", "--static-tf", "base_link", "imu_link", "0")
+    assert done.returncode == 2 and "--static-tf needs PARENT CHILD" in done.stderr
+    done = _experiment(bag, tmp_path / "out2", "--no-such-option")
+    assert done.returncode == 2 and "no such option '--no-such-option'" in done.stderr

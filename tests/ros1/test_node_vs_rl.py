@@ -32,7 +32,8 @@ from tests.ros1.harness import (
     vinenav_node_args,
 )
 from vinenav.io.trajectories import read_tum
-from vinenav.pipeline.fuse import FuseRequest, run_fuse, static_transforms_from_words
+from vinenav.pipeline.fuse import FuseRequest, run_fuse
+from vinenav.pipeline.static_tf import static_transforms_from_words
 
 RATE = float(os.environ.get("VINENAV_TEST_BAG_RATE", "1"))
 """Playback speed (x real time; ``$VINENAV_TEST_BAG_RATE`` to measure others). At 4x on the shared

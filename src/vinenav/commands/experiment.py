@@ -80,6 +80,19 @@ def _experiment_config(
     return apply_settings(config, extra) if extra else config
 
 
+def _experiment_words(words: list[str]) -> tuple[Path | None, list[Any]]:
+    """The experiment YAML (at most one) and the ``--static-tf`` groups of the words."""
+    from vinenav.pipeline.static_tf import split_static_tf_words
+
+    rest, transforms = split_static_tf_words(words)
+    unknown = [w for w in rest if w.startswith("-")]
+    if unknown:
+        raise InputError(f"no such option {unknown[0]!r}", field=unknown[0])
+    if len(rest) > 1:
+        raise InputError(f"one experiment YAML at most, got {' '.join(rest)}", field="EXPERIMENT")
+    return (Path(rest[0]) if rest else None), transforms
+
+
 def register(app: typer.Typer) -> None:
     """Add ``experiment`` and ``sweep`` to the CLI."""
     register_experiment(app)
@@ -89,13 +102,21 @@ def register(app: typer.Typer) -> None:
 def register_experiment(app: typer.Typer) -> None:
     """Add ``experiment`` to the CLI."""
 
-    @app.command("experiment")
+    @app.command(
+        "experiment",
+        context_settings={"ignore_unknown_options": True},
+        epilog="--static-tf PARENT CHILD X Y Z YAW PITCH ROLL (repeatable): a fixed transform "
+        "T_parent_child in static_transform_publisher's words (metres, radians), as in `vinenav "
+        "fuse`; it wins over the recording's /tf_static and the robot description's.",
+    )
     @reports_errors
     def experiment_command(
-        experiment: Annotated[
-            Path | None,
+        words: Annotated[
+            list[str] | None,
             typer.Argument(
-                help="Experiment YAML (default: configs/experiments/thesis_replica.yaml)."
+                help="Experiment YAML (default: configs/experiments/thesis_replica.yaml), and "
+                "--static-tf groups.",
+                metavar="[EXPERIMENT.yaml]",
             ),
         ] = None,
         bag: Annotated[
@@ -140,7 +161,12 @@ def register_experiment(app: typer.Typer) -> None:
 
         from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 
+        experiment, transforms = _experiment_words(words or [])
         config = _experiment_config(experiment, bag, seed, settings, robot, reference)
+        if transforms:
+            config = config.model_copy(
+                update={"static_transforms": [*config.static_transforms, *transforms]}
+            )
         with Progress(*_columns(), console=console, transient=True) as progress:
             task = progress.add_task("experiment", total=None)
 

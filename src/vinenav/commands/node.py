@@ -60,8 +60,8 @@ def register(app: typer.Typer) -> None:
         odometry/filtered, the transform (publish_tf) and /diagnostics. Stops on Ctrl-C, SIGTERM
         or SIGHUP through rospy's shutdown, with exit code 0.
         """
-        from vinenav.pipeline.fuse import static_transforms_from_words
         from vinenav.pipeline.node import NodeRequest, prepare_node
+        from vinenav.pipeline.static_tf import static_transforms_from_words
 
         rest, transforms = static_transforms_from_words(words or [])
         remaps = [str(w) for w in rest]

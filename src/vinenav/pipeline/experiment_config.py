@@ -16,7 +16,8 @@ Example (``configs/experiments/thesis_replica.yaml``)::
 
 ``robot`` is a robot description (:mod:`vinenav.pipeline.robot_config`; a shipped one by name,
 e.g. ``jackal_test2``); without one every role is detected from the recording. ``topics``
-overrides single roles (``--set topics.gnss=/fix``). ``filters`` and ``gnss_params`` win over the
+overrides single roles (``--set topics.gnss=/fix``), ``static_transforms`` (``--static-tf``) add
+to and win over the description's. ``filters`` and ``gnss_params`` win over the
 description's. ``reference`` is a TUM file to score against when the recording has no truth.
 Relative paths are relative to the YAML file. Unknown keys are errors (a typo is never ignored).
 """
@@ -33,6 +34,7 @@ from vinenav.errors import InputError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.io.yaml_files import load_yaml, resolve_relative
 from vinenav.pipeline.robot_config import is_shipped_name
+from vinenav.pipeline.static_tf import TransformWords
 
 CONFIGS_DIR = Path(str(resources.files("vinenav") / "configs"))
 """The shipped configurations (package data; ``configs/`` in a checkout links here)."""
@@ -63,6 +65,7 @@ class ExperimentConfig(BaseModel):
     gnss_params: Path | None = None
     robot: Path | None = None
     topics: dict[str, str] = Field(default_factory=dict)
+    static_transforms: list[TransformWords] = Field(default_factory=list)
     reference: Path | None = None
     re_lengths_m: list[float] = Field(default_factory=lambda: [0.5, 1.0, 1.5])
     alignments: list[AlignMethod] = Field(

@@ -96,6 +96,9 @@ def resolve_setup(config: ExperimentConfig) -> Setup:
             known = ", ".join(RobotTopics.model_fields)
             raise InputError(f"unknown role(s) {unknown}; roles are {known}", field="topics")
         robot = robot.model_copy(update={"topics": RobotTopics.model_validate(data)})
+    if config.static_transforms:
+        rows = [*robot.static_transforms, *config.static_transforms]
+        robot = robot.model_copy(update={"static_transforms": rows})
     filters = dict(config.filters) or dict(robot.filters) or None
     gnss_params = config.gnss_params or robot.gnss.params
     if gnss_params is None and filters is None:
@@ -135,12 +138,12 @@ def plan_recording(
     plan.transforms = [
         *(_transform_line(t, TF_STATIC_TOPIC) for t in recorded),
         *(_transform_line(t, f"constant on {TF_TOPIC}") for t in constant),
-        *(_transform_line(t, "robot description") for t in described),
+        *(_transform_line(t, "robot description or --static-tf") for t in described),
     ]
     check_frames(plan, _sensor_frames(bag, plan), [*recorded, *given], robot.base_frame)
     if setup.filters is None:
         setup = Setup(robot, default_filters(plan.topic("rgb") is not None), setup.gnss_params)
-    _plan_front_ends(plan)
+    _plan_front_ends(plan, robot.camera.intrinsics)
     _plan_filters(plan, setup)
     _plan_lidar(plan, config)
     plan.reference = _reference_kind(config, plan, bag)
@@ -170,7 +173,9 @@ def _transform_line(tf: StaticTransform, source: str) -> str:
     return f"{tf.parent_frame} -> {tf.child_frame} ({x:.3f}, {y:.3f}, {z:.3f}) m, {source}"
 
 
-def _plan_front_ends(plan: RecordingPlan) -> None:
+def _plan_front_ends(
+    plan: RecordingPlan, intrinsics: tuple[float, float, float, float] | None
+) -> None:
     joints, wheel_odom = plan.topic("joint_states"), plan.topic("wheel_odom")
     if joints is not None:
         plan.add(STAGES.wheel, (joints,))
@@ -183,11 +188,12 @@ def _plan_front_ends(plan: RecordingPlan) -> None:
         plan.add(STAGES.gnss, (), "no sensor_msgs/NavSatFix in the recording")
     else:
         plan.add(STAGES.gnss, (gnss,) + ((imu,) if imu else ()))
-    camera = tuple(plan.topic(r) for r in ("rgb", "depth", "camera_info"))
-    if all(camera):
-        plan.add(STAGES.vo, tuple(t for t in camera if t))
+    rgb, depth, info = (plan.topic(r) for r in ("rgb", "depth", "camera_info"))
+    if rgb and depth and (info or intrinsics):
+        plan.add(STAGES.vo, (rgb, depth, info or ""))
     else:
-        plan.add(STAGES.vo, (), "no RGB-D camera (colour, depth and camera_info topics)")
+        plan.add(STAGES.vo, (), "no RGB-D camera (colour and depth topics, and camera_info or "
+                 "the description's camera intrinsics)")  # fmt: skip
 
 
 def _plan_filters(plan: RecordingPlan, setup: Setup) -> None:

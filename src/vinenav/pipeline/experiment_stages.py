@@ -158,12 +158,15 @@ def run_front_ends(
         else:
             colour, depth, info = stage.inputs
             topics = VoTopics(colour=colour, depth=depth, camera_info=info)
-            params = {"topics": [colour, depth, info], "transforms": transforms_key(given)}
+            params = {"topics": [colour, depth, info], "transforms": transforms_key(given),
+                      "camera": robot.camera.model_dump(mode="json")}  # fmt: skip
 
             def produce_vo(folder: Path, topics: VoTopics = topics) -> None:
                 outcome = completed(run_vo(VoRequest(
                     input_path=bag, out_bag=folder / "bag", tum_path=folder / "vo.tum",
-                    topics=topics, static_transforms=tuple(given))))  # fmt: skip
+                    topics=topics, static_transforms=tuple(given),
+                    camera=robot.camera.intrinsics,
+                    distortion=tuple(robot.camera.distortion))))  # fmt: skip
                 frames = np.array(
                     [[r.stamp_s, r.n_inliers, r.status.value == "lost"] for r in outcome.results],
                     dtype=np.float64,

@@ -21,7 +21,6 @@ import numpy as np
 from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.filter_params import FilterParams
-from vinenav.geometry import quat_from_rpy
 from vinenav.io.rl_params import read_rl_params
 from vinenav.io.rosbag.read import bag_time_range, read_sensor_messages, read_static_transforms
 from vinenav.io.rosbag.write import BagWriter
@@ -193,45 +192,3 @@ def run_fuse(
         out_bag=request.out_bag,
         interrupted=stop.interrupted,
     )
-
-
-STATIC_TF_FLAG = "--static-tf"
-
-
-def static_transforms_from_words(words: Sequence[str]) -> tuple[list[Path], list[StaticTransform]]:
-    """Split command-line words into bag paths and ``--static-tf`` transforms.
-
-    Each ``--static-tf PARENT CHILD X Y Z YAW PITCH ROLL`` is read the way
-    ``static_transform_publisher`` reads its positional arguments (``x y z yaw pitch roll
-    frame_id child_frame_id``, here with the frames first): translation in metres, angles in
-    radians, rotation ``Rz(yaw) Ry(pitch) Rx(roll)``; it gives ``T_parent_child``.
-
-    Raises:
-        InputError: a ``--static-tf`` with fewer than 8 words or non-numeric values.
-    """
-    bags: list[Path] = []
-    transforms: list[StaticTransform] = []
-    i = 0
-    while i < len(words):
-        if words[i] != STATIC_TF_FLAG:
-            bags.append(Path(words[i]))
-            i += 1
-            continue
-        spec = list(words[i + 1 : i + 9])
-        if len(spec) != 8:
-            raise InputError(
-                f"{STATIC_TF_FLAG} needs PARENT CHILD X Y Z YAW PITCH ROLL, got {' '.join(spec)!r}",
-                field=STATIC_TF_FLAG,
-            )
-        try:
-            x, y, z, yaw, pitch, roll = (float(v) for v in spec[2:])
-        except ValueError:
-            raise InputError(
-                f"{STATIC_TF_FLAG} {' '.join(spec)}: X Y Z YAW PITCH ROLL must be numbers",
-                field=STATIC_TF_FLAG,
-            ) from None
-        transforms.append(
-            StaticTransform(spec[0], spec[1], np.array([x, y, z]), quat_from_rpy(roll, pitch, yaw))
-        )
-        i += 9
-    return bags, transforms

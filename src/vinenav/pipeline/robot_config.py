@@ -29,8 +29,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from vinenav.errors import InputError
-from vinenav.geometry import quat_from_rpy
 from vinenav.io.yaml_files import load_yaml, resolve_relative
+from vinenav.pipeline.static_tf import TransformWords, transform_from_words
 from vinenav.recording import FRAMES, normalise_frame
 from vinenav.types import StaticTransform
 
@@ -85,6 +85,15 @@ class GnssSettings(BaseModel):
     datum: tuple[float, float, float] | None = None
 
 
+class CameraSettings(BaseModel):
+    """The RGB-D camera when the recording has no ``camera_info``: pinhole intrinsics of the
+    colour image (pixels) and its distortion (OpenCV order k1 k2 p1 p2 [k3])."""
+
+    model_config = ConfigDict(extra="forbid")
+    intrinsics: tuple[float, float, float, float] | None = None
+    distortion: list[float] = Field(default_factory=list)
+
+
 class RobotDescription(BaseModel):
     """A robot: its topics by role, its mounts and the filters to run on it.
 
@@ -96,6 +105,7 @@ class RobotDescription(BaseModel):
         identity_frames: sensor frames that coincide with ``base_frame`` (no transform needed).
         base_frame: the body frame (REP-105 ``base_link``).
         gnss: see :class:`GnssSettings`.
+        camera: see :class:`CameraSettings`.
         landmarks: the reflector map CSV of the LiDAR reference (``id,x_m,y_m,radius_m``).
         filters: ``name -> robot_localization YAML``; empty = vinenav's defaults (the dual-EKF
             pattern: ``ekf_local``, ``ekf_global``, with a camera ``ekf_vo`` and ``ekf_fused``).
@@ -105,12 +115,11 @@ class RobotDescription(BaseModel):
     name: str = "robot"
     topics: RobotTopics = Field(default_factory=RobotTopics)
     wheel_params: Path | None = None
-    static_transforms: list[tuple[str, str, float, float, float, float, float, float]] = Field(
-        default_factory=list
-    )
+    static_transforms: list[TransformWords] = Field(default_factory=list)
     identity_frames: list[str] = Field(default_factory=list)
     base_frame: str = FRAMES.base_link
     gnss: GnssSettings = Field(default_factory=GnssSettings)
+    camera: CameraSettings = Field(default_factory=CameraSettings)
     landmarks: Path | None = None
     filters: dict[str, Path] = Field(default_factory=dict)
 
@@ -126,15 +135,7 @@ class RobotDescription(BaseModel):
     def transforms(self) -> list[StaticTransform]:
         """``T_parent_child`` of every listed transform, plus the identity for each identity
         frame (frames normalised)."""
-        out = [
-            StaticTransform(
-                normalise_frame(parent),
-                normalise_frame(child),
-                np.array([x, y, z], dtype=np.float64),
-                quat_from_rpy(roll, pitch, yaw),
-            )
-            for parent, child, x, y, z, yaw, pitch, roll in self.static_transforms
-        ]
+        out = [transform_from_words(row) for row in self.static_transforms]
         base = normalise_frame(self.base_frame)
         for frame in self.identity_frames:
             out.append(

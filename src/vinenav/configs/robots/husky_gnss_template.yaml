@@ -17,5 +17,6 @@ identity_frames: []
 gnss:
   params: ../navsat_global.yaml    # every fix, GNSS odometry in the map frame (ekf_global)
   # datum: [lat_deg, lon_deg, alt_m]   # default: the first good fix
+# camera: {intrinsics: [fx, fy, cx, cy], distortion: [k1, k2, p1, p2, k3]}   # without camera_info
 # landmarks: reflectors.csv        # id,x_m,y_m,radius_m, for the LiDAR reference (with a scan)
 # filters: {}                      # default: ekf_local and ekf_global (configs/ekf_*.yaml)
