@@ -160,12 +160,18 @@ def top_level_imports(path: Path, everywhere: bool = True) -> set[str]:
     return found
 
 
+ROSPY_MODULES = {"ros1/node.py", "ros1/live.py"}
+"""The ROS 1 adapter's modules that run a rospy node: ``vinenav node`` and ``simulate --live``."""
+ROS1_COMMANDS = {"commands/node.py", "commands/simulate.py"}
+"""The commands that import the ROS 1 adapter (inside the command, only when it runs on ROS)."""
+
+
 def test_only_the_ros_adapter_imports_ros():
-    """rospy in vinenav/ros1/node.py only; ROS message packages in vinenav/ros1/ only."""
+    """rospy in the node modules of vinenav/ros1/ only; ROS message packages in vinenav/ros1/."""
     for module in SRC.rglob("*.py"):
         ros = top_level_imports(module) & ROS1_PACKAGES
         where = module.relative_to(SRC).as_posix()
-        if where == "ros1/node.py":
+        if where in ROSPY_MODULES:
             continue
         if where.startswith("ros1/"):
             assert "rospy" not in ros, f"{where} imports rospy"
@@ -173,13 +179,14 @@ def test_only_the_ros_adapter_imports_ros():
             assert not ros, f"{where} imports {sorted(ros)}"
 
 
-def test_only_the_node_command_imports_the_adapter_and_only_when_it_runs():
+def test_only_the_ros_commands_import_the_adapter_and_only_when_they_run():
     for module in SRC.rglob("*.py"):
         where = module.relative_to(SRC).as_posix()
         if where.startswith("ros1/"):
             continue
         uses = "ros1" in imported_subpackages(module)
-        assert not uses or where == "commands/node.py", f"{where} imports vinenav.ros1"
-    tree = ast.parse((SRC / "commands" / "node.py").read_text(encoding="utf-8"))
-    module_level = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)]
-    assert all("ros1" not in (getattr(n, "module", "") or "") for n in module_level)
+        assert not uses or where in ROS1_COMMANDS, f"{where} imports vinenav.ros1"
+    for where in ROS1_COMMANDS:
+        tree = ast.parse((SRC / where).read_text(encoding="utf-8"))
+        module_level = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)]
+        assert all("ros1" not in (getattr(n, "module", "") or "") for n in module_level), where

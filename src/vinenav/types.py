@@ -273,6 +273,17 @@ class NavSatFixSample:
     service: int = 1
 
 
+STATUS_OF_FIX_QUALITY: dict[int, int] = {0: -1, 1: 0, 2: 1, 4: 2, 5: 2, 6: 0}
+"""NMEA GGA fix quality -> NavSatStatus ``status`` when a fix is written as a message."""
+
+
+def status_of_fix(fix: NavSatFixSample) -> int:
+    """The NavSatStatus ``status`` written for ``fix``: that of its stated quality, else its own."""
+    if fix.fix_quality is None:
+        return int(fix.status)
+    return STATUS_OF_FIX_QUALITY.get(int(fix.fix_quality), int(fix.status))
+
+
 @dataclass(frozen=True, eq=False)
 class JointStateSample:
     """A ``sensor_msgs/JointState``: wheel joints by name.

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.errors import InputError
 from vinenav.recording import TF_STATIC_TOPIC
 
 
@@ -50,6 +51,20 @@ def register(app: typer.Typer) -> None:
                 help="Camera render processes (default: one per core, at most 3; 0: none).", min=0
             ),
         ] = None,
+        live: Annotated[
+            bool,
+            typer.Option(
+                "--live",
+                help="Also publish every sensor on ROS 1 as it is made, with /clock, paced at "
+                "real time (needs a roscore; ROS_MASTER_URI as for any node).",
+            ),
+        ] = False,
+        rate: Annotated[
+            float | None,
+            typer.Option(
+                help="With --live: simulated seconds per wall second (default 1).", min=0.01
+            ),
+        ] = None,
         overwrite: Overwrite = False,
     ) -> None:
         """Simulate a Husky A200 driving a vineyard and record every sensor to a bag.
@@ -57,7 +72,9 @@ def register(app: typer.Typer) -> None:
         Topics: /wheel/joint_states, /imu/data, /gps/fix, /scan, /camera/color/image_raw,
         /camera/aligned_depth_to_color/image_raw, /camera/color/camera_info,
         /ground_truth/odom, /tf_static; RUN/landmarks.csv and RUN/scenario.yaml beside them.
-        Ctrl-C, SIGTERM or SIGHUP end the run early with a valid, shorter bag.
+        Ctrl-C, SIGTERM or SIGHUP end the run early with a valid, shorter bag. With --live the
+        same messages are published on ROS 1 (node vinenav_sim) as the bag is written, with
+        /clock for nodes under /use_sim_time and /tf_static latched.
         """
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
         from rich.table import Table
@@ -68,6 +85,18 @@ def register(app: typer.Typer) -> None:
             out=out, scenario_path=scenario, preset=preset, seed=seed, duration_s=duration,
             camera=camera, jobs=jobs, overwrite=overwrite,
         )  # fmt: skip
+        if rate is not None and not live:
+            raise InputError("--rate paces a --live run; add --live", field="rate")
+        publisher = None
+        if live:
+            from vinenav.pipeline.simulate import check_request
+            from vinenav.ros1 import ensure_ros_python
+
+            check_request(request)  # a bad scenario or output is one line before ROS starts
+            ensure_ros_python()
+            from vinenav.ros1.live import LivePublisher
+
+            publisher = LivePublisher(rate=1.0 if rate is None else rate)
         started = time.perf_counter()
         columns = (TextColumn("simulating"), BarColumn(),
                    TextColumn("{task.completed:.1f} s simulated"),
@@ -80,7 +109,12 @@ def register(app: typer.Typer) -> None:
                 rtf = done_s / wall if wall > 0.0 else 0.0
                 progress.update(task, completed=done_s, total=total_s, rtf=rtf)
 
-            summary = run_simulate(request, on_progress=on_progress)
+            try:
+                sinks = [] if publisher is None else [publisher]
+                summary = run_simulate(request, on_progress=on_progress, sinks=sinks)
+            finally:
+                if publisher is not None:
+                    publisher.close()
         table = Table(title=f"recorded {summary.bag_path}", title_justify="left")
         table.add_column("topic")
         table.add_column("messages", justify="right")
@@ -96,5 +130,11 @@ def register(app: typer.Typer) -> None:
             f"(real-time factor {summary.real_time_factor:.2f})",
             highlight=False,
         )
+        if publisher is not None:
+            console.print(
+                f"published {publisher.published} messages live at {publisher.rate:g}x real "
+                f"time (at most {publisher.lag_s:.3f} s late)",
+                highlight=False,
+            )
         if summary.interrupted:
             exit_interrupted("the bag holds the run until then")

@@ -10,8 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vinenav.io.rosbag.convert import STATUS_OF_FIX_QUALITY
-from vinenav.types import NavSatFixSample
+from vinenav.types import STATUS_OF_FIX_QUALITY, NavSatFixSample
 
 COV_APPROXIMATED, COV_DIAGONAL_KNOWN, COV_KNOWN = 1, 2, 3
 # GPS − UTC (s) from each date on (IERS Bulletin C).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -14,7 +15,7 @@ from vinenav.sim.scenario import Scenario
 from vinenav.sim.scenario_files import load_scenario, scenario_from_dict
 
 if TYPE_CHECKING:
-    from vinenav.sim.runner import ProgressCallback, RunSummary
+    from vinenav.sim.runner import ProgressCallback, RunSummary, SampleSink
 
 MAX_DEFAULT_JOBS = 3
 
@@ -68,14 +69,11 @@ def resolve_scenario(request: SimulateRequest) -> tuple[Scenario, str]:
     return scenario_from_dict(data, source), source
 
 
-def run_simulate(
-    request: SimulateRequest, on_progress: ProgressCallback | None = None
-) -> RunSummary:
-    """Simulate and record; ``on_progress(done_s, total_s)`` is called as simulated time goes.
+def check_request(request: SimulateRequest) -> tuple[Scenario, str]:
+    """The scenario of ``request`` and its source, once its scenario and output are checked.
 
     Raises:
-        InputError: a bad scenario (naming the field), or an ``out`` that exists (without
-            ``overwrite``), holds the scenario file or cannot be written.
+        InputError: as :func:`run_simulate`.
     """
     scenario, source = resolve_scenario(request)
     check_outputs(
@@ -83,6 +81,23 @@ def run_simulate(
         [request.scenario_path],
         overwrite=request.overwrite,
     )
+    return scenario, source
+
+
+def run_simulate(
+    request: SimulateRequest,
+    on_progress: ProgressCallback | None = None,
+    sinks: Sequence[SampleSink] = (),
+) -> RunSummary:
+    """Simulate and record; ``on_progress(done_s, total_s)`` is called as simulated time goes.
+
+    ``sinks`` get every message beside the bag (``vinenav simulate --live`` publishes there).
+
+    Raises:
+        InputError: a bad scenario (naming the field), or an ``out`` that exists (without
+            ``overwrite``), holds the scenario file or cannot be written.
+    """
+    scenario, source = check_request(request)
     from vinenav.sim.runner import run_scenario  # PyBullet and OpenCV only once the input is valid
 
     jobs = request.jobs if request.jobs is not None else min(os.cpu_count() or 1, MAX_DEFAULT_JOBS)
@@ -93,4 +108,5 @@ def run_simulate(
         on_progress=on_progress,
         jobs=jobs,
         overwrite=request.overwrite,
+        sinks=sinks,
     )

@@ -3,20 +3,22 @@
 The vehicle advances in fixed steps of :data:`STEP_S`; every sensor has its own schedule
 ``k / rate_hz`` from t = 0 (:mod:`vinenav.sim.streams`), and each of its samples is made from the
 true state interpolated at its exact stamp, so every topic keeps its rate and messages are written
-in stamp order. Messages go to a :class:`~vinenav.io.rosbag.write.BagWriter` as they are made; only
-the few camera frames in flight in render workers (:mod:`vinenav.sim.render_pool`) hold back what
-follows them. ``landmarks.csv`` and ``scenario.yaml`` go into the bag folder before it is moved
-into place, so it appears complete. A ``KeyboardInterrupt`` (Ctrl-C, SIGTERM, SIGHUP) ends the
-run early with a valid, shorter bag.
+in stamp order. Messages go to a :class:`~vinenav.io.rosbag.write.BagWriter` as they are made, and
+to every :class:`SampleSink` beside it (``vinenav simulate --live``'s ROS 1 publisher), which is
+also told the simulated time before each sample; only the few camera frames in flight in render
+workers (:mod:`vinenav.sim.render_pool`) hold back what follows them. ``landmarks.csv`` and
+``scenario.yaml`` go into the bag folder before it is moved into place, so it appears complete.
+A ``KeyboardInterrupt`` (Ctrl-C, SIGTERM, SIGHUP) ends the run early with a valid, shorter bag.
 """
 
 from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +35,7 @@ from vinenav.sim.scene import build_scene, component_rng
 from vinenav.sim.sensors import mounts
 from vinenav.sim.streams import Deferred, Output, sensor_streams
 from vinenav.sim.vehicle import SkidSteerVehicle, interpolate_state
+from vinenav.types import StaticTransform
 
 STEP_S = 0.01
 PROGRESS_EVERY_S = 0.25
@@ -66,11 +69,31 @@ class RunSummary:
         return self.duration_s / self.wall_s if self.wall_s > 0.0 else float("inf")
 
 
+class SampleSink(Protocol):
+    """An output of the run beside its bag: it gets what the bag gets, in the same order.
+
+    ``start`` comes once before the first sample, with every topic the run writes and the
+    sensor mounts (``T_base_sensor``); ``advance`` comes before each sample is made, with its
+    stamp (simulated seconds, non-decreasing): a live sink paces the run there and publishes its
+    clock. A camera frame is written when rendered, after the clock has passed its stamp.
+    """
+
+    def start(self, topics: Sequence[str], transforms: Sequence[StaticTransform]) -> None:
+        """Before the first sample: the topics to come and the static transforms."""
+
+    def advance(self, stamp_s: float) -> None:
+        """The simulated clock reached ``stamp_s`` (s)."""
+
+    def write(self, topic: str, sample: object) -> None:
+        """One message of ``topic`` (a :mod:`vinenav.types` sample)."""
+
+
 class _Recorder:
     """Writes outputs in emission order; a frame still rendering holds back what follows it."""
 
-    def __init__(self, bag: BagWriter, max_in_flight: int) -> None:
+    def __init__(self, bag: BagWriter, sinks: Sequence[SampleSink], max_in_flight: int) -> None:
         self.bag = bag
+        self.sinks = sinks
         self.max_in_flight = max_in_flight
         self.queue: deque[Output | Deferred] = deque()
         self.in_flight = 0
@@ -97,6 +120,8 @@ class _Recorder:
             self.queue.popleft()
             for topic, sample in messages:
                 self.bag.write(topic, sample)  # type: ignore[arg-type]
+                for sink in self.sinks:
+                    sink.write(topic, sample)
                 self.counts[topic] = self.counts.get(topic, 0) + 1
 
 
@@ -108,6 +133,7 @@ def run_scenario(
     on_progress: ProgressCallback | None = None,
     jobs: int = 0,
     overwrite: bool = False,
+    sinks: Sequence[SampleSink] = (),
 ) -> RunSummary:
     """Simulate ``scenario`` and record it to the new rosbag2 directory ``out``.
 
@@ -120,6 +146,7 @@ def run_scenario(
             daemonic process such as a Dask worker, which may not start children). The bag is
             the same whatever ``jobs``.
         overwrite: replace an existing ``out`` once the new recording is complete.
+        sinks: outputs beside the bag (:class:`SampleSink`); the bag is the same with or without.
 
     Raises:
         InputError: a plan that leaves the field (naming the field), or ``out`` exists (without
@@ -145,11 +172,17 @@ def run_scenario(
             out, metadata=_metadata(scenario), overwrite=overwrite, kind=bag_kind("simulate")
         )
         with bag_writer as bag:
-            bag.write_static_transforms(mounts.static_transforms(scenario.sensors))
-            recorder = _Recorder(bag, FRAMES_IN_FLIGHT_PER_JOB * max(jobs, 1))
+            static = mounts.static_transforms(scenario.sensors)
+            bag.write_static_transforms(static)
+            recorder = _Recorder(bag, sinks, FRAMES_IN_FLIGHT_PER_JOB * max(jobs, 1))
             recorder.counts[TF_STATIC_TOPIC] = 1
             try:
+                topics = [topic for stream in streams for topic in stream.topics]
+                for sink in sinks:
+                    sink.start(topics, static)
                 prev = vehicle.state
+                for sink in sinks:
+                    sink.advance(prev.stamp_s)
                 for stream in streams:
                     recorder.add(stream.emit(prev))
                     stream.k = 1
@@ -164,6 +197,8 @@ def run_scenario(
                             due.append((stream.next_s, order))
                             stream.k += 1
                     for stamp, order in sorted(due):
+                        for sink in sinks:
+                            sink.advance(stamp)
                         recorder.add(streams[order].emit(interpolate_state(prev, cur, stamp)))
                     prev = cur
                     done_s = min(cur.stamp_s, planned)

@@ -43,10 +43,11 @@ Emitter = Callable[[VehicleState], Output | Deferred]
 
 @dataclass
 class Stream:
-    """A sensor's clock and emitter; ``k`` is the index of its next sample."""
+    """A sensor's clock, emitter and the topics it writes; ``k`` is the index of its next sample."""
 
     rate_hz: float
     emit: Emitter
+    topics: tuple[str, ...]
     k: int = 0
 
     @property
@@ -62,14 +63,24 @@ def sensor_streams(scenario: Scenario, scene: Scene, pool: RenderPool | None) ->
     client = world.client
     streams = []
     if sensors.ground_truth.enabled:
-        streams.append(Stream(sensors.ground_truth.rate_hz, _ground_truth))
+        streams.append(
+            Stream(sensors.ground_truth.rate_hz, _ground_truth, (SIM_TOPICS.ground_truth,))
+        )
     if sensors.imu.enabled:
         imu = ImuModel(sensors.imu, component_rng(seed, "imu"))
-        streams.append(Stream(sensors.imu.rate_hz, lambda s: [(SIM_TOPICS.imu, imu.sample(s))]))
+        streams.append(
+            Stream(
+                sensors.imu.rate_hz, lambda s: [(SIM_TOPICS.imu, imu.sample(s))], (SIM_TOPICS.imu,)
+            )
+        )
     if sensors.wheels.enabled:
         wheels = WheelEncoderModel(sensors.wheels, component_rng(seed, "wheels"))
         streams.append(
-            Stream(sensors.wheels.rate_hz, lambda s: [(SIM_TOPICS.joint_states, wheels.sample(s))])
+            Stream(
+                sensors.wheels.rate_hz,
+                lambda s: [(SIM_TOPICS.joint_states, wheels.sample(s))],
+                (SIM_TOPICS.joint_states,),
+            )
         )
     if sensors.lidar.enabled:
         rng = component_rng(seed, "lidar")
@@ -80,7 +91,7 @@ def sensor_streams(scenario: Scenario, scene: Scene, pool: RenderPool | None) ->
             T = mounts.base_matrix(s) @ T_base_laser
             return [(SIM_TOPICS.scan, lidar.scan(client, s.stamp_s, T))]
 
-        streams.append(Stream(sensors.lidar.rate_hz, scan))
+        streams.append(Stream(sensors.lidar.rate_hz, scan, (SIM_TOPICS.scan,)))
     if sensors.gnss.enabled:
         receiver = GnssReceiver(sensors.gnss, scenario.datum, component_rng(seed, "gnss"))
         directions = constellation(sensors.gnss, component_rng(seed, "constellation"))
@@ -91,9 +102,11 @@ def sensor_streams(scenario: Scenario, scene: Scene, pool: RenderPool | None) ->
             n_visible = visible_satellites(client, antenna, directions)
             return [(SIM_TOPICS.gnss, receiver.sample(s.stamp_s, antenna, n_visible))]
 
-        streams.append(Stream(sensors.gnss.rate_hz, fix))
+        streams.append(Stream(sensors.gnss.rate_hz, fix, (SIM_TOPICS.gnss,)))
     if sensors.camera.enabled:
-        streams.append(Stream(sensors.camera.rate_hz, _camera_emitter(scenario, scene, pool)))
+        camera_topics = (SIM_TOPICS.camera_info, SIM_TOPICS.colour, SIM_TOPICS.depth)
+        emitter = _camera_emitter(scenario, scene, pool)
+        streams.append(Stream(sensors.camera.rate_hz, emitter, camera_topics))
     return streams
 
 

@@ -19,9 +19,10 @@ converter each way; stamps follow :mod:`vinenav.io.rosbag.time`.
 | list[StaticTransform] | tf2_msgs/msg/TFMessage |
 
 GNSS fix quality, which ``NavSatFix`` lacks, travels in ``status`` when a sample states it (NMEA
-GGA quality → status, :data:`STATUS_OF_FIX_QUALITY`): 0 → -1, 1 → 0, 2 → 1, 4 and 5 → 2, 6 → 0;
-other qualities, and samples without one, keep the sample's ``status``. Reading keeps the raw
-fields (``status``, ``service``, covariance and its type) and leaves ``fix_quality`` ``None``:
+GGA quality → status, :data:`vinenav.types.STATUS_OF_FIX_QUALITY`): 0 → -1, 1 → 0, 2 → 1, 4 and
+5 → 2, 6 → 0; other qualities, and samples without one, keep the sample's ``status``. Reading
+keeps the raw fields (``status``, ``service``, covariance and its type) and leaves
+``fix_quality`` ``None``:
 inferring a quality from them is a policy, :func:`vinenav.odometry.gnss.fix_quality_of`.
 """
 
@@ -52,6 +53,7 @@ from vinenav.types import (
     PoseSample,
     StaticTransform,
     TwistSample,
+    status_of_fix,
 )
 
 Sample = (
@@ -98,17 +100,6 @@ SAMPLE_MSGTYPES: tuple[str, ...] = tuple(MSGTYPE_OF_SAMPLE.values())
 
 SENSOR_MSGTYPES: tuple[str, ...] = (IMU, ODOMETRY, POSE, TWIST)
 """Message types of :data:`SensorSample`."""
-
-STATUS_OF_FIX_QUALITY: dict[int, int] = {0: -1, 1: 0, 2: 1, 4: 2, 5: 2, 6: 0}
-"""NMEA GGA fix quality -> NavSatStatus ``status`` when writing."""
-
-
-def status_of_fix(fix: NavSatFixSample) -> int:
-    """The NavSatStatus ``status`` written for ``fix``: that of its stated quality, else its own."""
-    if fix.fix_quality is None:
-        return int(fix.status)
-    return STATUS_OF_FIX_QUALITY.get(int(fix.fix_quality), int(fix.status))
-
 
 # --- writing --------------------------------------------------------------------------------------
 
