@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint typecheck clean
+.PHONY: demo live-demo test bench lint typecheck clean
 
 # The environment is (re)built from the exact pins whenever the lock or the project file changes.
 $(STAMP): requirements.lock pyproject.toml
@@ -15,6 +15,13 @@ $(STAMP): requirements.lock pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/vinenav experiment --out demo_out --overwrite
+
+# The live system on ROS 1: roscore, `vinenav simulate --live`, `vinenav node`, `rosbag record`,
+# then the reports of what was recorded (scripts/live_demo.sh; LIVE_PRESET, LIVE_RATE).
+live-demo: $(STAMP)
+	@bash scripts/install_ros1.sh
+	rm -rf live_demo_out
+	PYTHON=$(BIN)/python bash scripts/live_demo.sh live_demo_out
 
 # The report's browser test needs Debian's chromium, `vinenav node`'s tests Debian's ROS 1; the
 # scripts install them once (apt-get).
@@ -32,4 +39,4 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) demo_out .pytest_cache .hypothesis
+	rm -rf $(VENV) demo_out live_demo_out .pytest_cache .hypothesis

@@ -50,6 +50,20 @@ def register(app: typer.Typer) -> None:
                 "it, each publishing NODE/odometry/filtered when there are several)."
             ),
         ] = None,
+        wheel_params: Annotated[
+            Path | None,
+            typer.Option(
+                help="Wheel odometry parameters (as vinenav wheel-odom --params): turn "
+                "/wheel/joint_states into odometry/wheel in this node.",
+            ),
+        ] = None,
+        navsat_params: Annotated[
+            Path | None,
+            typer.Option(
+                help="navsat_transform parameters (as vinenav gnss --params): turn /gps/fix, "
+                "with /imu/data's heading, into odometry/gps in this node.",
+            ),
+        ] = None,
         rl_differential_covariance: RlDifferentialCovariance = False,
         rl_ukf_correction: RlUkfCorrection = False,
         strict: StrictParams = False,
@@ -58,7 +72,9 @@ def register(app: typer.Typer) -> None:
 
         Subscribes to the YAML's odomN/imuN/poseN/twistN topics and set_pose; publishes
         odometry/filtered, the transform (publish_tf) and /diagnostics. Stops on Ctrl-C, SIGTERM
-        or SIGHUP through rospy's shutdown, with exit code 0.
+        or SIGHUP through rospy's shutdown, with exit code 0. With --wheel-params and
+        --navsat-params it also runs the wheel and GNSS odometry the filters read (the dual-EKF
+        pattern with navsat_transform, in one process).
         """
         from vinenav.pipeline.fuse import static_transforms_from_words
         from vinenav.pipeline.node import NodeRequest, prepare_node
@@ -79,6 +95,8 @@ def register(app: typer.Typer) -> None:
                 rl_differential_covariance=rl_differential_covariance,
                 rl_ukf_correction=rl_ukf_correction,
                 strict=strict,
+                wheel_params=wheel_params,
+                navsat_params=navsat_params,
             )
         )
         from vinenav.ros1 import ensure_ros_python

@@ -201,6 +201,12 @@ class NavsatTransform:
         if self.config.datum is not None:
             self._set_datum(self.config.datum, self.config.datum_yaw_rad, np.zeros(3))
 
+    def add_transform(self, tf: StaticTransform) -> None:
+        """A static transform ``T_parent_child`` received later (a live node's ``/tf_static``);
+        the antenna's lever arm and the IMU's mounting are looked up among them."""
+        self._tfs[(tf.parent_frame, tf.child_frame)] = tf
+        self._R_base_sensor.pop(tf.child_frame, None)
+
     def _warn(self, key: str, message: str) -> None:
         if key not in self._warned:
             self._warned.add(key)

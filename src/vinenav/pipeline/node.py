@@ -3,7 +3,11 @@
 Everything that can be wrong with the configuration is found here, before ROS starts: the same
 parameter reading as ``vinenav fuse`` (:func:`vinenav.io.rl_params.read_rl_params`, giving the
 :class:`~vinenav.filter_params.FilterParams` the stream core runs), and with ``publish_tf``
-robot_localization's frame rules (:func:`vinenav.stream.core.check_frames`).
+robot_localization's frame rules (:func:`vinenav.stream.core.check_frames`). The stages before
+the filters (:class:`~vinenav.stream.core.Frontend`) are the same objects as ``vinenav wheel-odom``
+and ``vinenav gnss`` run over a recording: :class:`WheelFrontend`
+(:class:`~vinenav.odometry.wheel.WheelOdometry`, ``odometry/wheel``) and :class:`GnssFrontend`
+(:class:`~vinenav.odometry.gnss.NavsatTransform`, navsat_transform semantics, ``odometry/gps``).
 """
 
 from __future__ import annotations
@@ -15,8 +19,60 @@ from pathlib import Path
 from vinenav.errors import InputError
 from vinenav.filter_params import FilterParams
 from vinenav.io.rl_params import filter_node_names, read_rl_params
-from vinenav.stream.core import NodeSetup, check_frames
-from vinenav.types import StaticTransform
+from vinenav.odometry.config_files import read_navsat_config, read_wheel_config
+from vinenav.odometry.gnss import NavsatTransform
+from vinenav.odometry.wheel import WheelOdometry
+from vinenav.recording import GNSS_ODOM_TOPIC, SIM_TOPICS, WHEEL_ODOM_TOPIC
+from vinenav.stream.core import Frontend, NodeSetup, check_frames
+from vinenav.types import (
+    ImuSample,
+    JointStateSample,
+    NavSatFixSample,
+    OdometrySample,
+    StaticTransform,
+)
+
+
+class WheelFrontend:
+    """Wheel odometry (``odom → base_link``) from ``sensor_msgs/JointState``, as ``vinenav
+    wheel-odom``: published on ``odometry/wheel``."""
+
+    def __init__(self, odometry: WheelOdometry, joint_states_topic: str) -> None:
+        self.label = "wheel odometry"
+        self.inputs = {joint_states_topic: "joint_state"}
+        self.output_topic = WHEEL_ODOM_TOPIC.lstrip("/")
+        self.warnings: list[str] = []
+        self.odometry = odometry
+
+    def add_transform(self, tf: StaticTransform) -> None:
+        """Wheel odometry uses no transform."""
+
+    def feed(self, topic: str, sample: object) -> OdometrySample | None:
+        """One joint state (other samples are ignored); the odometry at its stamp, or ``None``."""
+        return self.odometry.update(sample) if isinstance(sample, JointStateSample) else None
+
+
+class GnssFrontend:
+    """GNSS fixes to world-frame odometry (navsat_transform semantics, as ``vinenav gnss``): the
+    IMU gives the heading, ``/tf_static`` the antenna's lever arm; published on ``odometry/gps``."""
+
+    def __init__(self, navsat: NavsatTransform, fix_topic: str, imu_topic: str) -> None:
+        self.label = "gnss odometry"
+        self.inputs = {fix_topic: "navsatfix", imu_topic: "imu"}
+        self.output_topic = GNSS_ODOM_TOPIC.lstrip("/")
+        self.navsat = navsat
+        self.warnings = navsat.warnings
+
+    def add_transform(self, tf: StaticTransform) -> None:
+        """A mount (``base_link → gps_link`` or ``base_link → imu_link``)."""
+        self.navsat.add_transform(tf)
+
+    def feed(self, topic: str, sample: object) -> OdometrySample | None:
+        """An IMU sample (heading) or a fix; the odometry of a usable fix, else ``None``."""
+        if isinstance(sample, ImuSample):
+            self.navsat.feed_imu(sample)
+            return None
+        return self.navsat.update(sample) if isinstance(sample, NavSatFixSample) else None
 
 
 @dataclass(frozen=True)
@@ -29,6 +85,10 @@ class NodeRequest:
         static_transforms: ``T_parent_child`` given by the user (``/tf_static`` adds more).
         rl_differential_covariance, rl_ukf_correction: as ``vinenav fuse``'s options.
         strict: unknown keys in the YAML are errors instead of warnings.
+        wheel_params: wheel odometry parameters (``vinenav wheel-odom --params``): the node then
+            turns ``/wheel/joint_states`` into ``odometry/wheel``.
+        navsat_params: navsat_transform parameters (``vinenav gnss --params``): the node then
+            turns ``/gps/fix`` (with ``/imu/data``'s heading) into ``odometry/gps``.
     """
 
     params_path: Path
@@ -37,6 +97,26 @@ class NodeRequest:
     rl_differential_covariance: bool = False
     rl_ukf_correction: bool = False
     strict: bool = False
+    wheel_params: Path | None = None
+    navsat_params: Path | None = None
+
+
+def frontends_of(request: NodeRequest) -> tuple[Frontend, ...]:
+    """The stages before the filters that ``request`` asks for (wheel, then GNSS odometry).
+
+    Raises:
+        InputError: unreadable or bad parameter files (naming the file and field).
+    """
+    stages: list[Frontend] = []
+    if request.wheel_params is not None:
+        wheel = WheelOdometry(read_wheel_config(request.wheel_params))
+        stages.append(WheelFrontend(wheel, SIM_TOPICS.joint_states))
+    if request.navsat_params is not None:
+        navsat = NavsatTransform(
+            read_navsat_config(request.navsat_params), list(request.static_transforms)
+        )
+        stages.append(GnssFrontend(navsat, SIM_TOPICS.gnss, SIM_TOPICS.imu))
+    return tuple(stages)
 
 
 def prepare_node(request: NodeRequest) -> NodeSetup:
@@ -73,8 +153,17 @@ def prepare_node(request: NodeRequest) -> NodeSetup:
         filters.append(params)
         prefix = f"{file_name}: {params.node}: " if len(names) > 1 else f"{file_name}: "
         warnings += [prefix + warning for warning in params.warnings]
+    frontends = frontends_of(request)
+    for stage in frontends:
+        for topic, kind in stage.inputs.items():
+            if kinds.setdefault(topic, kind) != kind:
+                raise InputError(
+                    f"topic {topic} is read as {kinds[topic]} and as {kind} ({stage.label})",
+                    path=request.params_path,
+                )
     return NodeSetup(
         filters=tuple(filters),
         transforms=tuple(request.static_transforms),
         warnings=tuple(warnings),
+        frontends=frontends,
     )

@@ -59,8 +59,10 @@ MESSAGE_CLASSES: dict[str, Any] = {
     "imu": Imu,
     "pose": PoseWithCovarianceStamped,
     "twist": TwistWithCovarianceStamped,
+    "joint_state": JointState,
+    "navsatfix": NavSatFix,
 }
-"""The ROS 1 message class each sensor kind subscribes to."""
+"""The ROS 1 message class each sensor kind subscribes to (the last two: the node's front-ends)."""
 MESSAGE_CLASS_OF_SAMPLE: dict[type, Any] = {
     ImuSample: Imu,
     OdometrySample: Odometry,
@@ -99,8 +101,12 @@ def _mat(values: Sequence[float], n: int) -> np.ndarray:
     return np.asarray(values, dtype=np.float64).reshape(n, n).copy()
 
 
-def sample_from_message(kind: str, msg: Any) -> Sample:
+def sample_from_message(kind: str, msg: Any) -> Sample | JointStateSample | NavSatFixSample:
     """The vinenav sample of one message of sensor kind ``kind`` (see :data:`MESSAGE_CLASSES`)."""
+    if kind == "joint_state":
+        return joint_state_from_message(msg)
+    if kind == "navsatfix":
+        return navsatfix_from_message(msg)
     stamp = seconds_from_stamp(msg.header.stamp)
     frame = normalise_frame(msg.header.frame_id)
     if kind == "imu":

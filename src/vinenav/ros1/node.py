@@ -7,7 +7,10 @@ between sensor frames and base_link) and, when the world frame is the map, ``/tf
 ``odom → base_link``); runs a filter cycle at ``frequency`` Hz of ROS time (simulated under
 ``/use_sim_time``, which rospy honours); publishes ``odometry/filtered`` (a relative name:
 ``ROS_NAMESPACE``, ``__ns:=`` and ``odometry/filtered:=…`` apply), the transform on ``/tf`` with
-``publish_tf``, and ``/diagnostics`` at 1 Hz (per-sensor counts, bad input included).
+``publish_tf``, and ``/diagnostics`` at 1 Hz (per-sensor counts, bad input included). Its
+front-ends (:class:`~vinenav.stream.core.Frontend`: wheel and GNSS odometry) read their raw
+topics and publish their odometry (``odometry/wheel``, ``odometry/gps``), which the filters read
+like any other topic, as from a separate navsat_transform node.
 
 Callbacks run on rospy's threads; one lock serialises every call into the core. SIGINT and
 SIGTERM go to rospy's own shutdown (SIGHUP too); the node then returns and the process exits.
@@ -29,13 +32,16 @@ from tf2_msgs.msg import TFMessage
 from vinenav.filter_params import FilterParams
 from vinenav.recording import TF_STATIC_TOPIC
 from vinenav.ros1 import messages
-from vinenav.stream.core import CoreOutput, NodeSetup, StampedTransform, StreamCore
+from vinenav.stream.core import CoreOutput, Frontend, NodeSetup, StampedTransform, StreamCore
+from vinenav.types import JointStateSample, NavSatFixSample
 
 OUTPUT_TOPIC = "odometry/filtered"
 """robot_localization's output topic (relative)."""
 DIAGNOSTICS_PERIOD_S = 1.0
 QUEUE_SIZE = 100
 """Messages each subscription buffers (a bag played faster than real time must not drop any)."""
+FRONTEND_ONLY = (JointStateSample, NavSatFixSample)
+"""Samples only the front-ends read."""
 
 
 class _Filter:
@@ -58,6 +64,23 @@ class _Filter:
         )
 
 
+class _Stage:
+    """A front-end and its output publisher."""
+
+    def __init__(self, frontend: Frontend) -> None:
+        self.frontend = frontend
+        self.pub = rospy.Publisher(frontend.output_topic, Odometry, queue_size=QUEUE_SIZE)
+        self.warned = 0
+
+    def feed(self, topic: str, sample: object) -> None:
+        out = self.frontend.feed(topic, sample)
+        for text in self.frontend.warnings[self.warned :]:
+            rospy.logwarn(f"{self.frontend.label}: {text}")
+        self.warned = len(self.frontend.warnings)
+        if out is not None:
+            self.pub.publish(messages.message_from_sample(out))
+
+
 class _Node:
     """The subscriptions, publishers and timers around the filters' :class:`StreamCore` s."""
 
@@ -72,7 +95,14 @@ class _Node:
             _Filter(self, f, f"{f.node.rsplit('/', 1)[-1]}/" if several else "")
             for f in setup.filters
         ]
+        self.stages = [_Stage(frontend) for frontend in setup.frontends]
+        for stage in self.stages:
+            for tf in self.transforms:
+                stage.frontend.add_transform(tf)
         kinds = {t: f.core.kind_of(t) for f in self.filters for t in f.core.topics}
+        self.filter_topics = set(kinds)
+        for stage in self.stages:  # (prepare_node checked that a topic has one kind)
+            kinds.update(stage.frontend.inputs)
         self.subscribers = [
             rospy.Subscriber(
                 topic,
@@ -110,8 +140,12 @@ class _Node:
         topic, kind = topic_kind
         sample = messages.sample_from_message(kind, msg)
         with self.lock:
-            for f in self.tick_order:  # (a feed may run due cycles too: local filters first)
-                f.core.feed(topic, sample, arrival_s)
+            for stage in self.stages:
+                if topic in stage.frontend.inputs:
+                    stage.feed(topic, sample)
+            if topic in self.filter_topics and not isinstance(sample, FRONTEND_ONLY):
+                for f in self.tick_order:  # (a feed may run due cycles too: local filters first)
+                    f.core.feed(topic, sample, arrival_s)
 
     def on_set_pose(self, msg: PoseWithCovarianceStamped, target: _Filter) -> None:
         pose = messages.pose_from_message(msg)
@@ -124,6 +158,8 @@ class _Node:
             for tf in messages.transforms_from_message(msg):
                 for f in self.filters:
                     f.core.add_transform(messages.static_from_stamped(tf))
+                for stage in self.stages:
+                    stage.frontend.add_transform(messages.static_from_stamped(tf))
 
     def on_tf(self, msg: TFMessage) -> None:
         for tf in messages.transforms_from_message(msg):
@@ -187,6 +223,10 @@ def run_node(setup: NodeSetup, argv: Sequence[str]) -> str:
     for warning in setup.warnings:
         rospy.logwarn(warning)
     node = _Node(setup)
+    for stage in node.stages:
+        inputs = ", ".join(stage.frontend.inputs)
+        rospy.loginfo(f"{node.name}: {stage.frontend.label} from {inputs}; publishing "
+                      f"{stage.pub.resolved_name}")  # fmt: skip
     for f, topic in zip(node.filters, node.output_topics, strict=True):
         rospy.loginfo(
             f"{node.name}: {f.label}: {f.config.filter_type} at {f.config.frequency:g} Hz on "

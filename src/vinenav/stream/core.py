@@ -29,6 +29,7 @@ import math
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 
@@ -144,6 +145,30 @@ def _covariances(sample: Sample) -> tuple[Array, ...]:
     return (sample.pose_cov,)
 
 
+class Frontend(Protocol):
+    """A stage before the filters, as robot_localization's navsat_transform beside its EKFs:
+    raw sensor samples in, odometry out (published on ``output_topic``, where a filter of the
+    node reads it like any other topic).
+
+    Attributes:
+        label: the stage's name in logs.
+        inputs: topic -> message kind (``joint_state``, ``navsatfix``, ``imu``) it reads.
+        output_topic: the ROS name of its ``nav_msgs/Odometry`` (relative, as robot_localization's).
+        warnings: texts about its input, appended as they arise (logged once each).
+    """
+
+    label: str
+    inputs: dict[str, str]
+    output_topic: str
+    warnings: list[str]
+
+    def add_transform(self, tf: StaticTransform) -> None:
+        """A static transform ``T_parent_child`` (from ``/tf_static`` or the command line)."""
+
+    def feed(self, topic: str, sample: object) -> OdometrySample | None:
+        """One input sample of ``topic``; the odometry to publish, or ``None``."""
+
+
 @dataclass(frozen=True)
 class NodeSetup:
     """Everything the node runs with, read and checked before ROS starts.
@@ -156,12 +181,15 @@ class NodeSetup:
         transforms: static transforms given on the command line (``T_parent_child``).
         warnings: texts about the configuration, logged once at start.
         name: the node's default name (a ROS 1 ``__name:=`` overrides it).
+        frontends: stages before the filters (wheel odometry, GNSS odometry) whose outputs the
+            filters may read.
     """
 
     filters: tuple[FilterParams, ...]
     transforms: Sequence[StaticTransform] = ()
     warnings: Sequence[str] = field(default_factory=tuple)
     name: str = "vinenav_node"
+    frontends: tuple[Frontend, ...] = ()
 
 
 class StreamCore:

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# make live-demo: the whole live system on this machine, then a report from what it published.
+#
+#   bash scripts/live_demo.sh OUT [DURATION_S]
+#
+# Starts a roscore on a free port (/use_sim_time true), `vinenav node` (the thesis' GPS filter with
+# its wheel and GNSS odometry in the same process), `rosbag record` of the sensors and of what the
+# node publishes, and `vinenav simulate --live` (preset $LIVE_PRESET, default thesis_straight;
+# camera off: the node has no visual odometry yet). When the simulation ends every process is
+# stopped by its PID. Then the reports: `vinenav experiment` on the simulator's own bag OUT/sim (the
+# messages it published, with the datum and landmark map ROS 1 topics do not carry: the offline
+# pipeline, OUT/report); from the recording OUT/live.bag, `vinenav fuse` of the node's own inputs
+# (OUT/offline_fuse.tum: what the node should have computed) and `vinenav evaluate` of the node's
+# live /odometry/filtered ("live") and of that offline replay ("offline_fuse") against
+# /ground_truth/odom (OUT/node_report, OUT/node.json).
+# OUT must not exist. Environment: PYTHON (default .venv/bin/python), LIVE_PRESET, LIVE_RATE.
+set -euo pipefail
+
+OUT=${1:?usage: live_demo.sh OUT [DURATION_S]}
+DURATION=${2:-}
+PY=${PYTHON:-.venv/bin/python}
+PRESET=${LIVE_PRESET:-thesis_straight}
+RATE=${LIVE_RATE:-1}
+CONFIGS=$("$PY" -c 'import vinenav, pathlib; print(pathlib.Path(vinenav.__file__).parent / "configs")')
+
+if [ -e "$OUT" ]; then
+    echo "live_demo: $OUT exists: give a new folder" >&2
+    exit 2
+fi
+mkdir -p "$OUT/logs"
+PORT=$("$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+export ROS_MASTER_URI="http://127.0.0.1:$PORT" ROS_HOSTNAME=127.0.0.1
+export ROS_HOME="$OUT/logs" ROS_LOG_DIR="$OUT/logs" PYTHONUNBUFFERED=1
+unset ROS_NAMESPACE
+
+PIDS=()
+stop() {  # SIGINT to one PID (as ROS stops a node), then SIGTERM, then SIGKILL after a while
+    local pid=$1
+    kill -INT "$pid" 2>/dev/null || return 0
+    for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || return 0; sleep 0.1; done
+    kill -TERM "$pid" 2>/dev/null || true
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || return 0; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null || true
+}
+stop_all() {
+    local i
+    for ((i = ${#PIDS[@]} - 1; i >= 0; i--)); do stop "${PIDS[i]}"; done
+    PIDS=()
+}
+trap stop_all EXIT
+trap 'exit 130' INT TERM HUP
+
+roscore -p "$PORT" >"$OUT/logs/roscore.log" 2>&1 &
+PIDS+=($!)
+for _ in $(seq 300); do rosparam set /use_sim_time true 2>/dev/null && break; sleep 0.1; done
+rosparam get /use_sim_time >/dev/null
+
+"$PY" -m vinenav node --params "$CONFIGS/thesis_ekf_gps.yaml" \
+    --wheel-params "$CONFIGS/husky_wheel.yaml" --navsat-params "$CONFIGS/navsat_rtk.yaml" \
+    >"$OUT/logs/node.log" 2>&1 &
+PIDS+=($!)
+rosbag record -O "$OUT/live.bag" __name:=live_record \
+    /wheel/joint_states /imu/data /gps/fix /scan /ground_truth/odom /tf_static /tf \
+    /odometry/wheel /odometry/gps /odometry/filtered /diagnostics \
+    >"$OUT/logs/record.log" 2>&1 &
+PIDS+=($!)
+running() { local nodes; nodes=$(rosnode list 2>/dev/null) || return 1; grep -qx "$1" <<<"$nodes"; }
+for node in /vinenav_node /live_record; do
+    for _ in $(seq 300); do running "$node" && break; sleep 0.2; done
+    running "$node" || { echo "live_demo: $node did not start (see $OUT/logs)" >&2; exit 1; }
+done
+
+sim=("$PY" -m vinenav simulate --live --rate "$RATE" --preset "$PRESET" --no-camera
+     --out "$OUT/sim")
+[ -n "$DURATION" ] && sim+=(--duration "$DURATION")
+"${sim[@]}" 2>&1 | tee "$OUT/logs/simulate.log"
+sleep 1  # (wall time for the last estimates to reach the recorder)
+stop_all
+trap - EXIT
+
+"$PY" -m vinenav experiment --bag "$OUT/sim" --robot husky_sim --out "$OUT/report"
+"$PY" -m vinenav fuse "$OUT/live.bag" --params "$CONFIGS/thesis_ekf_gps.yaml" \
+    --tum "$OUT/offline_fuse.tum"
+"$PY" -m vinenav evaluate "$OUT/live.bag" "$OUT/live.bag" "$OUT/offline_fuse.tum" \
+    --ref-topic /ground_truth/odom --topic /odometry/filtered --align posyaw \
+    --out "$OUT/node_report" --json "$OUT/node.json"
+echo "live_demo: report $OUT/report/index.html; the node's live estimate $OUT/node_report/index.html"

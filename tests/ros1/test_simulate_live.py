@@ -1,0 +1,56 @@
+"""``vinenav simulate --live``: bad input before ROS starts, and a signal ends a live run as it ends
+a recording (a valid, shorter bag; exit 128 + signal; the ROS node gone)."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+from tests.ros1.harness import free_port, ros_system
+from vinenav.io.rosbag.read import bag_time_range, list_topics
+
+
+def vinenav(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "vinenav", *args],
+        capture_output=True, text=True, timeout=300, check=False, env=env,
+    )  # fmt: skip
+
+
+def test_no_master_is_one_line_and_no_bag(ros1, tmp_path, monkeypatch):
+    uri = f"http://127.0.0.1:{free_port()}"
+    monkeypatch.setenv("ROS_MASTER_URI", uri)
+    proc = vinenav("simulate", "--live", "--duration", "1", "--no-camera", "--out",
+                   str(tmp_path / "RUN"))  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"vinenav: error: no ROS master at {uri}: start roscore, or set ROS_MASTER_URI"
+    ]
+    assert not (tmp_path / "RUN").exists()
+
+
+def test_rate_needs_live(tmp_path):
+    proc = vinenav("simulate", "--rate", "2", "--out", str(tmp_path / "RUN"))
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "vinenav: error: field 'rate': --rate paces a --live run; add --live"
+    ]
+
+
+def test_sigterm_ends_a_live_run_with_a_valid_bag(ros1, tmp_path):
+    out = tmp_path / "RUN"
+    with ros_system(tmp_path) as ros:
+        args = ["simulate", "--live", "--rate", "2", "--no-camera", "--duration", "60"]
+        sim = ros.start("sim", [sys.executable, "-m", "vinenav", *args, "--out", str(out)])
+        ros.wait_for_publisher("/clock", timeout_s=60)
+        time.sleep(3.0)
+        code = ros.stop(sim, signal.SIGTERM)
+        assert code == 128 + signal.SIGTERM, ros.log("sim")
+        _, _, (publishers, _, _) = ros.master.getSystemState("/test")
+        assert not any("/vinenav_sim" in nodes for _, nodes in publishers)
+    assert "interrupted by SIGTERM" in ros.log("sim")
+    assert "/imu/data" in list_topics(out)
+    start_s, end_s = bag_time_range(out)
+    assert 1.0 < end_s - start_s < 60.0  # (2x real time for about 2 s after the 1 s wait)
