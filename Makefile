@@ -20,8 +20,7 @@ demo: $(STAMP)
 # then the reports of what was recorded (scripts/live_demo.sh; LIVE_PRESET, LIVE_RATE).
 live-demo: $(STAMP)
 	@bash scripts/install_ros1.sh
-	rm -rf live_demo_out
-	PYTHON=$(BIN)/python bash scripts/live_demo.sh live_demo_out
+	PYTHON=$(BIN)/python bash scripts/live_demo.sh --overwrite live_demo_out
 
 # The report's browser test needs Debian's chromium, `vinenav node`'s tests Debian's ROS 1; the
 # scripts install them once (apt-get).

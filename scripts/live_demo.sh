@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # make live-demo: the whole live system on this machine, then a report from what it published.
 #
-#   bash scripts/live_demo.sh OUT [DURATION_S]
+#   bash scripts/live_demo.sh [--overwrite] OUT [DURATION_S]
 #
 # Starts a roscore on a free port (/use_sim_time true), `vinenav node` (the thesis' GPS filter with
 # its wheel and GNSS odometry in the same process), `rosbag record` of the sensors and of what the
@@ -13,19 +13,31 @@
 # (OUT/offline_fuse.tum: what the node should have computed) and `vinenav evaluate` of the node's
 # live /odometry/filtered ("live") and of that offline replay ("offline_fuse") against
 # /ground_truth/odom (OUT/node_report, OUT/node.json).
-# OUT must not exist. Environment: PYTHON (default .venv/bin/python), LIVE_PRESET, LIVE_RATE.
+# An OUT that exists is refused, unless --overwrite is given and an earlier live demo wrote it; it is
+# then replaced once the new one is complete. A run that fails or is interrupted leaves no OUT (the
+# tails of its logs go to stderr). Environment: PYTHON (default .venv/bin/python), LIVE_PRESET,
+# LIVE_RATE.
 set -euo pipefail
 
-OUT=${1:?usage: live_demo.sh OUT [DURATION_S]}
+OVERWRITE=0
+if [ "${1:-}" = "--overwrite" ]; then OVERWRITE=1; shift; fi
+OUT=${1:?usage: live_demo.sh [--overwrite] OUT [DURATION_S]}
 DURATION=${2:-}
+MARKER=live_demo.txt
 PY=${PYTHON:-.venv/bin/python}
 PRESET=${LIVE_PRESET:-thesis_straight}
 RATE=${LIVE_RATE:-1}
 CONFIGS=$("$PY" -c 'import vinenav, pathlib; print(pathlib.Path(vinenav.__file__).parent / "configs")')
 
-if [ -e "$OUT" ]; then
-    echo "live_demo: $OUT exists: give a new folder" >&2
-    exit 2
+OLD=""
+if [ -e "$OUT" ] || [ -L "$OUT" ]; then
+    if [ "$OVERWRITE" != 1 ] || [ ! -f "$OUT/$MARKER" ]; then
+        echo "live_demo: $OUT exists: give a new folder (--overwrite replaces one an earlier" \
+             "live demo wrote)" >&2
+        exit 2
+    fi
+    OLD="$(dirname "$OUT")/.$(basename "$OUT").$$.old"
+    mv "$OUT" "$OLD"
 fi
 mkdir -p "$OUT/logs"
 PORT=$("$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
@@ -47,7 +59,20 @@ stop_all() {
     for ((i = ${#PIDS[@]} - 1; i >= 0; i--)); do stop "${PIDS[i]}"; done
     PIDS=()
 }
-trap stop_all EXIT
+DONE=0
+finish() {  # on the way out: stop what runs; an unfinished OUT goes, an older one comes back
+    stop_all
+    if [ "$DONE" = 1 ]; then
+        [ -z "$OLD" ] || rm -rf "$OLD"
+        return
+    fi
+    for log in "$OUT"/logs/*.log; do
+        [ -f "$log" ] && { echo "--- $log"; tail -n 20 "$log"; } >&2
+    done
+    rm -rf "$OUT"
+    [ -z "$OLD" ] || mv "$OLD" "$OUT"
+}
+trap finish EXIT
 trap 'exit 130' INT TERM HUP
 
 roscore -p "$PORT" >"$OUT/logs/roscore.log" 2>&1 &
@@ -76,7 +101,6 @@ sim=("$PY" -m vinenav simulate --live --rate "$RATE" --preset "$PRESET" --no-cam
 "${sim[@]}" 2>&1 | tee "$OUT/logs/simulate.log"
 sleep 1  # (wall time for the last estimates to reach the recorder)
 stop_all
-trap - EXIT
 
 "$PY" -m vinenav experiment --bag "$OUT/sim" --robot husky_sim --out "$OUT/report"
 "$PY" -m vinenav fuse "$OUT/live.bag" --params "$CONFIGS/thesis_ekf_gps.yaml" \
@@ -84,4 +108,6 @@ trap - EXIT
 "$PY" -m vinenav evaluate "$OUT/live.bag" "$OUT/live.bag" "$OUT/offline_fuse.tum" \
     --ref-topic /ground_truth/odom --topic /odometry/filtered --align posyaw \
     --out "$OUT/node_report" --json "$OUT/node.json"
+echo "written by scripts/live_demo.sh (preset $PRESET, rate $RATE)" >"$OUT/$MARKER"
+DONE=1
 echo "live_demo: report $OUT/report/index.html; the node's live estimate $OUT/node_report/index.html"

@@ -165,15 +165,24 @@ def positions_by_stamp(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rmse_on_common_stamps(
-    a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray], max_dt_s: float = 0.011
+    a: tuple[np.ndarray, np.ndarray],
+    b: tuple[np.ndarray, np.ndarray],
+    max_dt_s: float = 0.011,
+    breaks_s: np.ndarray | None = None,
 ) -> tuple[float, int]:
     """Position RMSE (m, no alignment) over the stamps of ``a`` with a stamp of ``b`` within
-    ``max_dt_s``, and how many pairs."""
+    ``max_dt_s``, and how many pairs. With ``breaks_s`` (stamps of the measurements that make the
+    estimate jump, e.g. GNSS fixes), a pair whose two stamps lie on either side of one is left
+    out: it would compare the state before a correction with the state after it."""
     stamps_a, pos_a = a
     stamps_b, pos_b = b
     idx = np.clip(np.searchsorted(stamps_b, stamps_a), 1, len(stamps_b) - 1)
     left = stamps_a - stamps_b[idx - 1] < stamps_b[idx] - stamps_a
     nearest = np.where(left, idx - 1, idx)
     ok = np.abs(stamps_b[nearest] - stamps_a) <= max_dt_s
+    if breaks_s is not None:
+        lo = np.minimum(stamps_a, stamps_b[nearest])
+        hi = np.maximum(stamps_a, stamps_b[nearest])
+        ok &= np.searchsorted(breaks_s, lo, side="right") == np.searchsorted(breaks_s, hi, "right")
     diff = pos_a[ok] - pos_b[nearest[ok]]
     return float(np.sqrt(np.mean(np.sum(diff * diff, axis=1)))), int(ok.sum())

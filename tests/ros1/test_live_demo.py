@@ -26,18 +26,20 @@ from vinenav.recording import SIM_TOPICS
 SCRIPT = REPO_ROOT / "scripts" / "live_demo.sh"
 DURATION_S = 8.0
 NODE_VS_OFFLINE_M = 0.02
-"""Live node vs ``vinenav fuse`` replaying the node's own recorded inputs (measured 0.004 m)."""
+"""Live node vs ``vinenav fuse`` replaying the node's own recorded inputs, on stamps within 11 ms
+of each other with no GNSS fix between them (measured 0.003-0.004 m; the pairs across the 2 m
+jump at the first fix, 10 ms apart, would count that jump)."""
 ATE_MARGIN_M = 0.02
 """The node's ATE may exceed the offline replay's by this much (measured: 0.950 vs 0.952 m)."""
 
 
-def _run_demo(out: object) -> subprocess.CompletedProcess[str]:
+def _run_demo(out: object, *options: str) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHON": sys.executable}
     env["PYTHONPATH"] = os.pathsep.join(
         p for p in (str(REPO_ROOT / "src"), env.get("PYTHONPATH")) if p
     )
     return subprocess.run(
-        ["bash", str(SCRIPT), str(out), str(DURATION_S)],
+        ["bash", str(SCRIPT), *options, str(out), str(DURATION_S)],
         cwd=REPO_ROOT,
         env=env,
         capture_output=True,
@@ -49,11 +51,8 @@ def _run_demo(out: object) -> subprocess.CompletedProcess[str]:
 def test_live_demo_end_to_end(ros1, tmp_path):
     out = tmp_path / "live"
     result = _run_demo(out)
-    logs = "\n".join(
-        f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}"
-        for p in (out / "logs").glob("*.log")
-    )
-    assert result.returncode == 0, f"{result.stdout[-4000:]}\n{result.stderr[-4000:]}\n{logs}"
+    assert result.returncode == 0, f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}"
+    assert (out / "live_demo.txt").is_file()
     live, sim = out / "live.bag", out / "sim"
 
     # what went over ROS 1 is what the simulator wrote to its own bag, message for message
@@ -78,7 +77,10 @@ def test_live_demo_end_to_end(ros1, tmp_path):
     # the live estimate is what vinenav fuse computes offline from the node's own inputs
     offline = read_tum(out / "offline_fuse.tum")
     assert offline.stamps_s is not None
-    rmse, pairs = rmse_on_common_stamps(node, (offline.stamps_s, offline.positions_xyz))
+    fixes_s = positions_by_stamp(live, "/odometry/gps")[0]
+    rmse, pairs = rmse_on_common_stamps(
+        node, (offline.stamps_s, offline.positions_xyz), breaks_s=fixes_s
+    )
     print(f"node vs offline fuse: {rmse:.4f} m RMSE over {pairs} stamps")
     assert pairs >= 0.5 * len(node[0])
     assert rmse <= NODE_VS_OFFLINE_M
@@ -93,9 +95,12 @@ def test_live_demo_end_to_end(ros1, tmp_path):
     assert summary  # the offline experiment on the simulator's bag wrote its report
 
 
-def test_live_demo_refuses_an_existing_folder(tmp_path):
-    result = _run_demo(tmp_path)
-    assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [
-        f"live_demo: {tmp_path} exists: give a new folder"
-    ]
+def test_live_demo_refuses_a_folder_it_did_not_write(tmp_path):
+    (tmp_path / "mine.txt").write_text("a user's file")
+    expected = (f"live_demo: {tmp_path} exists: give a new folder (--overwrite replaces one an "
+                "earlier live demo wrote)")  # fmt: skip
+    for options in ((), ("--overwrite",)):
+        result = _run_demo(tmp_path, *options)
+        assert result.returncode == 2
+        assert result.stderr.strip().splitlines() == [expected]
+        assert [p.name for p in tmp_path.iterdir()] == ["mine.txt"]
