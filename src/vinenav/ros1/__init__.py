@@ -1,10 +1,11 @@
-"""The ROS 1 adapter of the streaming core (``vinenav node``).
+"""The ROS 1 adapter: the streaming core as a node (``vinenav node``) and the simulator's
+publisher (``vinenav simulate --live``).
 
-:mod:`vinenav.ros1.node` is the only module of vinenav that imports ``rospy``;
-:mod:`vinenav.ros1.messages` converts ROS 1 messages to and from :mod:`vinenav.types`. Only the
-``node`` command imports this package, inside the command, so every other command runs on a
-machine without ROS. ROS 1's Python packages come from Debian (``scripts/install_ros1.sh``);
-:func:`ensure_ros_python` makes them importable from the project's venv.
+:mod:`vinenav.ros1.node` and :mod:`vinenav.ros1.live` are the only modules of vinenav that import
+``rospy``; :mod:`vinenav.ros1.messages` converts ROS 1 messages to and from :mod:`vinenav.types`.
+Only the ``node`` command and ``simulate --live`` import this package, inside the command, so
+every other command runs on a machine without ROS. ROS 1's Python packages come from Debian
+(``scripts/install_ros1.sh``); :func:`ensure_ros_python` makes them importable from the venv.
 """
 
 from __future__ import annotations
