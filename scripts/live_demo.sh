@@ -13,6 +13,8 @@
 # (OUT/offline_fuse.tum: what the node should have computed) and `vinenav evaluate` of the node's
 # live /odometry/filtered ("live") and of that offline replay ("offline_fuse") against
 # /ground_truth/odom (OUT/node_report, OUT/node.json).
+# DURATION_S (simulated; default the preset's) of 6 s at least: the simulated receiver reaches its
+# first RTK fix at 5 s, and `vinenav fuse` refuses a recording without /odometry/gps.
 # An OUT that exists is refused, unless --overwrite is given and an earlier live demo wrote it; it is
 # then replaced once the new one is complete. A run that fails or is interrupted leaves no OUT (the
 # tails of its logs go to stderr). Environment: PYTHON (default .venv/bin/python), LIVE_PRESET,
@@ -84,7 +86,11 @@ rosparam get /use_sim_time >/dev/null
     --wheel-params "$CONFIGS/husky_wheel.yaml" --navsat-params "$CONFIGS/navsat_rtk.yaml" \
     >"$OUT/logs/node.log" 2>&1 &
 PIDS+=($!)
-rosbag record -O "$OUT/live.bag" __name:=live_record \
+# (Debian's recorder itself: the `rosbag record` wrapper fails on a SIGINT that bash's background
+# jobs start with ignored, after forwarding it)
+record=(/usr/lib/rosbag/record)
+[ -x "${record[0]}" ] || record=(rosbag record)
+"${record[@]}" -O "$OUT/live.bag" __name:=live_record \
     /wheel/joint_states /imu/data /gps/fix /scan /ground_truth/odom /tf_static /tf \
     /odometry/wheel /odometry/gps /odometry/filtered /diagnostics \
     >"$OUT/logs/record.log" 2>&1 &
