@@ -16,6 +16,7 @@ import subprocess
 import sys
 
 import numpy as np
+from rosbags.highlevel import AnyReader
 
 from tests.conftest import REPO_ROOT
 from tests.ros1.harness import positions_by_stamp, rmse_on_common_stamps
@@ -73,6 +74,18 @@ def test_live_demo_end_to_end(ros1, tmp_path):
     assert len(node[0]) >= 0.9 * 30 * DURATION_S
     assert len(positions_by_stamp(live, "/odometry/wheel")[0]) >= 0.9 * 50 * DURATION_S
     assert len(positions_by_stamp(live, "/odometry/gps")[0]) >= 10  # RTK-fixed fixes from 5 s
+
+    # the front-ends count in /diagnostics: the last report before the end
+    last: dict[str, dict[str, str]] = {}
+    with AnyReader([live]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for conn, _, raw in reader.messages(connections=conns):
+            for status in reader.deserialize(raw, conn.msgtype).status:
+                last[status.name] = {kv.key: kv.value for kv in status.values}
+    wheel, gnss = last["/vinenav_node: wheel odometry"], last["/vinenav_node: gnss odometry"]
+    assert int(wheel["published"]) >= 0.8 * 50 * DURATION_S and wheel["skipped"] == "0"
+    assert int(gnss["used"]) == int(gnss["published"]) >= 10
+    assert int(gnss["rejected_quality"]) >= 0.8 * 5 * 5  # RTK float in the first 5 s
 
     # the live estimate is what vinenav fuse computes offline from the node's own inputs
     offline = read_tum(out / "offline_fuse.tum")

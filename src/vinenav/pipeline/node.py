@@ -43,13 +43,20 @@ class WheelFrontend:
         self.output_topic = WHEEL_ODOM_TOPIC.lstrip("/")
         self.warnings: list[str] = []
         self.odometry = odometry
+        self.published = 0
 
     def add_transform(self, tf: StaticTransform) -> None:
         """Wheel odometry uses no transform."""
 
     def feed(self, topic: str, sample: object) -> OdometrySample | None:
         """One joint state (other samples are ignored); the odometry at its stamp, or ``None``."""
-        return self.odometry.update(sample) if isinstance(sample, JointStateSample) else None
+        out = self.odometry.update(sample) if isinstance(sample, JointStateSample) else None
+        self.published += out is not None
+        return out
+
+    def counts(self) -> dict[str, int]:
+        """``published``, and ``skipped`` joint states (stamp not newer, or no finite data)."""
+        return {"published": self.published, "skipped": self.odometry.skipped}
 
 
 class GnssFrontend:
@@ -62,6 +69,7 @@ class GnssFrontend:
         self.output_topic = GNSS_ODOM_TOPIC.lstrip("/")
         self.navsat = navsat
         self.warnings = navsat.warnings
+        self.published = 0
 
     def add_transform(self, tf: StaticTransform) -> None:
         """A mount (``base_link → gps_link`` or ``base_link → imu_link``)."""
@@ -72,7 +80,14 @@ class GnssFrontend:
         if isinstance(sample, ImuSample):
             self.navsat.feed_imu(sample)
             return None
-        return self.navsat.update(sample) if isinstance(sample, NavSatFixSample) else None
+        out = self.navsat.update(sample) if isinstance(sample, NavSatFixSample) else None
+        self.published += out is not None
+        return out
+
+    def counts(self) -> dict[str, int]:
+        """``published``, and the fixes by outcome (``used``, ``rejected_quality``, ``no_fix``,
+        ``waiting_for_imu``… as :attr:`NavsatTransform.counts`)."""
+        return {"published": self.published, **dict(sorted(self.navsat.counts.items()))}
 
 
 @dataclass(frozen=True)

@@ -207,11 +207,24 @@ def diagnostics_message(
     node_name: str,
     stamp_s: float,
     filters: Sequence[tuple[str, Sequence[SensorDiagnostics], int]],
+    stages: Sequence[tuple[str, str, dict[str, int]]] = (),
 ) -> DiagnosticArray:
     """``diagnostic_msgs/DiagnosticArray``: per filter (label, its sensors, states published) one
-    status for the filter and one per sensor (its counts as key-values)."""
+    status for the filter and one per sensor (its counts as key-values); per front-end (label,
+    output topic, counts with ``published``) one status."""
     msg = DiagnosticArray()
     msg.header.stamp = stamp_from_seconds(stamp_s)
+    for label, topic, counts in stages:
+        state = "publishing" if counts.get("published") else "no output yet"
+        msg.status.append(
+            DiagnosticStatus(
+                level=DiagnosticStatus.OK,
+                name=f"{node_name}: {label}",
+                message=f"{topic}: {state}",
+                hardware_id="none",
+                values=[KeyValue(k, str(v)) for k, v in counts.items()],
+            )
+        )
     prefix = len(filters) > 1
     for label, sensors, published in filters:
         name = f"{node_name}: {label}: " if prefix else f"{node_name}: "

@@ -178,8 +178,10 @@ class _Node:
                 (f.label, f.core.diagnostics(), f.core.localizer.outputs_published)
                 for f in self.filters
             ]
+            stages = [(s.frontend.label, s.pub.resolved_name, s.frontend.counts())
+                      for s in self.stages]  # fmt: skip
         self.diagnostics_pub.publish(
-            messages.diagnostics_message(self.name, rospy.get_time(), report)
+            messages.diagnostics_message(self.name, rospy.get_time(), report, stages)
         )
 
     def publish(self, source: _Filter, output: CoreOutput) -> None:

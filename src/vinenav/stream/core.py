@@ -168,6 +168,9 @@ class Frontend(Protocol):
     def feed(self, topic: str, sample: object) -> OdometrySample | None:
         """One input sample of ``topic``; the odometry to publish, or ``None``."""
 
+    def counts(self) -> dict[str, int]:
+        """Its counts for ``/diagnostics`` (``published`` and the stage's own, by name)."""
+
 
 @dataclass(frozen=True)
 class NodeSetup:
