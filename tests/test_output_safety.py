@@ -192,7 +192,7 @@ INPUT_OPTIONS = {
     ("groundtruth", "--landmarks"), ("simulate", "scenario"), ("experiment", "experiment"),
     ("experiment", "--bag"), ("experiment", "--robot"), ("experiment", "--reference"),
     ("sweep", "experiment"), ("tune", "bags"), ("tune", "--params"),
-    ("node", "--params"),
+    ("node", "--params"), ("node", "--wheel-params"), ("node", "--navsat-params"),
 }  # fmt: skip
 """Path parameters that are read, never written (arguments by name, options by flag)."""
 CASES = sorted(OUTPUTS)
