@@ -8,6 +8,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from tests.ros1.harness import free_port, ros_system
 from vinenav.io.rosbag.read import bag_time_range, list_topics
 
@@ -39,18 +41,22 @@ def test_rate_needs_live(tmp_path):
     ]
 
 
-def test_sigterm_ends_a_live_run_with_a_valid_bag(ros1, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_a_paced_live_run_with_a_valid_bag(ros1, tmp_path, sig):
     out = tmp_path / "RUN"
     with ros_system(tmp_path) as ros:
         args = ["simulate", "--live", "--rate", "2", "--no-camera", "--duration", "60"]
         sim = ros.start("sim", [sys.executable, "-m", "vinenav", *args, "--out", str(out)])
         ros.wait_for_publisher("/clock", timeout_s=60)
+        advertised = time.monotonic()
         time.sleep(3.0)
-        code = ros.stop(sim, signal.SIGTERM)
-        assert code == 128 + signal.SIGTERM, ros.log("sim")
+        code = ros.stop(sim, sig)
+        wall_s = time.monotonic() - advertised
+        assert code == 128 + sig, ros.log("sim")
         _, _, (publishers, _, _) = ros.master.getSystemState("/test")
         assert not any("/vinenav_sim" in nodes for _, nodes in publishers)
-    assert "interrupted by SIGTERM" in ros.log("sim")
+    assert f"interrupted by {sig.name}" in ros.log("sim")
     assert "/imu/data" in list_topics(out)
     start_s, end_s = bag_time_range(out)
-    assert 1.0 < end_s - start_s < 60.0  # (2x real time for about 2 s after the 1 s wait)
+    # paced at 2x: never more simulated time than twice the wall time since the topics appeared
+    assert 1.0 < end_s - start_s <= 2.0 * wall_s
