@@ -38,7 +38,6 @@ from tf2_msgs.msg import TFMessage
 
 from vinenav.fusion.localizer import FilteredState
 from vinenav.fusion.prepare import Sample
-from vinenav.recording import normalise_frame
 from vinenav.stream.core import SensorDiagnostics, StampedTransform
 from vinenav.types import (
     CameraInfoSample,
@@ -108,7 +107,7 @@ def sample_from_message(kind: str, msg: Any) -> Sample | JointStateSample | NavS
     if kind == "navsatfix":
         return navsatfix_from_message(msg)
     stamp = seconds_from_stamp(msg.header.stamp)
-    frame = normalise_frame(msg.header.frame_id)
+    frame = msg.header.frame_id
     if kind == "imu":
         return ImuSample(
             stamp,
@@ -124,7 +123,7 @@ def sample_from_message(kind: str, msg: Any) -> Sample | JointStateSample | NavS
         return OdometrySample(
             stamp,
             frame,
-            normalise_frame(msg.child_frame_id),
+            msg.child_frame_id,
             _vec(msg.pose.pose.position),
             _quat(msg.pose.pose.orientation),
             _mat(msg.pose.covariance, 6),
@@ -147,7 +146,7 @@ def pose_from_message(msg: PoseWithCovarianceStamped) -> PoseSample:
     """A ``geometry_msgs/PoseWithCovarianceStamped`` (a sensor's, or ``set_pose``)."""
     return PoseSample(
         seconds_from_stamp(msg.header.stamp),
-        normalise_frame(msg.header.frame_id),
+        msg.header.frame_id,
         _vec(msg.pose.pose.position),
         _quat(msg.pose.pose.orientation),
         _mat(msg.pose.covariance, 6),
@@ -159,8 +158,8 @@ def transforms_from_message(msg: TFMessage) -> list[StampedTransform]:
     return [
         StampedTransform(
             seconds_from_stamp(tf.header.stamp),
-            normalise_frame(tf.header.frame_id),
-            normalise_frame(tf.child_frame_id),
+            tf.header.frame_id,
+            tf.child_frame_id,
             _vec(tf.transform.translation),
             _quat(tf.transform.rotation),
         )
@@ -432,7 +431,7 @@ def navsatfix_from_message(msg: NavSatFix) -> NavSatFixSample:
     """A ``sensor_msgs/NavSatFix`` (raw fields; the GGA quality is left for the GNSS stage)."""
     return NavSatFixSample(
         seconds_from_stamp(msg.header.stamp),
-        normalise_frame(msg.header.frame_id),
+        msg.header.frame_id,
         float(msg.latitude),
         float(msg.longitude),
         float(msg.altitude),

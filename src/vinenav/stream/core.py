@@ -39,6 +39,7 @@ from vinenav.fusion.localizer import FilteredState, Localizer
 from vinenav.fusion.model import Array
 from vinenav.fusion.prepare import Sample
 from vinenav.geometry import quat_from_rpy, rotation_from_quat, rpy_from_rotation
+from vinenav.recording import normalise_frame
 from vinenav.types import ImuSample, OdometrySample, PoseSample, StaticTransform, TwistSample
 
 ODOM_TRANSFORMS_KEPT = 200
@@ -120,10 +121,6 @@ def check_frames(config: FilterParams) -> None:
             f"world_frame {config.world_frame!r} must be map_frame ({config.map_frame!r}) or "
             f"odom_frame ({config.odom_frame!r})"
         )
-
-
-def _strip_slash(frame: str) -> str:
-    return frame.lstrip("/")
 
 
 def _has_slash(sample: Sample) -> bool:
@@ -279,7 +276,7 @@ class StreamCore:
     def set_pose(self, pose: PoseSample, now_s: float) -> None:
         """robot_localization's ``set_pose`` (see :meth:`Localizer.set_pose`)."""
         if pose.frame_id.startswith("/"):
-            pose = replace(pose, frame_id=_strip_slash(pose.frame_id))
+            pose = replace(pose, frame_id=normalise_frame(pose.frame_id))
         self.localizer.set_pose(pose, now_s)
 
     def tick(self, now_s: float) -> None:
@@ -367,17 +364,17 @@ class StreamCore:
         if isinstance(sample, OdometrySample):
             return replace(
                 sample,
-                frame_id=_strip_slash(sample.frame_id),
-                child_frame_id=_strip_slash(sample.child_frame_id),
+                frame_id=normalise_frame(sample.frame_id),
+                child_frame_id=normalise_frame(sample.child_frame_id),
             )
-        return replace(sample, frame_id=_strip_slash(sample.frame_id))
+        return replace(sample, frame_id=normalise_frame(sample.frame_id))
 
     @staticmethod
     def _clean_static(tf: StaticTransform) -> StaticTransform:
         if tf.parent_frame.startswith("/") or tf.child_frame.startswith("/"):
             return replace(
                 tf,
-                parent_frame=_strip_slash(tf.parent_frame),
-                child_frame=_strip_slash(tf.child_frame),
+                parent_frame=normalise_frame(tf.parent_frame),
+                child_frame=normalise_frame(tf.child_frame),
             )
         return tf
