@@ -281,3 +281,49 @@ def test_constant_transforms_on_tf_are_mounts_and_moving_ones_are_not():
     assert [(t.parent_frame, t.child_frame) for t in found] == [("base_link", "gps")]
     shaken = [*fixed, StaticTransform("base_link", "gps", np.array([0.1, 0, 0.5 + 1e-3]), q)]
     assert constant_transforms(shaken) == []
+
+
+def _as_ros1(bag: Path, out: Path) -> Path:
+    """A ROS 1 copy of a rosbag2 recording (as a robot running ROS 1 records it), made by
+    rosbags' own converter."""
+    from rosbags.convert import convert
+    from rosbags.typesys import Stores, get_typestore
+
+    humble = get_typestore(Stores.ROS2_HUMBLE)
+    convert([bag], out, "", 8, None, "file", humble, None, [], [], [], [])
+    return out
+
+
+def test_a_ros1_recording_with_gnss_gives_the_same_trajectories(native_and_foreign, cache_dir):
+    """The user's ROS 1 bag is read together with the rosbag2 bags the stages write."""
+    root, _ = native_and_foreign
+    ros1 = _as_ros1(root / "foreign", root / "foreign_ros1.bag")
+    config = experiment_from_dict(
+        {"name": "ros1", "bag": str(ros1), "robot": str(root / "robot.yaml"),
+         "groundtruth_methods": [], "alignments": ["posyaw"]}
+    )  # fmt: skip
+    outcome = run_experiment(
+        ExperimentRequest(config=config, out_dir=root / "report_ros1", cache_dir=cache_dir)
+    )
+    assert outcome.plan is not None
+    stage = outcome.plan.planned("ekf_gps")
+    assert stage is not None and stage.runs
+    native, ros1_run = _tum(root / "report_native", "wheel"), _tum(root / "report_ros1", "wheel")
+    assert native.shape == ros1_run.shape and np.max(np.abs(native - ros1_run)) <= 1e-9
+    # A ROS 1 bag keeps no order among messages logged at the same nanosecond (its index is per
+    # connection): the simulator's IMU and fixes share stamps, so a fix may now come before the
+    # IMU reading of its instant: the first fix then waits for a heading (its lever arm cannot
+    # be removed without one), as it would live.
+    native, ros1_run = _tum(root / "report_native", "gnss"), _tum(root / "report_ros1", "gnss")
+    assert len(native) - 1 <= len(ros1_run) <= len(native)
+    same = np.isin(native[:, 0], ros1_run[:, 0])
+    assert np.max(np.abs(native[same] - ros1_run)) <= 2e-3
+    # The filter starts from the origin and jumps to the first fix it fuses (0.2 s later here);
+    # from then on the two runs agree to the millimetre.
+    native, ros1_run = (
+        _tum(root / "report_native", "ekf_gps"),
+        _tum(root / "report_ros1", "ekf_gps"),
+    )
+    assert native.shape == ros1_run.shape
+    later = native[:, 0] >= 0.5
+    assert np.max(np.abs(native[later, 1:4] - ros1_run[later, 1:4])) <= 2e-3

@@ -174,7 +174,8 @@ class NavsatTransform:
     Attributes:
         counts: fixes by outcome (``used``, ``no_fix``, ``nan``, ``out_of_range``,
             ``rejected_quality``, ``stale_stamp`` (not after the last used fix),
-            ``waiting_for_imu``).
+            ``waiting_for_imu``: before the first IMU orientation, when the datum needs the
+            heading or the antenna's lever arm must be turned into the world frame).
         qualities: used fixes by GGA quality.
         warnings: human-readable warnings (datum far away, lever arm without orientation…).
         datum: (lat °, lon °, alt m) of the datum once known.
@@ -188,6 +189,7 @@ class NavsatTransform:
     ) -> None:
         self.config = (config or NavsatConfig()).check()
         self._tfs = {(t.parent_frame, t.child_frame): t for t in transforms or []}
+        self._imu_coming = imu_expected
         self._imu_expected = imu_expected and self.config.datum is None
         self._R_enu_base: Array | None = None
         self._R_base_sensor: dict[str, Array] = {}
@@ -334,6 +336,11 @@ class NavsatTransform:
         position = datum.R_world_cart @ antenna + datum.t_world_cart
         if lever_arm.any():
             R_cart_base = self._rotation_cart_base(gamma)
+            if R_cart_base is None and self._imu_coming:
+                # The robot's heading is not known yet: the antenna's offset cannot be removed,
+                # and a fix off by the lever arm would pull a filter away (wait for the IMU).
+                self.counts["waiting_for_imu"] += 1
+                return None
             if R_cart_base is None:
                 self._warn("no_orientation", "no IMU orientation: the antenna lever arm "
                            f"{lever_arm.tolist()} m is not removed")  # fmt: skip

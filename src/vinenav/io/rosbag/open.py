@@ -2,9 +2,10 @@
 
 Bags are ROS 1 ``.bag`` files or rosbag2 recordings (a directory with ``metadata.yaml`` and
 sqlite3 ``.db3`` or ``.mcap`` storage, or a single storage file), opened with
-``rosbags.highlevel.AnyReader``. Several bags open together are read as one recording, merged by
-record time. Message types are named the ROS 2 way (``nav_msgs/msg/Odometry``); rosbags
-normalises ROS 1 names. Bags without embedded message definitions are decoded with the ROS 2
+``rosbags.highlevel.AnyReader`` (one per kind, merged by :class:`BagSet`). Several bags open
+together are read as one recording, merged by record time; ROS 1 and ROS 2 bags may be mixed.
+Message types are named the ROS 2 way (``nav_msgs/msg/Odometry``); rosbags normalises ROS 1
+names. Bags without embedded message definitions are decoded with the ROS 2
 Humble types (:func:`humble_typestore`, also the types vinenav writes).
 
 Every failure of a bag becomes an :class:`~vinenav.errors.InputError` whose ``path`` is the bag:
@@ -15,14 +16,16 @@ its topic).
 
 from __future__ import annotations
 
+import heapq
 import os
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Connection
+from rosbags.interfaces import Connection, TopicInfo
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -79,38 +82,113 @@ def reading(path: Path, topic: str | None = None, index: int | None = None) -> I
         ) from exc
 
 
-def _opened(bags: list[Path]) -> AnyReader:
-    """An open reader of ``bags``; raise naming the bag that cannot be opened."""
+class BagSet:
+    """Bags read together as one recording: ROS 1 ``.bag`` files and rosbag2 recordings may be
+    mixed (a user's ROS 1 recording beside the rosbag2 bags vinenav's stages write).
+
+    rosbags opens one kind at a time, so each kind has its own ``AnyReader``; this set merges
+    them. Messages come by log time; messages logged at the same time come in the order of the
+    bags as given, then in each bag's own order (rosbags' own merge breaks such ties by object
+    address, which changes from run to run).
+    """
+
+    def __init__(self, bags: list[Path], readers: list[AnyReader]) -> None:
+        self.paths = bags
+        self.readers = readers
+        self._reader_of = {Path(str(path)): r for r in readers for path in r.paths}
+
+    @property
+    def connections(self) -> list[Connection]:
+        """Every connection of every bag, bag by bag."""
+        return [c for path in self.paths for c in self._reader_of[path].connections
+                if bag_of(self, c) == path]  # fmt: skip
+
+    @property
+    def topics(self) -> dict[str, TopicInfo]:
+        """Topic -> its message type (``None`` if several), message count and connections."""
+        merged: dict[str, TopicInfo] = {}
+        for reader in self.readers:
+            for name, info in reader.topics.items():
+                old = merged.get(name)
+                if old is None:
+                    merged[name] = info
+                    continue
+                msgtype = old.msgtype if old.msgtype == info.msgtype else None
+                merged[name] = TopicInfo(msgtype, old.msgdef, old.msgcount + info.msgcount,
+                                         [*old.connections, *info.connections])  # fmt: skip
+        return dict(sorted(merged.items()))
+
+    @property
+    def start_time(self) -> int:
+        """First log time of all bags, nanoseconds."""
+        return min(r.start_time for r in self.readers)
+
+    @property
+    def end_time(self) -> int:
+        """Last log time of all bags, nanoseconds."""
+        return max(r.end_time for r in self.readers)
+
+    def messages(
+        self, connections: Sequence[Connection]
+    ) -> Iterator[tuple[Connection, int, bytes]]:
+        """``(connection, log_ns, raw)`` of ``connections`` by log time (ties: bag order)."""
+        by_bag: dict[int, list[Connection]] = {}
+        rank = {path: k for k, path in enumerate(self.paths)}
+        for connection in connections:
+            by_bag.setdefault(rank.get(bag_of(self, connection), 0), []).append(connection)
+        streams = [
+            self._reader_of[self.paths[k]].messages(connections=by_bag[k]) for k in sorted(by_bag)
+        ]
+        return streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda r: r[1])
+
+    def deserialize(self, raw: bytes, connection: Connection) -> Any:
+        """The message of one record of ``connection`` (ROS 1 or ROS 2 serialisation)."""
+        return self._reader_of[bag_of(self, connection)].deserialize(raw, connection.msgtype)
+
+    def close(self) -> None:
+        """Close every reader."""
+        for reader in self.readers:
+            reader.close()
+
+
+def _opened(bags: list[Path]) -> BagSet:
+    """The bags opened, one reader per kind; raise naming the bag that cannot be opened."""
+    kinds = [[b for b in bags if b.suffix == ".bag"], [b for b in bags if b.suffix != ".bag"]]
+    readers: list[AnyReader] = []
     try:
-        reader = AnyReader(bags, default_typestore=humble_typestore())
-        reader.open()
+        for group in (g for g in kinds if g):
+            reader = AnyReader(group, default_typestore=humble_typestore())
+            readers.append(reader)
+            reader.open()
     except Exception:
+        for reader in readers[:-1]:
+            reader.close()
         if len(bags) > 1:  # find the culprit: open each alone, so the error names it
             for bag in bags:
                 with open_bags(bag):
                     pass
         with reading(bags[0]):
             raise
-    return reader
+    return BagSet(bags, readers)
 
 
 @contextmanager
-def open_bags(paths: BagPaths) -> Iterator[AnyReader]:
+def open_bags(paths: BagPaths) -> Iterator[BagSet]:
     """The bag(s) at ``paths`` opened for reading (closed when the block ends).
 
     Raises:
         InputError: no path, a missing path, or a bag that cannot be opened (damaged,
             truncated, not a bag, unknown message definitions); ``path`` names the bag.
     """
-    reader = _opened(bag_paths(paths))
+    bags = _opened(bag_paths(paths))
     try:
-        yield reader
+        yield bags
     finally:
-        reader.close()
+        bags.close()
 
 
-def bag_of(reader: AnyReader, connection: Connection | None = None) -> Path:
+def bag_of(bags: BagSet, connection: Connection | None = None) -> Path:
     """The bag file or directory that holds ``connection`` (the first bag if not given)."""
     owner = getattr(connection, "owner", None)
     path = getattr(owner, "path", None)
-    return Path(str(path if path is not None else reader.paths[0]))
+    return Path(str(path if path is not None else bags.paths[0]))

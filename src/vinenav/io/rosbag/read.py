@@ -9,13 +9,10 @@ cannot be read, its 0-based index in the topic. Messages are converted by
 
 from __future__ import annotations
 
-import heapq
 from collections.abc import Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Generic, TypeVar
 
-from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection, TopicInfo
 
 from vinenav.errors import InputError
@@ -28,7 +25,15 @@ from vinenav.io.rosbag.convert import (
     sample_from_message,
     static_transforms_from_message,
 )
-from vinenav.io.rosbag.open import BagPaths, PathLike, bag_of, bag_paths, open_bags, reading
+from vinenav.io.rosbag.open import (
+    BagPaths,
+    BagSet,
+    PathLike,
+    bag_of,
+    bag_paths,
+    open_bags,
+    reading,
+)
 from vinenav.io.rosbag.time import record_seconds
 from vinenav.io.yaml_files import load_yaml
 from vinenav.recording import TF_STATIC_TOPIC
@@ -81,7 +86,7 @@ def list_topics(paths: BagPaths) -> dict[str, str]:
 
 
 def select_connections(
-    reader: AnyReader,
+    reader: BagSet,
     topics: Iterable[str] | None,
     msgtypes: Collection[str],
     allow_missing: bool = False,
@@ -123,25 +128,8 @@ def select_connections(
     return chosen
 
 
-def _merged(
-    reader: AnyReader, connections: Sequence[Connection]
-) -> Iterator[tuple[Connection, int, bytes]]:
-    """The records of ``connections`` by log time; messages logged at the same time come in
-    the order of the bags as given, then in each bag's own order. (rosbags merges several bags
-    in an order that changes from run to run on ties; a filter fed in that order would not be
-    reproducible.)"""
-    rank = {Path(str(path)): k for k, path in enumerate(reader.paths)}
-    groups: dict[int, list[Connection]] = {}
-    for connection in connections:
-        groups.setdefault(rank.get(bag_of(reader, connection), 0), []).append(connection)
-    streams = [reader.messages(connections=groups[k]) for k in sorted(groups)]
-    if len(streams) == 1:
-        return streams[0]
-    return heapq.merge(*streams, key=lambda record: record[1])
-
-
 def read_records(
-    reader: AnyReader, connections: Sequence[Connection]
+    reader: BagSet, connections: Sequence[Connection]
 ) -> Iterator[tuple[Connection, int, int, Any]]:
     """``(connection, log_ns, index, message)`` of every message of ``connections``, in record
     order, deserialised one at a time as the iterator advances; ``index`` is the message's
@@ -160,7 +148,7 @@ def read_records(
     one_bag = len({id(c.owner) for c in connections}) == 1
     where = bag_of(reader, connections[0] if one_bag else None)
     with reading(where, only):
-        records = _merged(reader, connections)
+        records = reader.messages(connections)
     while True:
         with reading(where, only, None if only is None else counts[only]):
             item = next(records, None)
@@ -169,7 +157,7 @@ def read_records(
         connection, log_ns, raw = item
         index = counts[connection.topic]
         with reading(bag_of(reader, connection), connection.topic, index):
-            message = reader.deserialize(raw, connection.msgtype)
+            message = reader.deserialize(raw, connection)
         counts[connection.topic] = index + 1
         yield connection, log_ns, index, message
 
