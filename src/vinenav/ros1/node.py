@@ -30,7 +30,7 @@ from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
 from vinenav.filter_params import FilterParams
-from vinenav.recording import TF_STATIC_TOPIC
+from vinenav.recording import TF_STATIC_TOPIC, TF_TOPIC
 from vinenav.ros1 import messages
 from vinenav.stream.core import CoreOutput, Frontend, NodeSetup, StampedTransform, StreamCore
 from vinenav.types import JointStateSample, NavSatFixSample
@@ -88,7 +88,7 @@ class _Node:
         self.lock = threading.Lock()
         self.name = rospy.get_name()
         self.transforms = tuple(setup.transforms)
-        self.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=QUEUE_SIZE)
+        self.tf_pub = rospy.Publisher(TF_TOPIC, TFMessage, queue_size=QUEUE_SIZE)
         self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
         several = len(setup.filters) > 1
         self.filters = [
@@ -121,7 +121,7 @@ class _Node:
             if f.core.publish_tf and f.config.world_frame == f.config.map_frame
         ]
         if self.map_filters:
-            self.subscribers.append(rospy.Subscriber("/tf", TFMessage, self.on_tf))
+            self.subscribers.append(rospy.Subscriber(TF_TOPIC, TFMessage, self.on_tf))
         # One timer at the highest frequency ticks every core (each runs the cycles of its own
         # period), the map filters last: they see the odom -> base_link of the same cycle.
         self.tick_order = sorted(self.filters, key=lambda f: f in self.map_filters)
