@@ -40,6 +40,14 @@ class VoOptions:
             On the simulated rows the smoothing cut RE(1 m) from 0.56-0.68 % to 0.38-0.44 %.
         max_map_points: size limit of the local map.
         window_px: radius around a map point's predicted pixel in which matches are searched.
+        rematch_window_px: radius of a second search around the map points' projections with
+            the registered pose (0: none). In the prediction's wide window a keypoint has tens
+            of candidates, near-duplicate map points among them, and the NNDR test rejects many
+            true matches; the narrow search finds them and the pose is refined on the larger
+            inlier set. 4 px (twice the PnP threshold) was chosen on TUM fr1_rpy dev frames
+            0-149 among 3, 4, 6, 8 and 15 px (mean over runs starting at frames 0, 30, 60, 90:
+            RPE(1 frame) 3.6 -> 3.1 mm, length / true 1.51 -> 1.34, ATE unchanged within the
+            runs' scatter).
         nndr: nearest-neighbour distance ratio (best / second best) a match must stay under.
         max_hamming: largest Hamming distance (bits) of a binary-descriptor match.
         pnp_reprojection_px: RANSAC PnP inlier threshold.
@@ -89,6 +97,7 @@ class VoOptions:
     depth_noise_per_m2: float = 0.01
     max_map_points: int = 2000
     window_px: float = 40.0
+    rematch_window_px: float = 4.0  # chosen on TUM fr1_rpy dev frames 0-149
     nndr: float = 0.8
     max_hamming: int = 80
     pnp_reprojection_px: float = 2.0
@@ -114,6 +123,7 @@ class VoOptions:
             "max_features": self.max_features >= 1,
             "max_map_points": self.max_map_points >= 1,
             "window_px": self.window_px > 0.0,
+            "rematch_window_px": self.rematch_window_px >= 0.0,
             "nndr": 0.0 < self.nndr <= 1.0,
             "pnp_reprojection_px": self.pnp_reprojection_px > 0.0,
             "min_inliers": self.min_inliers >= 4,

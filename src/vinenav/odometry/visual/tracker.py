@@ -141,6 +141,7 @@ class FrameToMapTracker:
         self._pose = np.eye(4)
         self._velocity = np.eye(4)
         self._velocity_known = False
+        self._velocity_dt_s = 0.0
         self._stamp_s = 0.0
         self._prior: MotionPrior | None = None
         self._index = -1
@@ -154,14 +155,15 @@ class FrameToMapTracker:
         timings: dict[str, float] = {}
         detected = frame_points(frame, self.extractor, self.camera, self.options)
         readout = self.readout.readout
-        data = unrolled(detected, self.camera, readout, self._velocity[:3, :3])
+        step = self._predicted_step(frame.stamp_s - self._stamp_s)
+        data = unrolled(detected, self.camera, readout, step[:3, :3])
         timings["features"] = _lap(clock)
         n_feat = len(data.features)
         if len(self.map) == 0:
             return self._initialise(frame, data, timings, clock, lost_reason="")
         # 2-3. Predict, project, match.
         start = time.perf_counter()
-        T_pred = self._pose @ self._velocity
+        T_pred = self._pose @ step
         T_cam_odom = inverse_poses(T_pred)
         self._prior = None
         matches = self._match(data, T_cam_odom, opts.window_px, frame.gray.shape[:2])
@@ -212,6 +214,16 @@ class FrameToMapTracker:
         map_rows = matches.map_rows[inl]
         inlier_ids = self.map.ids[map_rows]
         T_new = self._refine_with_depth(_pose_from_rvec(rvec, tvec), data, feat_rows, map_rows)
+        if opts.rematch_window_px > 0.0:
+            again = self._rematch(T_new, data, frame.gray.shape[:2])
+            if again[0].size > feat_rows.size:
+                feat_rows, map_rows, pixel_sigma = again
+                self._prior = self._motion_prior(
+                    T_cam_odom, frame.stamp_s - self._stamp_s, pixel_sigma
+                )
+                T_new = self._refine_with_depth(T_new, data, feat_rows, map_rows)
+                inlier_ids = self.map.ids[map_rows]
+                n_inl = int(feat_rows.size)
         R_step = (inverse_poses(self._pose) @ T_new)[:3, :3]
         if readout or opts.estimate_readout:
             # Unroll again with this frame's own rotation, then refine once more.
@@ -247,6 +259,7 @@ class FrameToMapTracker:
         )
         self._velocity = inverse_poses(self._pose) @ T_new
         self._velocity_known = True
+        self._velocity_dt_s = frame.stamp_s - self._stamp_s
         self._pose = T_new
         self._stamp_s = frame.stamp_s
         timings["total"] = _lap(clock)
@@ -267,6 +280,22 @@ class FrameToMapTracker:
         )
 
     # --- steps -----------------------------------------------------------------------------
+
+    def _predicted_step(self, dt_s: float) -> Array:
+        """The constant-velocity motion ``T_prev⁻¹ T_k`` (4, 4) over ``dt_s`` seconds since the
+        last registered pose: the last registered motion scaled from its own interval to
+        ``dt_s`` (rotation vector and translation alike, first order), so a gap left by a lost
+        frame or a dropped image is predicted over its real length; identity while the velocity
+        is unknown."""
+        if not self._velocity_known:
+            return np.eye(4)
+        if self._velocity_dt_s <= 0.0 or dt_s <= 0.0:
+            return self._velocity
+        scale = dt_s / self._velocity_dt_s
+        step = np.eye(4)
+        step[:3, :3] = cv2.Rodrigues(cv2.Rodrigues(self._velocity[:3, :3])[0] * scale)[0]
+        step[:3, 3] = self._velocity[:3, 3] * scale
+        return step
 
     def _match(
         self, data: FramePoints, T_cam_odom: Array, window_px: float, shape: tuple[int, ...]
@@ -296,6 +325,26 @@ class FrameToMapTracker:
             nndr=opts.nndr,
             max_distance=float(opts.max_hamming) if self.extractor.is_binary else None,
         )
+
+    def _rematch(
+        self, T_odom_cam: Array, data: FramePoints, shape: tuple[int, ...]
+    ) -> tuple[IntArray, IntArray, float]:
+        """The map matched again around its projections with the registered pose ``T_odom_cam``
+        (within ``rematch_window_px``, where far fewer candidates compete in the NNDR test than
+        in the prediction's wide window); every match the pose reprojects within the PnP
+        threshold is an inlier. Returns the inliers' keypoint rows, their map rows and their
+        robust pixel noise (:meth:`_pixel_sigma`; 0 without inliers)."""
+        T_cam = inverse_poses(T_odom_cam)
+        again = self._match(data, T_cam, self.options.rematch_window_px, shape)
+        object_pts = self.map.points_xyz[again.map_rows]
+        image_pts = data.xy_norm[again.feature_rows]
+        rvec = cv2.Rodrigues(T_cam[:3, :3])[0]
+        tvec = T_cam[:3, 3].reshape(3, 1).copy()
+        inl = self._reprojected_within(object_pts, image_pts, rvec, tvec)
+        if inl.size == 0:
+            return inl, inl, 0.0
+        pixel_sigma = self._pixel_sigma(object_pts[inl], image_pts[inl], rvec, tvec)
+        return again.feature_rows[inl], again.map_rows[inl], pixel_sigma
 
     def _reprojected_within(
         self, object_pts: Array, image_pts: Array, rvec: NDArray[Any], tvec: NDArray[Any]
@@ -416,7 +465,8 @@ class FrameToMapTracker:
             )
         self._velocity = np.eye(4)
         self._velocity_known = False
-        self._stamp_s = frame.stamp_s
+        if enough:  # the held pose now stands for this frame; otherwise for the last tracked one
+            self._stamp_s = frame.stamp_s
         timings["total"] = _lap(clock)
         if lost or not enough:
             status, variance = TrackStatus.LOST, opts.lost_variance
@@ -478,7 +528,12 @@ class FrameToMapTracker:
         )
         self.map.mark_seen(map_rows, self._index)
         if opts.ba_window >= 2 and len(self.map.keyframes) >= 2:
-            T_new = self._bundle_adjust(T_new)
+            T_adjusted = self._bundle_adjust(T_new)
+            # The new points (observed by this keyframe alone, so not in the adjustment) were
+            # placed with the pose before it: they move with the keyframe.
+            moved = T_adjusted @ inverse_poses(T_new)
+            self.map.set_points(new_ids, world @ moved[:3, :3].T + moved[:3, 3])
+            T_new = T_adjusted
         protected = self.map.rows_of(np.concatenate((old_ids, new_ids)))
         self.map.prune(protected[protected >= 0])
         return T_new
