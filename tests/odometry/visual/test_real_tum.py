@@ -61,10 +61,11 @@ def test_held_out_frames_meet_the_accuracy_goals(dev_folder, default_run):
     assert default_run.stats.frames == 300 and default_run.stats.lost == 0
     assert default_run.stats.inliers["min"] >= 20
     ate, rpe, length_ratio = _held_out_scores(dev_folder, default_run)
-    assert ate <= 0.03
-    assert rpe <= 0.005
-    # The #16 goal is within 10 %; the remaining per-frame jitter still lengthens the path.
-    assert length_ratio <= 1.3
+    # Measured 0.015 m, 1.9 mm and 1.09 (the #16 goals: 0.03 m, 5 mm, within 10 %); the bounds
+    # leave room for the few millimetres small numerical differences move these runs by.
+    assert ate <= 0.02
+    assert rpe <= 0.003
+    assert 0.9 <= length_ratio <= 1.15
 
 
 def test_readout_estimated_online_is_small_and_keeps_the_goals(dev_folder):
