@@ -4,7 +4,8 @@ keyframe + local bundle adjustment → covariance.
 Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first camera pose):
 
 1. Detect keypoints where the depth is valid and look up their depth (metres).
-2. Predict ``T̂_k = T_{k-1} · (T_{k-2}⁻¹ T_{k-1})`` (constant velocity) and project the map points.
+2. Predict ``T̂_k = T_{k-1} · (T_{k-2}⁻¹ T_{k-1})`` (constant velocity, the motion scaled to the
+   frame's own interval) and project the map points.
 3. Match them to the keypoints inside a window around each prediction (NNDR test).
 4. ``solvePnPRansac`` (EPnP hypotheses) on the 3-D map points ↔ undistorted keypoints,
    ``solvePnPRefineLM`` on its inliers, every match the refined pose reprojects within the
@@ -12,7 +13,9 @@ Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first c
    adds the current depth as disparity residuals and a Gaussian prior about the
    constant-velocity prediction (:func:`.bundle_adjustment.refine_pose`; the prior's deviations,
    ``a · dt²``, are scaled by the frame's robust pixel noise so that they keep their weight
-   against the reprojection residuals).
+   against the reprojection residuals). The map is then matched again in a narrow window
+   (``rematch_window_px``) around its projections with that pose, and the refinement repeated
+   on the inliers of this search when they are more.
    With a rolling shutter
    (``rolling_shutter_readout``) the keypoints are first moved to the middle row's time with the
    predicted rotation, then again with the estimated one, and the pose refined once more; with
