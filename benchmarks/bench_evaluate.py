@@ -76,20 +76,27 @@ def write_big_pair(folder: Path) -> tuple[Path, Path]:
     return ref, est
 
 
-def small_case() -> tuple[float, float]:
-    """Median seconds of ``vinenav evaluate`` and of ``evo_ape`` on the two fr1_xyz files."""
+def small_case() -> tuple[float, float, float]:
+    """Median seconds of ``vinenav evaluate``, of ``evo_ape`` on the two fr1_xyz files, and of a
+    process that only imports numpy, typer and pydantic (the floor of any command built on them)."""
     folder = Path(__file__).resolve().parents[1] / "examples" / "tum_freiburg1_xyz"
     ref, est = folder / "freiburg1_xyz-groundtruth.txt", folder / "freiburg1_xyz-rgbdslam.txt"
     ours = [str(BIN / "vinenav"), "evaluate", str(ref), str(est), "--align", "se3", "--no-re"]
     evo = [str(BIN / "evo_ape"), "tum", str(ref), str(est), "-a", "--no_warnings", "--silent"]
-    return median_of([ours], repeats=7)[0], median_of([evo], repeats=7)[0]
+    floor = [str(BIN / "python"), "-c", "import numpy, typer, pydantic"]
+    return (
+        median_of([ours], repeats=7)[0],
+        median_of([evo], repeats=7)[0],
+        median_of([floor], repeats=7)[0],
+    )
 
 
 def main() -> None:
-    ours_s, evo_s = small_case()
+    ours_s, evo_s, floor_s = small_case()
     print(
         f"fr1_xyz (two small TUM files, ATE): vinenav {ours_s:.3f} s, evo_ape {evo_s:.3f} s, "
-        f"ratio {ours_s / evo_s:.3f} (goal <= 0.3)"
+        f"ratio {ours_s / evo_s:.3f} (goal <= 0.3); importing numpy, typer and pydantic alone "
+        f"{floor_s:.3f} s, ratio {floor_s / evo_s:.3f}"
     )
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
