@@ -9,7 +9,8 @@
 # camera off: the node has no visual odometry yet). When the simulation ends every process is
 # stopped by its PID. Then the reports: `vinenav experiment` on the simulator's own bag OUT/sim (the
 # messages it published, with the datum and landmark map ROS 1 topics do not carry: the offline
-# pipeline, OUT/report); from the recording OUT/live.bag, `vinenav fuse` of the node's own inputs
+# pipeline, OUT/report), with the node's live /odometry/filtered from OUT/live.bag scored beside
+# the offline filters as the estimate `vinenav_node`; from the recording OUT/live.bag, `vinenav fuse` of the node's own inputs
 # (OUT/offline_fuse.tum: what the node should have computed) and `vinenav evaluate` of the node's
 # live /odometry/filtered ("live") and of that offline replay ("offline_fuse") against
 # /ground_truth/odom (OUT/node_report, OUT/node.json).
@@ -108,7 +109,9 @@ sim=("$PY" -m vinenav simulate --live --rate "$RATE" --preset "$PRESET" --no-cam
 sleep 1  # (wall time for the last estimates to reach the recorder)
 stop_all
 
-"$PY" -m vinenav experiment --bag "$OUT/sim" --robot husky_sim --out "$OUT/report"
+"$PY" -m vinenav experiment --bag "$OUT/sim" --robot husky_sim --out "$OUT/report" \
+    --set "estimates.vinenav_node.file=$OUT/live.bag" \
+    --set estimates.vinenav_node.topic=/odometry/filtered
 "$PY" -m vinenav fuse "$OUT/live.bag" --params "$CONFIGS/thesis_ekf_gps.yaml" \
     --tum "$OUT/offline_fuse.tum"
 "$PY" -m vinenav evaluate "$OUT/live.bag" "$OUT/live.bag" "$OUT/offline_fuse.tum" \

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -327,3 +328,84 @@ def test_a_ros1_recording_with_gnss_gives_the_same_trajectories(native_and_forei
     assert native.shape == ros1_run.shape
     later = native[:, 0] >= 0.5
     assert np.max(np.abs(native[later, 1:4] - ros1_run[later, 1:4])) <= 2e-3
+
+
+def test_recorded_estimates_are_scored_beside_the_filters(native_and_foreign, cache_dir):
+    """A robot's own recorded estimate (a pose topic of the recording), a trajectory file and
+    a pose topic of another bag are scored as the filters are, each with the numbers of the
+    trajectory it holds."""
+    root, outcomes = native_and_foreign
+    ros1 = root / "foreign_ros1.bag"
+    if not ros1.exists():
+        _as_ros1(root / "foreign", ros1)
+    estimates = {
+        "robot_odom": {"topic": FOREIGN["wheel_odom"]},
+        "native_filter": {"file": str(root / "report_native" / "ekf_gps.tum")},
+        "other_bag": {"file": str(ros1), "topic": FOREIGN["wheel_odom"]},
+    }
+    common = {"bag": str(root / "foreign"), "robot": str(root / "robot.yaml"),
+              "groundtruth_methods": [], "alignments": ["posyaw"]}  # fmt: skip
+    config = experiment_from_dict({"name": "recorded", **common, "estimates": estimates})
+    plans: list = []
+    outcome = run_experiment(
+        ExperimentRequest(config=config, out_dir=root / "report_recorded", cache_dir=cache_dir),
+        on_plan=plans.append,
+    )
+    text = "\n".join(plans[0].lines())
+    assert f"robot_odom    <- {FOREIGN['wheel_odom']}  (recorded, scored as it is)" in text
+    assert f"other_bag     <- {ros1}:{FOREIGN['wheel_odom']}" in text
+    result, native = outcome.result, outcomes["native"].result
+    wheel = native.ate_rmse("wheel", "truth")
+    assert wheel is not None and wheel > 0.01
+    assert result.ate_rmse("robot_odom", "truth") == pytest.approx(wheel, abs=1e-9)
+    assert result.ate_rmse("other_bag", "truth") == pytest.approx(wheel, abs=1e-9)
+    assert result.ate_rmse("native_filter", "truth") == pytest.approx(
+        native.ate_rmse("ekf_gps", "truth"), abs=1e-9
+    )
+    assert (root / "report_recorded" / "robot_odom.tum").is_file()
+    summary = json.loads((root / "report_recorded" / "summary.json").read_text(encoding="utf-8"))
+    assert "vs_truth" in json.dumps(summary["estimates"]["native_filter"])
+
+
+@pytest.mark.parametrize(
+    ("source", "message"),
+    [
+        (
+            {"topic": FOREIGN["imu"]},
+            "expected a pose topic (it is sensor_msgs/msg/Imu; pose "
+            f"topics there: {FOREIGN['wheel_odom']}, "
+            f"{FOREIGN['ground_truth']})",
+        ),
+        ({"topic": "/robot/odometry/filtered"}, "the recording has no such topic"),
+        ({"file": "missing.tum"}, "missing.tum: field 'estimates.mine': no such trajectory file"),
+        ({}, "give a topic, a file, or both"),
+        (
+            {"topic": "odometry/filtered"},
+            "expected a topic name starting with '/', got 'odometry/filtered'",
+        ),
+    ],
+)
+def test_a_bad_recorded_estimate_is_one_line_before_any_stage(
+    native_and_foreign, cache_dir, source, message
+):
+    from vinenav.errors import InputError
+
+    root, _ = native_and_foreign
+    data = {"name": "bad", "bag": str(root / "foreign"), "robot": str(root / "robot.yaml"),
+            "groundtruth_methods": [], "estimates": {"mine": source}}  # fmt: skip
+    with pytest.raises(InputError, match=re.escape(message)):
+        config = experiment_from_dict(data, root / "experiment.yaml")
+        run_experiment(ExperimentRequest(config=config, out_dir=root / "x", cache_dir=cache_dir))
+    assert not (root / "x").exists()
+
+
+def test_a_recorded_estimate_may_not_take_a_stage_name(native_and_foreign, cache_dir):
+    from vinenav.errors import InputError
+
+    root, _ = native_and_foreign
+    clash = {"ekf_gps": {"topic": FOREIGN["wheel_odom"]}}
+    config = experiment_from_dict({"name": "clash", "bag": str(root / "foreign"),
+                                   "robot": str(root / "robot.yaml"), "groundtruth_methods": [],
+                                   "estimates": clash})  # fmt: skip
+    with pytest.raises(InputError, match="'ekf_gps' is a stage or reference"):
+        run_experiment(ExperimentRequest(config=config, out_dir=root / "x", cache_dir=cache_dir))

@@ -16,10 +16,12 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from rosbags.highlevel import AnyReader
 
 from tests.conftest import REPO_ROOT
 from tests.ros1.harness import positions_by_stamp, rmse_on_common_stamps
+from vinenav.evaluation.result import ExperimentResult
 from vinenav.io.rosbag.read import read_samples
 from vinenav.io.trajectories import read_tum
 from vinenav.recording import SIM_TOPICS
@@ -104,8 +106,15 @@ def test_live_demo_end_to_end(ros1, tmp_path):
     print(f"ATE vs truth: live {ate_live:.4f} m, offline {ate_offline:.4f} m")
     assert ate_live <= ate_offline + ATE_MARGIN_M
     assert (out / "node_report" / "index.html").is_file()
-    summary = json.loads((out / "report" / "summary.json").read_text())
-    assert summary  # the offline experiment on the simulator's bag wrote its report
+    # the experiment's report on the simulator's bag scores the node's live estimate beside the
+    # offline filters, with evaluate's number (its truth is the simulator's, not the recorded)
+    result = ExperimentResult.from_json(json.loads((out / "report" / "summary.json").read_text()))
+    in_report = result.ate_rmse("vinenav_node", "truth")
+    offline_filter = result.ate_rmse("ekf_gps", "truth")
+    print(f"experiment report: vinenav_node {in_report}, ekf_gps {offline_filter}")
+    assert in_report == pytest.approx(ate_live, abs=1e-3)
+    assert offline_filter is not None
+    assert "vinenav_node" in (out / "report" / "index.html").read_text()
 
 
 def test_live_demo_refuses_a_folder_it_did_not_write(tmp_path):

@@ -156,6 +156,9 @@ def register_experiment(app: typer.Typer) -> None:
         dual-EKF pattern runs: ``ekf_local`` (odom: wheels + IMU) and ``ekf_global`` (map:
         wheels + IMU + GNSS). Estimates are scored against the truth, a ``--reference`` file,
         RTK-fixed GNSS, all GNSS fixes (a weak reference), or nothing: the report says which.
+        Estimates computed elsewhere are scored beside the filters: ``--set
+        estimates.NAME.topic=/odometry/filtered`` (a pose topic of the recording), ``--set
+        estimates.NAME.file=FILE`` (TUM, KITTI, EuRoC; with ``.topic``, a pose topic of a bag).
         """
         from rich.progress import Progress
 
@@ -208,7 +211,8 @@ def print_summary(outcome: ExperimentOutcome) -> None:
     if result.reference == "none":
         title = (f"no ground truth: difference (m, RMSE after {result.primary_alignment} "
                  f"alignment) from {references[0]}, not an error")  # fmt: skip
-    table = Table(title=title, title_justify="left")
+    console.print(title, highlight=False)  # (a table title would wrap at the table's width)
+    table = Table()
     table.add_column("estimate")
     for reference in references:
         table.add_column(result.key_of(reference), justify="right")

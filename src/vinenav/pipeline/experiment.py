@@ -34,7 +34,7 @@ from vinenav.evaluation.intervals import degraded_intervals, max_error_inside
 from vinenav.evaluation.result import EstimateScores, ExperimentResult, GnssDegraded, Score
 from vinenav.io.rosbag.poses import read_pose_topic
 from vinenav.io.rosbag.read import list_topics
-from vinenav.io.trajectories import read_tum, write_tum
+from vinenav.io.trajectories import read_trajectory, read_tum, write_tum
 from vinenav.odometry.gnss import FixQuality
 from vinenav.output_files import (
     Output,
@@ -98,7 +98,8 @@ class ExperimentRequest:
         scenario = config.scenario.path if config.scenario is not None else None
         robot = config.robot if config.robot is not None and config.robot.is_file() else None
         return [*self.inputs, config.bag, config.gnss_params, scenario, robot, config.reference,
-                *config.filters.values(), *resolve_setup(config).inputs()]  # fmt: skip
+                *config.filters.values(), *(e.file for e in config.estimates.values()),
+                *resolve_setup(config).inputs()]  # fmt: skip
 
 
 @dataclass
@@ -164,7 +165,8 @@ def _trajectories(
     filters: list[str],
 ) -> tuple[dict[str, Trajectory], dict[str, Trajectory]]:
     """References (the plan's reference, LiDAR) and estimates, read from the stage folders
-    (and the recording, for wheel odometry it carries). Without any reference the first
+    (and the recording, for wheel odometry it carries), and the experiment's recorded
+    estimates. Without any reference the first
     filter that ran is the base the others are compared with (differences, not errors)."""
     references: dict[str, Trajectory] = {}
     estimates: dict[str, Trajectory] = {}
@@ -179,6 +181,11 @@ def _trajectories(
     wheel = plan.planned(STAGES.wheel)
     if wheel is not None and wheel.runs and wheel.note:
         estimates[STAGES.wheel] = read_pose_topic(bag, wheel.inputs[0], name=STAGES.wheel)
+    for name, source in run.config.estimates.items():
+        if source.file is None:
+            estimates[name] = read_pose_topic(bag, str(source.topic), name=name)
+        else:
+            estimates[name] = read_trajectory(source.file, topic=source.topic, name=name)
     reference = reference_trajectory(plan, run.config, bag, estimates.get(STAGES.gnss))
     if reference is not None:
         references = {reference.name: reference, **references}

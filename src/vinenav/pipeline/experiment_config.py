@@ -14,6 +14,12 @@ Example (``configs/experiments/thesis_replica.yaml``)::
     re_lengths_m: [0.5, 1.0, 1.5]
     alignments: [posyaw, se3]
 
+``estimates`` are trajectories computed elsewhere, scored beside the filters with the same
+references and alignments: ``NAME: {topic: /odometry/filtered}`` (a pose topic of the recording:
+what the robot's own robot_localization published), ``NAME: {file: run.tum}`` (a TUM, KITTI or
+EuRoC file) or ``NAME: {file: other.bag, topic: /odometry/filtered}`` (a pose topic of another
+bag, e.g. what ``vinenav node`` published live). ``--set estimates.NAME.topic=/odom`` adds one.
+
 ``robot`` is a robot description (:mod:`vinenav.pipeline.robot_config`; a shipped one by name,
 e.g. ``jackal_test2``); without one every role is detected from the recording. ``topics``
 overrides single roles (``--set topics.gnss=/fix``), ``static_transforms`` (``--static-tf``) add
@@ -51,6 +57,26 @@ class ScenarioRef(BaseModel):
     overrides: dict[str, Any] = Field(default_factory=dict)
 
 
+class RecordedEstimate(BaseModel):
+    """A trajectory the experiment scores without computing it: a pose topic of the recording
+    (``topic``), a trajectory file (``file``), or a pose topic of another bag (both)."""
+
+    model_config = ConfigDict(extra="forbid")
+    file: Path | None = None
+    topic: str | None = None
+
+    @field_validator("topic")
+    @classmethod
+    def _global_name(cls, value: str | None) -> str | None:
+        if value is not None and (not value.startswith("/") or len(value.split()) != 1):
+            raise ValueError(f"expected a topic name starting with '/', got {value!r}")
+        return value
+
+    def describe(self) -> str:
+        """Where it comes from, for the plan (``FILE:TOPIC``, ``FILE`` or ``TOPIC``)."""
+        return ":".join(str(part) for part in (self.file, self.topic) if part is not None)
+
+
 class ExperimentConfig(BaseModel):
     """One experiment. Exactly one of ``scenario`` (simulate) and ``bag`` (a user's recording)."""
 
@@ -67,6 +93,7 @@ class ExperimentConfig(BaseModel):
     topics: dict[str, str] = Field(default_factory=dict)
     static_transforms: list[TransformWords] = Field(default_factory=list)
     reference: Path | None = None
+    estimates: dict[str, RecordedEstimate] = Field(default_factory=dict)
     re_lengths_m: list[float] = Field(default_factory=lambda: [0.5, 1.0, 1.5])
     alignments: list[AlignMethod] = Field(
         default_factory=lambda: [AlignMethod.POSYAW, AlignMethod.SE3], min_length=1
@@ -79,6 +106,16 @@ class ExperimentConfig(BaseModel):
     def _positive_lengths(cls, value: list[float]) -> list[float]:
         if any(length <= 0.0 for length in value):
             raise ValueError("every RE length must be > 0")
+        return value
+
+    @field_validator("estimates")
+    @classmethod
+    def _estimate_sources(cls, value: dict[str, RecordedEstimate]) -> dict[str, RecordedEstimate]:
+        for name, source in value.items():
+            if not name.isidentifier():
+                raise ValueError(f"estimate name {name!r}: expected letters, digits and _")
+            if source.file is None and source.topic is None:
+                raise ValueError(f"estimate {name!r}: give a topic, a file, or both")
         return value
 
     @field_validator("groundtruth_methods")
@@ -116,6 +153,10 @@ def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> Ex
         "robot": _resolve_robot(base, config.robot),
         "reference": resolve_relative(base, config.reference),
         "filters": {name: resolve_relative(base, path) for name, path in config.filters.items()},
+        "estimates": {
+            name: source.model_copy(update={"file": resolve_relative(base, source.file)})
+            for name, source in config.estimates.items()
+        },
     }
     if config.scenario is not None and config.scenario.path is not None:
         changes["scenario"] = config.scenario.model_copy(

@@ -18,7 +18,7 @@ import numpy as np
 
 from vinenav.errors import InputError
 from vinenav.io.rl_params import read_rl_params
-from vinenav.io.rosbag.poses import read_pose_topic
+from vinenav.io.rosbag.poses import POSE_MSGTYPES, read_pose_topic
 from vinenav.io.rosbag.read import read_samples, read_static_transforms
 from vinenav.odometry.gnss import FixQuality, fix_quality_of
 from vinenav.pipeline.experiment_config import CONFIGS_DIR, ExperimentConfig
@@ -146,6 +146,7 @@ def plan_recording(
     _plan_front_ends(plan, robot.camera.intrinsics)
     _plan_filters(plan, setup)
     _plan_lidar(plan, config)
+    _plan_recorded(plan, config, types)
     plan.reference = _reference_kind(config, plan, bag)
     return plan, setup, given
 
@@ -214,6 +215,31 @@ def _plan_lidar(plan: RecordingPlan, config: ExperimentConfig) -> None:
             plan.add(name, (), "no sensor_msgs/LaserScan in the recording")
             continue
         plan.add(name, (scan,))
+
+
+RECORDED_NOTE = "recorded, scored as it is"
+"""The plan note of an estimate the experiment reads instead of computing."""
+
+
+def _plan_recorded(plan: RecordingPlan, config: ExperimentConfig, types: dict[str, str]) -> None:
+    """The ``estimates`` of the experiment: names free, topics of the recording that hold poses,
+    files that exist (their content is checked when read)."""
+    taken = {stage.name for stage in plan.stages} | {STAGES.truth, "file", "rtk_gnss"}
+    for name, source in config.estimates.items():
+        where = f"estimates.{name}"
+        if name in taken:
+            raise InputError(f"the name {name!r} is a stage or reference of this experiment; "
+                             "choose another", field=where)  # fmt: skip
+        if source.file is not None and not source.file.exists():
+            raise InputError("no such trajectory file or bag", path=source.file, field=where)
+        if source.file is None and source.topic is not None:
+            kind = types.get(source.topic)
+            poses = sorted(t for t, k in types.items() if k in POSE_MSGTYPES)
+            if kind not in POSE_MSGTYPES:
+                found = f"it is {kind}" if kind else "the recording has no such topic"
+                raise InputError(f"{source.topic}: expected a pose topic ({found}; pose topics "
+                                 f"there: {', '.join(poses) or 'none'})", field=where)  # fmt: skip
+        plan.add(name, (source.describe(),), note=RECORDED_NOTE)
 
 
 def _reference_kind(config: ExperimentConfig, plan: RecordingPlan, bag: Path) -> str:
