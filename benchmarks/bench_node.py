@@ -10,7 +10,19 @@ this process receiving the estimate: transport both ways plus the wait for the f
 (at most 1 / frequency, as robot_localization's timer-driven node). CPU share: the node's user +
 system time over the measured window, in % of one core.
 
-Prints median, p99 and the CPU share; the last line is ``node_latency_median VALUE ms``.
+The sensors here run at multiples of the filter's rate on the same clock, so within one run the
+wait for the cycle is nearly constant: it is the phase between the filter's timer and the
+sensors, which is set by when the node started. One run's median is therefore one phase, not
+the node; the benchmark starts the filters afresh ``RUNS`` times and pools the latencies of all
+runs (each run's median is printed too).
+
+The peer: robot_localization's own ``ekf_localization_node`` (the 2.7.5 build of
+``../shared/oracles``, from ``$VINENAV_RL_ORACLE`` or ``~/.cache/vinenav/rl-oracle``, as the
+tests build it) runs beside the node on the same stream with the same parameters, when it is
+built; its latency and CPU share are measured the same way in the same run.
+
+``bench_node.py [FREQUENCY_HZ]`` (the filters' frequency, default 100). Prints median, p99 and
+the CPU share of each; the last line is ``node_latency_median VALUE ms``.
 """
 
 from __future__ import annotations
@@ -23,6 +35,7 @@ import sys
 import tempfile
 import time
 import xmlrpc.client
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,8 +43,11 @@ import yaml
 
 from vinenav.ros1 import ensure_ros_python
 
-DURATION_S = 20.0
-FREQUENCY_HZ = 100.0
+DURATION_S = 12.0
+RUNS = 6
+RL_BUILD = Path(os.environ.get("VINENAV_RL_ORACLE", Path.home() / ".cache/vinenav/rl-oracle"))
+RL_NODE = RL_BUILD / "devel" / "lib" / "robot_localization" / "ekf_localization_node"
+FREQUENCY_HZ = float(sys.argv[1]) if len(sys.argv) > 1 else 100.0  # (the filters' frequency)
 PARAMS = {
     "frequency": FREQUENCY_HZ,
     "two_d_mode": True,
@@ -69,6 +85,14 @@ def stop(proc: subprocess.Popen[bytes]) -> None:
             proc.wait()
 
 
+def wait_until(done: Callable[[], bool], what: str, timeout_s: float = 60.0) -> None:
+    deadline = time.time() + timeout_s
+    while not done():
+        if time.time() > deadline:
+            raise TimeoutError(f"{what} did not happen within {timeout_s:g} s")
+        time.sleep(0.05)
+
+
 def main() -> None:
     ensure_ros_python()
     import rospy
@@ -85,32 +109,37 @@ def main() -> None:
     params.write_text(yaml.safe_dump(PARAMS))
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
     core = subprocess.Popen(["roscore", "-p", str(port)], **quiet)  # type: ignore[call-overload]
-    node = None
+    who_runs = ["vinenav"] + (["rl"] if RL_NODE.is_file() else [])
+    received: dict[str, list[tuple[float, float]]] = {who: [] for who in who_runs}
+    pooled: dict[str, list[float]] = {who: [] for who in who_runs}
+    cpu: dict[str, list[float]] = {who: [] for who in who_runs}
+    procs: dict[str, subprocess.Popen[bytes]] = {}
     try:
         master = xmlrpc.client.ServerProxy(uri)
-        for _ in range(300):
+
+        def master_up() -> bool:
             try:
                 master.getSystemState("/bench")
-                break
             except OSError:
-                time.sleep(0.1)
-        node = subprocess.Popen(  # type: ignore[call-overload]
-            [sys.executable, "-m", "vinenav", "node", "--params", str(params)], **quiet
-        )
+                return False
+            return True
+
+        wait_until(master_up, "roscore start")
+        master.setParam("/bench", "/rl", PARAMS)
         rospy.init_node("bench_node_robot", disable_signals=True)
-        received: list[tuple[float, float]] = []
 
-        def on_filtered(msg: Odometry) -> None:
-            received.append((time.time(), msg.header.stamp.to_sec()))
+        def on_filtered(msg: Odometry, who: str) -> None:
+            received[who].append((time.time(), msg.header.stamp.to_sec()))
 
-        rospy.Subscriber("/odometry/filtered", Odometry, on_filtered, tcp_nodelay=True)
+        for who in who_runs:
+            rospy.Subscriber(f"/{who}/odometry/filtered", Odometry, on_filtered, who,
+                             tcp_nodelay=True)  # fmt: skip
         odom_pub = rospy.Publisher("/wheel/odom", Odometry, queue_size=100, tcp_nodelay=True)
         imu_pub = rospy.Publisher("/imu/data", Imu, queue_size=100, tcp_nodelay=True)
         gnss_pub = rospy.Publisher(
             "/gnss/pose", PoseWithCovarianceStamped, queue_size=100, tcp_nodelay=True
         )
-        while min(p.get_num_connections() for p in (odom_pub, imu_pub, gnss_pub)) == 0:
-            time.sleep(0.05)
+        pubs = (odom_pub, imu_pub, gnss_pub)
         odom, imu, gnss = Odometry(), Imu(), PoseWithCovarianceStamped()
         odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
         odom.twist.twist.linear.x = 0.4
@@ -123,34 +152,65 @@ def main() -> None:
         gnss.header.frame_id = "odom"
         gnss.pose.covariance = [0.0004 if i % 7 == 0 else 0.0 for i in range(36)]
         gnss.pose.pose.orientation.w = 1.0
-        start = time.time()
-        cpu_start = cpu_seconds(node.pid)
-        tick = 0
-        while time.time() - start < DURATION_S:
-            now = rospy.Time.from_sec(time.time())
-            imu.header.stamp = now
-            imu_pub.publish(imu)
-            if tick % 2 == 0:
-                odom.header.stamp = now
-                odom_pub.publish(odom)
-            if tick % 20 == 0:
-                gnss.header.stamp = now
-                gnss.pose.pose.position.x = 0.4 * (time.time() - start)
-                gnss_pub.publish(gnss)
-            tick += 1
-            time.sleep(max(0.0, start + tick / 100.0 - time.time()))
-        cpu_share = 100.0 * (cpu_seconds(node.pid) - cpu_start) / (time.time() - start)
-        time.sleep(0.5)
+        setup = RL_BUILD / "devel" / "setup.bash"
+        commands = {
+            "vinenav": [sys.executable, "-m", "vinenav", "node", "--params", str(params),
+                        "odometry/filtered:=/vinenav/odometry/filtered", "/tf:=/vinenav/tf"],
+            "rl": ["bash", "-c", f"source '{setup}' && exec '{RL_NODE}' __name:=rl "
+                   "odometry/filtered:=/rl/odometry/filtered"],
+        }  # fmt: skip
+        for run in range(RUNS):
+            for who in who_runs:
+                received[who].clear()
+                procs[who] = subprocess.Popen(commands[who], **quiet)  # type: ignore[call-overload]
+            wait_until(
+                lambda: min(p.get_num_connections() for p in pubs) >= len(who_runs),
+                "the filters' subscriptions",
+            )
+            start = time.time()
+            cpu_start = {who: cpu_seconds(p.pid) for who, p in procs.items()}
+            tick = 0
+            while time.time() - start < DURATION_S:
+                now = rospy.Time.from_sec(time.time())
+                imu.header.stamp = now
+                imu_pub.publish(imu)
+                if tick % 2 == 0:
+                    odom.header.stamp = now
+                    odom_pub.publish(odom)
+                if tick % 20 == 0:
+                    gnss.header.stamp = now
+                    gnss.pose.pose.position.x = 0.4 * (time.time() - start)
+                    gnss_pub.publish(gnss)
+                tick += 1
+                time.sleep(max(0.0, start + tick / 100.0 - time.time()))
+            elapsed = time.time() - start
+            for who, proc in procs.items():
+                cpu[who].append(100.0 * (cpu_seconds(proc.pid) - cpu_start[who]) / elapsed)
+            time.sleep(0.5)
+            for proc in procs.values():
+                stop(proc)
+            procs.clear()
+            line = []
+            for who in who_runs:
+                warm = [1000.0 * (r - s) for r, s in received[who] if s > start + 2.0]
+                pooled[who] += warm
+                line.append(f"{who} {np.median(warm):.2f} ms ({len(warm)} states)")
+            print(f"run {run + 1}/{RUNS}: median latency " + ", ".join(line), flush=True)
     finally:
-        if node is not None:
-            stop(node)
+        for proc in procs.values():
+            stop(proc)
         stop(core)
-    warm = [(r, s) for r, s in received if s > start + 2.0]  # after the first 2 s
-    latency_ms = 1000.0 * np.array([r - s for r, s in warm])
-    print(f"states received: {len(warm)} in {DURATION_S - 2:g} s (filter at {FREQUENCY_HZ:g} Hz)")
-    print(f"node_latency_p99 {np.percentile(latency_ms, 99):.2f} ms")
-    print(f"node_cpu_share {cpu_share:.1f} %")
-    print(f"node_latency_median {np.median(latency_ms):.2f} ms")
+    if len(who_runs) == 1:
+        print(f"no robot_localization peer: {RL_NODE} is not built (tests/ros1 build it)")
+    medians = {who: float(np.median(pooled[who])) for who in who_runs}
+    for who in who_runs:
+        p99 = np.percentile(pooled[who], 99)
+        print(f"{who}: {RUNS} runs of {DURATION_S - 2:g} s (filter at {FREQUENCY_HZ:g} Hz), "
+              f"latency median {medians[who]:.2f} ms, p99 {p99:.2f} ms, "
+              f"CPU {np.median(cpu[who]):.1f} % of a core")  # fmt: skip
+    if "rl" in medians:
+        print(f"node_vs_rl_latency_ratio {medians['vinenav'] / medians['rl']:.2f} x")
+    print(f"node_latency_median {medians['vinenav']:.2f} ms")
 
 
 if __name__ == "__main__":

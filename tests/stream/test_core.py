@@ -135,3 +135,40 @@ def test_set_pose_restarts_the_filter_at_the_pose():
     np.testing.assert_allclose(state.state[[0, 1, 5]], [10.0, -2.0, 1.0], atol=1e-12)
     assert state.covariance[0, 0] == 0.5 and state.covariance[6, 6] == 1e-6
     assert core.localizer.stats["odom0"].stale == 1
+
+
+@pytest.mark.parametrize("first_jitter_s", [0.0, 0.003])
+def test_a_timer_event_publishes_what_arrived_before_it(first_jitter_s):
+    """Live, the cycle due at a timer event runs at that event (robot_localization's periodic
+    update): every measurement is published by the first event after its arrival, whatever
+    the events' jitter. The clock-driven ``tick`` anchors its cycles at the first event and
+    runs each once the clock has passed it: one event late whenever an event's jitter is
+    below the first one's (the node's extra period of latency before ``on_timer``)."""
+    period = 0.01  # a 100 Hz timer and filter; a 100 Hz sensor arriving 1 ms before each event
+    for use_timer in (True, False):
+        rng = np.random.default_rng(0)
+        outputs = []
+        cfg = FilterParams(sensors=config().sensors, frequency=100.0, world_frame="odom")
+        core = StreamCore(cfg, on_output=outputs.append)
+        published_at: dict[float, float] = {}
+        for k in range(200):
+            if k > 0:  # the timer starts before the first message
+                stamp = k * period - 0.001
+                n = len(outputs)
+                core.feed("/odom", odom(stamp), stamp)
+                for out in outputs[n:]:  # (cycles a message's arrival ran)
+                    published_at.setdefault(out.state.stamp_s, stamp)
+            jitter = first_jitter_s if k == 0 else float(rng.uniform(0.0, 0.002))
+            event = k * period + jitter
+            n = len(outputs)
+            core.on_timer(event, period) if use_timer else core.tick(event)
+            for out in outputs[n:]:
+                published_at.setdefault(out.state.stamp_s, event)
+        waits = np.array([at - stamp for stamp, at in published_at.items()])
+        if use_timer:
+            assert len(published_at) == 199
+            assert np.max(waits) <= 0.001 + 0.002 + 1e-9  # 1 ms plus the event's jitter
+        elif first_jitter_s:  # about one period later: the next event, or the next arrival
+            assert np.median(waits) >= 0.008, np.median(waits)
+        else:
+            assert np.max(waits) <= 0.001 + 0.002 + 1e-9

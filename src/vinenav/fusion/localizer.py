@@ -240,6 +240,7 @@ class Localizer:
         self.outputs_published = 0
         self._period = 1.0 / config.frequency
         self._next_cycle_s: float | None = None
+        self._timer_slack_s = 0.0  # half the live timer's period, once on_timer drives cycles
         self._last_receive_s = -math.inf
         self._queue: list[tuple[float, int, Measurement, bool]] = []
         self._seq = 0
@@ -261,8 +262,9 @@ class Localizer:
     def feed(self, sensor_name: str, sample: Sample, receive_s: float | None = None) -> None:
         """Feed one message to sensor ``sensor_name`` (``odom0``…), arriving at ``receive_s``.
 
-        Cycles due before the arrival run first. Raises :class:`LocalizerError` for an unknown
-        sensor or a sample of the wrong type.
+        Cycles due before the arrival run first (live, once :meth:`on_timer` drives the cycles:
+        only those more than half a timer period overdue). Raises :class:`LocalizerError` for
+        an unknown sensor or a sample of the wrong type.
         """
         sensor = self.sensors.get(sensor_name)
         if sensor is None:
@@ -273,7 +275,8 @@ class Localizer:
             )
         arrival = float(sample.stamp_s if receive_s is None else receive_s)
         if math.isfinite(arrival):
-            self.advance(arrival)
+            # (live, a cycle is the timer's unless the timer is over half its period late)
+            self.advance(arrival - self._timer_slack_s)
         stats = self.stats[sensor_name]
         stats.messages += 1
         memory = self._memory[sensor_name]
@@ -329,6 +332,28 @@ class Localizer:
         self._last_receive_s = max(self._last_receive_s, now_s)
         while self._next_cycle_s < now_s:
             self.cycle(self._next_cycle_s)
+            self._next_cycle_s += self._period
+
+    def on_timer(self, now_s: float, timer_period_s: float) -> None:
+        """A live timer event at ``now_s`` (robot_localization's periodic update).
+
+        The cycle grid is anchored at the first event (its phase is the timer's); the event
+        nearest a due grid point (within half the timer's period ``timer_period_s``) runs that
+        cycle at ``now_s`` itself, so a measurement that arrived before the event is published
+        by it. Grid points a stalled timer missed run first, at their own times; from the first
+        event on, a message's arrival runs only cycles over half a timer period overdue.
+        (:meth:`advance` runs cycles only once the clock has passed them: the right rule for a
+        replay, whose clock is the messages' arrival, but live it would run each cycle at the
+        next event, one timer period late whenever that event's jitter is below the first
+        one's.)
+        """
+        if self._next_cycle_s is None:
+            self._next_cycle_s = now_s
+        half = self._timer_slack_s = 0.5 * timer_period_s
+        self.advance(now_s - half)
+        self._last_receive_s = max(self._last_receive_s, now_s)
+        if now_s >= self._next_cycle_s - half:
+            self.cycle(now_s)
             self._next_cycle_s += self._period
 
     def finish(self) -> FilteredState | None:

@@ -125,8 +125,8 @@ class _Node:
         # One timer at the highest frequency ticks every core (each runs the cycles of its own
         # period), the map filters last: they see the odom -> base_link of the same cycle.
         self.tick_order = sorted(self.filters, key=lambda f: f in self.map_filters)
-        fastest = max(f.config.frequency for f in self.filters)
-        self.timers = [rospy.Timer(rospy.Duration(1.0 / fastest), self.on_cycle)]
+        self.timer_period_s = 1.0 / max(f.config.frequency for f in self.filters)
+        self.timers = [rospy.Timer(rospy.Duration(self.timer_period_s), self.on_cycle)]
         self.timers.append(rospy.Timer(rospy.Duration(DIAGNOSTICS_PERIOD_S), self.on_diagnostics))
 
     @property
@@ -170,7 +170,7 @@ class _Node:
         now_s = rospy.get_time()
         with self.lock:
             for f in self.tick_order:
-                f.core.tick(now_s)
+                f.core.on_timer(now_s, self.timer_period_s)
 
     def on_diagnostics(self, _event: Any) -> None:
         with self.lock:

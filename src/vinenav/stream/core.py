@@ -2,7 +2,7 @@
 
 :class:`StreamCore` takes :mod:`vinenav.types` samples in the order they arrive (``feed``), runs
 the :class:`~vinenav.fusion.localizer.Localizer`'s cycles as the arrival clock advances
-(``tick``; a live node calls it from its timer, a replay from each message) and hands every
+(``tick`` as the clock passes them, or ``on_timer`` at a live node's timer events) and hands every
 published state to ``on_output`` as a :class:`CoreOutput`: the filtered odometry and, with
 ``publish_tf``, the transform robot_localization would broadcast:
 
@@ -282,6 +282,15 @@ class StreamCore:
     def tick(self, now_s: float) -> None:
         """Run the filter cycles due before ``now_s`` and notice sensors that went silent."""
         self.localizer.advance(now_s)
+        self._notice_silence(now_s)
+
+    def on_timer(self, now_s: float, timer_period_s: float) -> None:
+        """A live timer event (the node's cycle timer of period ``timer_period_s``): the cycle
+        due at it runs at ``now_s`` (:meth:`Localizer.on_timer`); silent sensors are noticed."""
+        self.localizer.on_timer(now_s, timer_period_s)
+        self._notice_silence(now_s)
+
+    def _notice_silence(self, now_s: float) -> None:
         for name, health in self.health.items():
             silent_for = now_s - health.last_arrival_s
             if math.isfinite(silent_for) and silent_for > self.silence_s and not health.silent:
