@@ -58,7 +58,12 @@ ROS1_PACKAGES = {
 }  # fmt: skip
 
 
-def imported_subpackages(path: Path) -> set[str]:
+ALLOWED_MODULES = {"ros1": {"vinenav.io.rosbag.images"}}
+"""Modules of a forbidden sub-package a package may still import: the pixel codec of
+``sensor_msgs/Image`` (numpy only) reads a bag's images and a live ROS 1 node's alike."""
+
+
+def imported_subpackages(path: Path, allowed: set[str] | frozenset[str] = frozenset()) -> set[str]:
     tree = ast.parse(path.read_text(encoding="utf-8"))
     found: set[str] = set()
     for node in ast.walk(tree):
@@ -68,6 +73,8 @@ def imported_subpackages(path: Path) -> set[str]:
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names = [node.module]
         for name in names:
+            if name in allowed:
+                continue
             parts = name.split(".")
             if parts[0] == "vinenav" and len(parts) > 1:
                 found.add(parts[1])
@@ -82,7 +89,8 @@ def modules_of(package: str) -> list[Path]:
 @pytest.mark.parametrize("package", sorted(FORBIDDEN))
 def test_package_respects_import_rules(package: str):
     for module in modules_of(package):
-        bad = imported_subpackages(module) & FORBIDDEN[package]
+        allowed = ALLOWED_MODULES.get(package, set())
+        bad = imported_subpackages(module, allowed) & FORBIDDEN[package]
         assert not bad, f"{module.relative_to(SRC)} imports vinenav.{sorted(bad)}"
 
 

@@ -64,6 +64,14 @@ def register(app: typer.Typer) -> None:
                 "with /imu/data's heading, into odometry/gps in this node.",
             ),
         ] = None,
+        vo_params: Annotated[
+            Path | None,
+            typer.Option(
+                help="Visual odometry parameters (topics, frames, vinenav vo's tracker settings; "
+                "configs/husky_vo.yaml): turn the RGB-D topics into odometry/vo in this node, "
+                "the tracker in a worker process.",
+            ),
+        ] = None,
         rl_differential_covariance: RlDifferentialCovariance = False,
         rl_ukf_correction: RlUkfCorrection = False,
         strict: StrictParams = False,
@@ -72,9 +80,10 @@ def register(app: typer.Typer) -> None:
 
         Subscribes to the YAML's odomN/imuN/poseN/twistN topics and set_pose; publishes
         odometry/filtered, the transform (publish_tf) and /diagnostics. Stops on Ctrl-C, SIGTERM
-        or SIGHUP through rospy's shutdown, with exit code 0. With --wheel-params and
-        --navsat-params it also runs the wheel and GNSS odometry the filters read (the dual-EKF
-        pattern with navsat_transform, in one process).
+        or SIGHUP through rospy's shutdown, with exit code 0. With --wheel-params,
+        --navsat-params and --vo-params it also runs the wheel, GNSS and visual odometry the
+        filters read (the dual-EKF pattern with navsat_transform, in one process; the visual
+        odometry's tracker in a worker process).
         """
         from vinenav.pipeline.node import NodeRequest, prepare_node
         from vinenav.pipeline.static_tf import static_transforms_from_words
@@ -97,6 +106,7 @@ def register(app: typer.Typer) -> None:
                 strict=strict,
                 wheel_params=wheel_params,
                 navsat_params=navsat_params,
+                vo_params=vo_params,
             )
         )
         from vinenav.ros1 import ensure_ros_python

@@ -1,4 +1,5 @@
-"""Front-end parameters from YAML: wheel odometry (``configs/husky_wheel.yaml``) and navsat.
+"""Front-end parameters from YAML: wheel odometry (``configs/husky_wheel.yaml``), navsat and the
+node's visual odometry (``configs/husky_vo.yaml``).
 
 Both files may be flat mappings or ROS parameter files (``node: {ros__parameters: {...}}`` for
 ROS 2, ``node: {...}`` for ROS 1); unknown keys are errors, so a typo never passes silently.
@@ -21,6 +22,7 @@ from typing import Any
 from vinenav.errors import InputError
 from vinenav.io.yaml_files import load_yaml
 from vinenav.odometry.gnss import NavsatConfig
+from vinenav.odometry.visual.options import FeatureType, LiveVoConfig, VoOptions
 from vinenav.odometry.wheel import WheelOdometryConfig
 
 ROS_NODE_ONLY = {"frequency", "delay", "broadcast_utm_transform", "transform_timeout",
@@ -126,5 +128,57 @@ def read_navsat_config(path: Path) -> NavsatConfig:
             raise InputError(f"expected {expected}", path=path, field="datum")
     try:
         return NavsatConfig(**kwargs).check()
+    except InputError as exc:
+        raise InputError(exc.reason, path=path, field=exc.field) from None
+
+
+def read_vo_config(path: Path) -> LiveVoConfig:
+    """The node's visual odometry (:class:`LiveVoConfig`): its own keys and every
+    :class:`VoOptions` field at the top level (``features`` by name: ``gftt-brief``…); missing
+    keys keep ``vinenav vo``'s defaults.
+
+    Raises:
+        InputError: unreadable file, unknown key, wrong type or implausible value.
+    """
+    own = {f.name: f for f in dataclasses.fields(LiveVoConfig) if f.name != "options"}
+    tracker = {f.name: f for f in dataclasses.fields(VoOptions)}
+    data = _load(path, set(own) | set(tracker))
+    kwargs: dict[str, Any] = {}
+    options: dict[str, Any] = {}
+    for name, value in data.items():
+        if name in own:
+            default = own[name].default
+            if isinstance(default, str):
+                kwargs[name] = str(value)
+            elif isinstance(default, tuple):
+                if not isinstance(value, list):
+                    raise InputError("expected a list of numbers", path=path, field=name)
+                kwargs[name] = tuple(_number(v, path, name) for v in value)
+            elif isinstance(default, int):
+                kwargs[name] = int(_number(value, path, name))
+            else:
+                kwargs[name] = _number(value, path, name)
+        elif name in tracker:
+            default = tracker[name].default
+            if name == "features":
+                try:
+                    options[name] = FeatureType(str(value))
+                except ValueError:
+                    choices = ", ".join(f.value for f in FeatureType)
+                    raise InputError(f"expected one of {choices}", path=path,
+                                     field=name) from None  # fmt: skip
+            elif isinstance(default, bool):
+                if not isinstance(value, bool):
+                    raise InputError("expected true or false", path=path, field=name)
+                options[name] = value
+            elif isinstance(default, int):
+                options[name] = int(_number(value, path, name))
+            else:
+                options[name] = _number(value, path, name)
+        else:
+            known = ", ".join([*own, *tracker])
+            raise InputError(f"unknown parameter; known: {known}", path=path, field=name)
+    try:
+        return LiveVoConfig(**kwargs, options=VoOptions(**options))
     except InputError as exc:
         raise InputError(exc.reason, path=path, field=exc.field) from None

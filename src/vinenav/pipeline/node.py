@@ -7,7 +7,8 @@ robot_localization's frame rules (:func:`vinenav.stream.core.check_frames`). The
 the filters (:class:`~vinenav.stream.core.Frontend`) are the same objects as ``vinenav wheel-odom``
 and ``vinenav gnss`` run over a recording: :class:`WheelFrontend`
 (:class:`~vinenav.odometry.wheel.WheelOdometry`, ``odometry/wheel``) and :class:`GnssFrontend`
-(:class:`~vinenav.odometry.gnss.NavsatTransform`, navsat_transform semantics, ``odometry/gps``).
+(:class:`~vinenav.odometry.gnss.NavsatTransform`, navsat_transform semantics, ``odometry/gps``)
+and, as ``vinenav vo``, :class:`~vinenav.pipeline.node_vo.VoFrontend` (``odometry/vo``).
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ from pathlib import Path
 from vinenav.errors import InputError
 from vinenav.filter_params import FilterParams
 from vinenav.io.rl_params import filter_node_names, read_rl_params
-from vinenav.odometry.config_files import read_navsat_config, read_wheel_config
+from vinenav.odometry.config_files import read_navsat_config, read_vo_config, read_wheel_config
 from vinenav.odometry.gnss import NavsatTransform
 from vinenav.odometry.wheel import WheelOdometry
+from vinenav.pipeline.node_vo import VoFrontend
 from vinenav.recording import GNSS_ODOM_TOPIC, SIM_TOPICS, WHEEL_ODOM_TOPIC
 from vinenav.stream.core import Frontend, NodeSetup, check_frames
 from vinenav.types import (
@@ -54,7 +56,7 @@ class WheelFrontend:
         self.published += out is not None
         return out
 
-    def counts(self) -> dict[str, int]:
+    def counts(self) -> dict[str, int | float]:
         """``published``, and ``skipped`` joint states (stamp not newer, or no finite data)."""
         return {"published": self.published, "skipped": self.odometry.skipped}
 
@@ -84,7 +86,7 @@ class GnssFrontend:
         self.published += out is not None
         return out
 
-    def counts(self) -> dict[str, int]:
+    def counts(self) -> dict[str, int | float]:
         """``published``, and the fixes by outcome (``used``, ``rejected_quality``, ``no_fix``,
         ``waiting_for_imu``… as :attr:`NavsatTransform.counts`)."""
         return {"published": self.published, **dict(sorted(self.navsat.counts.items()))}
@@ -104,6 +106,9 @@ class NodeRequest:
             turns ``/wheel/joint_states`` into ``odometry/wheel``.
         navsat_params: navsat_transform parameters (``vinenav gnss --params``): the node then
             turns ``/gps/fix`` (with ``/imu/data``'s heading) into ``odometry/gps``.
+        vo_params: visual odometry parameters (:func:`~vinenav.odometry.config_files.
+            read_vo_config`): the node then turns the RGB-D topics into ``odometry/vo``, the
+            tracker in a worker process (:mod:`vinenav.pipeline.node_vo`).
     """
 
     params_path: Path
@@ -114,10 +119,12 @@ class NodeRequest:
     strict: bool = False
     wheel_params: Path | None = None
     navsat_params: Path | None = None
+    vo_params: Path | None = None
 
 
 def frontends_of(request: NodeRequest) -> tuple[Frontend, ...]:
-    """The stages before the filters that ``request`` asks for (wheel, then GNSS odometry).
+    """The stages before the filters that ``request`` asks for (wheel, GNSS, visual odometry;
+    the visual odometry's worker is started by the node, :meth:`VoFrontend.start`).
 
     Raises:
         InputError: unreadable or bad parameter files (naming the file and field).
@@ -131,6 +138,9 @@ def frontends_of(request: NodeRequest) -> tuple[Frontend, ...]:
             read_navsat_config(request.navsat_params), list(request.static_transforms)
         )
         stages.append(GnssFrontend(navsat, SIM_TOPICS.gnss, SIM_TOPICS.imu))
+    if request.vo_params is not None:
+        config = read_vo_config(request.vo_params)
+        stages.append(VoFrontend(config, tuple(request.static_transforms)))
     return tuple(stages)
 
 

@@ -19,17 +19,16 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
-from vinenav import geometry, interrupts
+from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.fusion.frames import TransformTree
 from vinenav.io import tum_rgbd
 from vinenav.io.rosbag.read import list_topics, read_samples, read_static_transforms
 from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import write_tum
+from vinenav.odometry.visual.body_odometry import BodyOdometry
 from vinenav.odometry.visual.camera import PinholeCamera
-from vinenav.odometry.visual.covariance import covariance_in_body
 from vinenav.odometry.visual.inputs import (
     FrameChecker,
     RgbdFrame,
@@ -219,21 +218,28 @@ def _camera(request: VoRequest, info: CameraInfoSample | None, is_tum: bool) -> 
     )
 
 
-def _mount(request: VoRequest, camera_frame: str, warnings: list[str]) -> Array:
-    """``T_base_cam`` from the bag's ``/tf_static`` and the given transforms (identity when
-    there is no chain)."""
-    recorded = read_static_transforms(request.input_path)
-    tree = TransformTree([*recorded, *request.static_transforms])
-    found = tree.lookup(request.base_frame, camera_frame)
+def camera_mount(
+    transforms: list[StaticTransform], base_frame: str, camera_frame: str, warnings: list[str]
+) -> Array:
+    """``T_base_cam`` from static transforms ``T_parent_child`` (later ones win), the identity
+    with a warning appended when they hold no chain ``base_frame -> camera_frame``."""
+    found = TransformTree(transforms).lookup(base_frame, camera_frame)
     if found is None:
         warnings.append(
-            f"no /tf_static chain {request.base_frame} -> {camera_frame}: the camera's own "
+            f"no /tf_static chain {base_frame} -> {camera_frame}: the camera's own "
             "motion is written (identity mount)"
         )
         return np.eye(4)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = found.R, found.t
     return T
+
+
+def _mount(request: VoRequest, camera_frame: str, warnings: list[str]) -> Array:
+    """``T_base_cam`` from the bag's ``/tf_static`` and the given transforms."""
+    recorded = read_static_transforms(request.input_path)
+    transforms = [*recorded, *request.static_transforms]
+    return camera_mount(transforms, request.base_frame, camera_frame, warnings)
 
 
 def odometry_samples(
@@ -243,35 +249,10 @@ def odometry_samples(
     base_frame: str,
     unknown_variance: float = VoOptions().lost_variance,
 ) -> list[OdometrySample]:
-    """``nav_msgs/Odometry`` of base_link per result: pose and its covariance (base frame), and
-    the twist between consecutive frames (m/s, rad/s in base_link) with the covariance of the
-    frame's registration to the map it shares with the previous frame, ``Σ_motion / dt²``
-    (the map's own error is common to both frames and cancels in their difference). The first
-    frame has no twist: zero with ``unknown_variance`` on every axis."""
-    T_cam_base = geometry.inverse_poses(T_base_cam)
-    R_base_cam = T_base_cam[:3, :3]
-    out: list[OdometrySample] = []
-    previous: tuple[float, Array] | None = None
-    for res in results:
-        T = T_base_cam @ res.T_odom_cam @ T_cam_base
-        cov = covariance_in_body(res.covariance, R_base_cam)
-        lin, ang = np.zeros(3), np.zeros(3)
-        twist_cov = np.eye(6) * unknown_variance
-        if previous is not None and res.stamp_s > previous[0]:
-            dt = res.stamp_s - previous[0]
-            rel = geometry.inverse_poses(previous[1]) @ T
-            lin = rel[:3, 3] / dt
-            ang = Rotation.from_matrix(rel[:3, :3]).as_rotvec() / dt
-            twist_cov = covariance_in_body(res.motion_covariance, R_base_cam) / (dt * dt)
-        quat = geometry.quats_xyzw_from_matrices(T[None, :3, :3])[0]
-        position = T[:3, 3].copy()
-        out.append(
-            OdometrySample(
-                res.stamp_s, odom_frame, base_frame, position, quat, cov, lin, ang, twist_cov
-            )
-        )
-        previous = (res.stamp_s, T)
-    return out
+    """``nav_msgs/Odometry`` of base_link per result (:class:`~vinenav.odometry.visual.
+    body_odometry.BodyOdometry`, as the live node converts them)."""
+    body = BodyOdometry(T_base_cam, odom_frame, base_frame, unknown_variance)
+    return [body.convert(res) for res in results]
 
 
 def _percentiles(values: list[float]) -> dict[str, float]:

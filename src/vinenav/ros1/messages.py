@@ -38,6 +38,7 @@ from tf2_msgs.msg import TFMessage
 
 from vinenav.fusion.localizer import FilteredState
 from vinenav.fusion.prepare import Sample
+from vinenav.io.rosbag.images import pixels_from_image
 from vinenav.stream.core import SensorDiagnostics, StampedTransform
 from vinenav.types import (
     CameraInfoSample,
@@ -60,8 +61,10 @@ MESSAGE_CLASSES: dict[str, Any] = {
     "twist": TwistWithCovarianceStamped,
     "joint_state": JointState,
     "navsatfix": NavSatFix,
+    "image": Image,
+    "camera_info": CameraInfo,
 }
-"""The ROS 1 message class each sensor kind subscribes to (the last two: the node's front-ends)."""
+"""The ROS 1 message class each sensor kind subscribes to (the last four: the node's front-ends)."""
 MESSAGE_CLASS_OF_SAMPLE: dict[type, Any] = {
     ImuSample: Imu,
     OdometrySample: Odometry,
@@ -100,12 +103,22 @@ def _mat(values: Sequence[float], n: int) -> np.ndarray:
     return np.asarray(values, dtype=np.float64).reshape(n, n).copy()
 
 
-def sample_from_message(kind: str, msg: Any) -> Sample | JointStateSample | NavSatFixSample:
-    """The vinenav sample of one message of sensor kind ``kind`` (see :data:`MESSAGE_CLASSES`)."""
+def sample_from_message(
+    kind: str, msg: Any
+) -> Sample | JointStateSample | NavSatFixSample | ImageSample | CameraInfoSample:
+    """The vinenav sample of one message of sensor kind ``kind`` (see :data:`MESSAGE_CLASSES`).
+
+    Raises:
+        InputError: an image whose encoding or layout cannot be read.
+    """
     if kind == "joint_state":
         return joint_state_from_message(msg)
     if kind == "navsatfix":
         return navsatfix_from_message(msg)
+    if kind == "image":
+        return image_from_message(msg)
+    if kind == "camera_info":
+        return camera_info_from_message(msg)
     stamp = seconds_from_stamp(msg.header.stamp)
     frame = msg.header.frame_id
     if kind == "imu":
@@ -206,7 +219,7 @@ def diagnostics_message(
     node_name: str,
     stamp_s: float,
     filters: Sequence[tuple[str, Sequence[SensorDiagnostics], int]],
-    stages: Sequence[tuple[str, str, dict[str, int]]] = (),
+    stages: Sequence[tuple[str, str, dict[str, int | float]]] = (),
 ) -> DiagnosticArray:
     """``diagnostic_msgs/DiagnosticArray``: per filter (label, its sensors, states published) one
     status for the filter and one per sensor (its counts as key-values); per front-end (label,
@@ -440,4 +453,32 @@ def navsatfix_from_message(msg: NavSatFix) -> NavSatFixSample:
         int(msg.position_covariance_type),
         None,
         int(msg.status.service),
+    )
+
+
+def image_from_message(msg: Image) -> ImageSample:
+    """A ``sensor_msgs/Image``: its pixels as a new native-order array (the bag reader's codec,
+    :func:`~vinenav.io.rosbag.images.pixels_from_image`).
+
+    Raises:
+        InputError: an unsupported encoding, or ``step``/``data`` too short for the size.
+    """
+    return ImageSample(
+        seconds_from_stamp(msg.header.stamp),
+        msg.header.frame_id,
+        msg.encoding,
+        pixels_from_image(msg),
+    )
+
+
+def camera_info_from_message(msg: CameraInfo) -> CameraInfoSample:
+    """A ``sensor_msgs/CameraInfo`` (size, K as a matrix, D, the distortion model)."""
+    return CameraInfoSample(
+        seconds_from_stamp(msg.header.stamp),
+        msg.header.frame_id,
+        int(msg.width),
+        int(msg.height),
+        _mat(msg.K, 3),
+        np.asarray(msg.D, dtype=np.float64),
+        msg.distortion_model,
     )

@@ -29,19 +29,35 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
+from vinenav.errors import VinenavError
 from vinenav.filter_params import FilterParams
 from vinenav.recording import TF_STATIC_TOPIC, TF_TOPIC
 from vinenav.ros1 import messages
-from vinenav.stream.core import CoreOutput, Frontend, NodeSetup, StampedTransform, StreamCore
-from vinenav.types import JointStateSample, NavSatFixSample
+from vinenav.stream.core import (
+    CoreOutput,
+    Frontend,
+    NodeSetup,
+    StampedTransform,
+    StreamCore,
+    WorkerFrontend,
+)
+from vinenav.types import CameraInfoSample, ImageSample, JointStateSample, NavSatFixSample
 
 OUTPUT_TOPIC = "odometry/filtered"
 """robot_localization's output topic (relative)."""
 DIAGNOSTICS_PERIOD_S = 1.0
 QUEUE_SIZE = 100
 """Messages each subscription buffers (a bag played faster than real time must not drop any)."""
-FRONTEND_ONLY = (JointStateSample, NavSatFixSample)
+FRONTEND_ONLY = (JointStateSample, NavSatFixSample, ImageSample, CameraInfoSample)
 """Samples only the front-ends read."""
+IMAGE_QUEUE_SIZE = 10
+"""Images each image subscription buffers (the callback hands them on at once)."""
+IMAGE_BUFFER_BYTES = 1 << 24
+"""rospy's receive buffer for image topics (its 64 KiB default delays large messages)."""
+WORKER_START_S = 60.0
+"""How long the node waits for a front-end's worker process to start."""
+WORKER_POLL_S = 0.2
+"""How long a worker front-end's thread waits for results before checking for shutdown."""
 
 
 class _Filter:
@@ -71,14 +87,19 @@ class _Stage:
         self.frontend = frontend
         self.pub = rospy.Publisher(frontend.output_topic, Odometry, queue_size=QUEUE_SIZE)
         self.warned = 0
+        self.thread: threading.Thread | None = None
 
     def feed(self, topic: str, sample: object) -> None:
         out = self.frontend.feed(topic, sample)
+        self.log_warnings()
+        if out is not None:
+            self.pub.publish(messages.message_from_sample(out))
+
+    def log_warnings(self) -> None:
+        """Log the front-end's new warnings (called with the node's lock held)."""
         for text in self.frontend.warnings[self.warned :]:
             rospy.logwarn(f"{self.frontend.label}: {text}")
         self.warned = len(self.frontend.warnings)
-        if out is not None:
-            self.pub.publish(messages.message_from_sample(out))
 
 
 class _Node:
@@ -99,6 +120,14 @@ class _Node:
         for stage in self.stages:
             for tf in self.transforms:
                 stage.frontend.add_transform(tf)
+        self.stopping = threading.Event()
+        for stage in self.stages:  # workers first: ready before the first message can arrive
+            if isinstance(stage.frontend, WorkerFrontend):
+                stage.frontend.start(WORKER_START_S)
+                stage.thread = threading.Thread(
+                    target=self.drain, args=(stage, stage.frontend), daemon=True
+                )
+                stage.thread.start()
         kinds = {t: f.core.kind_of(t) for f in self.filters for t in f.core.topics}
         self.filter_topics = set(kinds)
         for stage in self.stages:  # (prepare_node checked that a topic has one kind)
@@ -109,7 +138,8 @@ class _Node:
                 messages.MESSAGE_CLASSES[kind],
                 self.on_sensor,
                 callback_args=(topic, kind),
-                queue_size=QUEUE_SIZE,
+                queue_size=IMAGE_QUEUE_SIZE if kind == "image" else QUEUE_SIZE,
+                buff_size=IMAGE_BUFFER_BYTES if kind == "image" else 65536,
                 tcp_nodelay=True,
             )
             for topic, kind in kinds.items()
@@ -138,7 +168,17 @@ class _Node:
     def on_sensor(self, msg: Any, topic_kind: tuple[str, str]) -> None:
         arrival_s = rospy.get_time()  # (before waiting for the lock)
         topic, kind = topic_kind
-        sample = messages.sample_from_message(kind, msg)
+        try:
+            sample = messages.sample_from_message(kind, msg)
+        except VinenavError as exc:  # (an image that cannot be read: the front-end counts it)
+            with self.lock:
+                for stage in self.stages:
+                    if topic in stage.frontend.inputs and isinstance(
+                        stage.frontend, WorkerFrontend
+                    ):
+                        stage.frontend.reject(topic, str(exc))
+                        stage.log_warnings()
+            return
         with self.lock:
             for stage in self.stages:
                 if topic in stage.frontend.inputs:
@@ -165,6 +205,22 @@ class _Node:
         for tf in messages.transforms_from_message(msg):
             with self.lock:
                 self._odom_transform(tf)
+
+    def drain(self, stage: _Stage, frontend: WorkerFrontend) -> None:
+        """A worker's results, published as they come (the front-end's own thread)."""
+        while not self.stopping.is_set():
+            try:
+                results = frontend.wait(WORKER_POLL_S)
+            except VinenavError as exc:
+                rospy.logerr(f"{frontend.label}: {exc}; no more {stage.pub.resolved_name}")
+                return
+            if not results:
+                continue
+            with self.lock:
+                outputs = frontend.outputs_of(results)
+                stage.log_warnings()
+            for out in outputs:
+                stage.pub.publish(messages.message_from_sample(out))
 
     def on_cycle(self, _event: Any) -> None:
         now_s = rospy.get_time()
@@ -202,6 +258,12 @@ class _Node:
             timer.shutdown()
         for sub in [*self.subscribers, *(f.set_pose_sub for f in self.filters)]:
             sub.unregister()
+        self.stopping.set()
+        for stage in self.stages:
+            if stage.thread is not None:
+                stage.thread.join(2.0 * WORKER_POLL_S + 1.0)
+            if isinstance(stage.frontend, WorkerFrontend):
+                stage.frontend.close()
 
 
 def run_node(setup: NodeSetup, argv: Sequence[str]) -> str:

@@ -29,7 +29,7 @@ import math
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -149,7 +149,8 @@ class Frontend(Protocol):
 
     Attributes:
         label: the stage's name in logs.
-        inputs: topic -> message kind (``joint_state``, ``navsatfix``, ``imu``) it reads.
+        inputs: topic -> message kind (``joint_state``, ``navsatfix``, ``imu``, ``image``,
+            ``camera_info``) it reads.
         output_topic: the ROS name of its ``nav_msgs/Odometry`` (relative, as robot_localization's).
         warnings: texts about its input, appended as they arise (logged once each).
     """
@@ -165,8 +166,34 @@ class Frontend(Protocol):
     def feed(self, topic: str, sample: object) -> OdometrySample | None:
         """One input sample of ``topic``; the odometry to publish, or ``None``."""
 
-    def counts(self) -> dict[str, int]:
+    def counts(self) -> dict[str, int | float]:
         """Its counts for ``/diagnostics`` (``published`` and the stage's own, by name)."""
+
+
+@runtime_checkable
+class WorkerFrontend(Frontend, Protocol):
+    """A front-end whose work runs in a worker process (the node's visual odometry): ``feed``
+    hands the work over and returns ``None``; the results come back later.
+
+    The node calls :meth:`start` before subscribing, :meth:`wait` from a thread of its own (it
+    blocks, touching nothing the callbacks use), then :meth:`outputs_of` under its lock with
+    what :meth:`wait` returned, and :meth:`close` when it stops.
+    """
+
+    def start(self, timeout_s: float = 60.0) -> None:
+        """Start the worker and wait until it is ready."""
+
+    def wait(self, timeout_s: float) -> list[Any]:
+        """The worker's results since the last call, waiting up to ``timeout_s`` for one."""
+
+    def outputs_of(self, results: list[Any]) -> list[OdometrySample]:
+        """The odometry to publish for ``results`` (the front-end's warnings may grow)."""
+
+    def reject(self, topic: str, reason: str) -> None:
+        """A message of ``topic`` that could not be converted to a sample."""
+
+    def close(self) -> None:
+        """Stop the worker."""
 
 
 @dataclass(frozen=True)
@@ -181,7 +208,7 @@ class NodeSetup:
         transforms: static transforms given on the command line (``T_parent_child``).
         warnings: texts about the configuration, logged once at start.
         name: the node's default name (a ROS 1 ``__name:=`` overrides it).
-        frontends: stages before the filters (wheel odometry, GNSS odometry) whose outputs the
+        frontends: stages before the filters (wheel, GNSS and visual odometry) whose outputs the
             filters may read.
     """
 

@@ -101,3 +101,21 @@ def test_tum_lists_without_depth_and_malformed_lines(tmp_path):
         tum_rgbd.read_folder(tmp_path)
     with pytest.raises(InputError, match="not a TUM RGB-D folder"):
         tum_rgbd.read_folder(tmp_path / "nothing")
+
+
+def test_pairer_decides_an_exact_stamp_at_once_with_the_pair_it_would_wait_for():
+    stream = [("c", 1.0), ("d", 1.0), ("d", 1.033), ("c", 1.033), ("c", 1.066), ("d", 1.07),
+              ("d", 1.1), ("c", 1.1), ("c", 1.2)]  # fmt: skip
+    pairer = StampPairer(0.02)
+    decided_at = []
+    out = []
+    for i, (kind, stamp) in enumerate(stream):
+        img = _img(stamp, "rgb8" if kind == "c" else "16UC1")
+        new = pairer.push_colour(img) if kind == "c" else pairer.push_depth(img)
+        decided_at += [i] * len(new)
+        out += new
+    out += pairer.finish()
+    got = [(c.stamp_s, None if d is None else d.stamp_s) for c, d in out]
+    assert got == [(1.0, 1.0), (1.033, 1.033), (1.066, 1.07), (1.1, 1.1), (1.2, None)]
+    # exact stamps at the second image of each pair; 1.066 waits for a depth past 1.086
+    assert decided_at == [1, 3, 6, 7]

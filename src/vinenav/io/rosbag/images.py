@@ -59,7 +59,8 @@ def image_rows(sample: ImageSample) -> tuple[int, int, int, NDArray[np.uint8]]:
 
 
 def pixels_from_image(msg: Any) -> NDArray[np.generic]:
-    """The pixels of a ``sensor_msgs/Image`` as a new native-order array (one copy of the data).
+    """The pixels of a ``sensor_msgs/Image`` (a bag's or a live ROS 1 one) as a new native-order
+    array (one copy of the data).
 
     Rows are read ``step`` bytes apart (padding skipped), in the byte order ``is_bigendian`` says.
 
@@ -72,7 +73,13 @@ def pixels_from_image(msg: Any) -> NDArray[np.generic]:
     dtype = base.newbyteorder(">" if msg.is_bigendian else "<")
     height, width, step = int(msg.height), int(msg.width), int(msg.step)
     row_bytes = width * channels * dtype.itemsize
-    data = np.asarray(msg.data, dtype=np.uint8)
+    raw = msg.data
+    # (rosbags gives a uint8 array, genpy — a live ROS 1 message — bytes)
+    data = (
+        np.frombuffer(raw, np.uint8)
+        if isinstance(raw, bytes | bytearray)
+        else np.asarray(raw, dtype=np.uint8)
+    )
     needed = step * (height - 1) + row_bytes if height else 0
     if step < row_bytes or data.size < needed:
         raise InputError(

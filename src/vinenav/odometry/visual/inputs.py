@@ -113,7 +113,10 @@ class StampPairer:
 
     Push images in record order; :meth:`push_colour`, :meth:`push_depth` and :meth:`finish`
     return the colour images that are decided, each with its depth image or ``None`` when no
-    depth image lies within ``max_diff_s``. Each depth image is used at most once.
+    depth image lies within ``max_diff_s``. Each depth image is used at most once. The oldest
+    colour image is decided when a depth image later than its stamp + ``max_diff_s`` arrives, or
+    at once when a depth image of its very stamp is queued (live, a camera stamping both images
+    alike then costs no frame of delay).
     """
 
     def __init__(self, max_diff_s: float) -> None:
@@ -140,7 +143,11 @@ class StampPairer:
         tol = self.max_diff_s
         while self._colour:
             colour = self._colour[0]
-            if not final and (not self._depth or self._depth[-1].stamp_s <= colour.stamp_s + tol):
+            waiting = not self._depth or self._depth[-1].stamp_s <= colour.stamp_s + tol
+            # (a depth image of the very stamp is the nearest any later one could be: decided now,
+            # with the same pair as after waiting, so that a live frame goes out without delay)
+            exact = any(d.stamp_s == colour.stamp_s for d in self._depth)
+            if not final and waiting and not exact:
                 break
             self._colour.popleft()
             while self._depth and self._depth[0].stamp_s < colour.stamp_s - tol:

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from vinenav.errors import InputError
+from vinenav.recording import FRAMES, SIM_TOPICS
 
 
 class FeatureType(StrEnum):
@@ -126,3 +127,44 @@ class VoOptions:
         for name, ok in checks.items():
             if not ok:
                 raise InputError(f"visual odometry option {name} is out of range", field=name)
+
+
+@dataclass(frozen=True)
+class LiveVoConfig:
+    """The visual odometry of ``vinenav node`` (``--vo-params``): its topics, frames and tracker.
+
+    Attributes:
+        rgb_topic, depth_topic, camera_info_topic: the colour image, the depth image registered
+            to it (``16UC1`` mm or ``32FC1`` m) and the colour camera's CameraInfo.
+        odom_frame, base_frame: frame ids of the odometry published (as ``vinenav vo``'s).
+        camera_frame: the optical frame looked up from ``base_frame`` in the static transforms
+            (empty: the colour images' frame id).
+        max_pair_diff_s: largest colour/depth stamp difference of a frame, seconds.
+        max_pending: frames that may wait while the worker tracks one; a full buffer drops its
+            oldest frame.
+        camera: ``fx fy cx cy`` (pixels) overriding CameraInfo (empty: from CameraInfo).
+        distortion: plumb-bob ``k1 k2 t1 t2 k3`` going with ``camera``.
+        options: the tracker's settings (``vinenav vo``'s defaults unless given).
+    """
+
+    rgb_topic: str = SIM_TOPICS.colour
+    depth_topic: str = SIM_TOPICS.depth
+    camera_info_topic: str = SIM_TOPICS.camera_info
+    odom_frame: str = FRAMES.odom
+    base_frame: str = FRAMES.base_link
+    camera_frame: str = ""
+    max_pair_diff_s: float = 0.02
+    max_pending: int = 2
+    camera: tuple[float, ...] = ()
+    distortion: tuple[float, ...] = ()
+    options: VoOptions = VoOptions()
+
+    def __post_init__(self) -> None:
+        if not self.max_pair_diff_s >= 0.0:
+            raise InputError("max_pair_diff_s must be >= 0", field="max_pair_diff_s")
+        if self.max_pending < 1:
+            raise InputError("max_pending must be at least 1", field="max_pending")
+        if self.camera and len(self.camera) != 4:
+            raise InputError("camera takes fx fy cx cy", field="camera")
+        if self.distortion and not self.camera:
+            raise InputError("distortion needs camera", field="distortion")
