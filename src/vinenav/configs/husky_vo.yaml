@@ -9,6 +9,6 @@ camera_info_topic: /camera/color/camera_info
 odom_frame: odom
 base_frame: base_link
 max_pair_diff_s: 0.02  # colour/depth stamps further apart make no frame (as vinenav vo)
-max_pending: 2  # frames waiting while the worker tracks one; a full buffer drops the oldest
+max_pending: 4  # frames (0.27 s) waiting while the worker tracks one; full: the oldest is dropped
 features: gftt-brief
 depth_noise_per_m2: 0.01  # D435: sigma = 0.01 z^2 m (the simulator's camera)

@@ -141,7 +141,8 @@ class LiveVoConfig:
             (empty: the colour images' frame id).
         max_pair_diff_s: largest colour/depth stamp difference of a frame, seconds.
         max_pending: frames that may wait while the worker tracks one; a full buffer drops its
-            oldest frame.
+            oldest frame. 4 (0.27 s at 15 fps) rides out the worker's stalls on a loaded machine
+            (a 0.56 s one once dropped 7 frames of 46 with 2; at load average 7-10 on 2 cores).
         camera: ``fx fy cx cy`` (pixels) overriding CameraInfo (empty: from CameraInfo).
         distortion: plumb-bob ``k1 k2 t1 t2 k3`` going with ``camera``.
         options: the tracker's settings (``vinenav vo``'s defaults unless given).
@@ -154,7 +155,7 @@ class LiveVoConfig:
     base_frame: str = FRAMES.base_link
     camera_frame: str = ""
     max_pair_diff_s: float = 0.02
-    max_pending: int = 2
+    max_pending: int = 4
     camera: tuple[float, ...] = ()
     distortion: tuple[float, ...] = ()
     options: VoOptions = VoOptions()

@@ -20,6 +20,7 @@ import os
 import queue
 import signal
 import threading
+import time
 import traceback
 from collections import deque
 from typing import Any
@@ -81,7 +82,7 @@ class TrackerWorker:
     """
 
     def __init__(
-        self, options: VoOptions, max_pending: int = 2, start_timeout_s: float = 60.0
+        self, options: VoOptions, max_pending: int = 4, start_timeout_s: float = 60.0
     ) -> None:
         context = multiprocessing.get_context("spawn")
         self.max_pending = max(1, int(max_pending))
@@ -101,13 +102,20 @@ class TrackerWorker:
         self.tracked = 0
         self.errors: list[str] = []
         self._process.start()
-        try:
-            reply = self._results.get(timeout=start_timeout_s)
-        except queue.Empty:
-            self.close()
-            raise WorkerError(
-                f"the visual odometry worker did not start within {start_timeout_s:g} s"
-            ) from None
+        deadline = time.monotonic() + start_timeout_s
+        reply: Any = None
+        while reply is None:
+            try:
+                reply = self._results.get(timeout=min(0.5, start_timeout_s))
+            except queue.Empty:
+                if not self._process.is_alive() or time.monotonic() > deadline:
+                    exitcode = self._process.exitcode
+                    self.close()
+                    raise WorkerError(
+                        f"the visual odometry worker did not start within {start_timeout_s:g} s"
+                        if exitcode is None
+                        else f"the visual odometry worker ended at start (exit code {exitcode})"
+                    ) from None
         if reply != ("ready",):
             self.close()
             raise WorkerError(f"the visual odometry worker answered {reply!r} instead of ready")
