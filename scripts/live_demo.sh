@@ -6,12 +6,13 @@
 # Starts a roscore on a free port (/use_sim_time true), `vinenav node` (the thesis' GPS filter with
 # its wheel and GNSS odometry in the same process), `rosbag record` of the sensors and of what the
 # node publishes, and `vinenav simulate --live` (preset $LIVE_PRESET, default thesis_straight;
-# camera off: the node has no visual odometry yet). When the simulation ends every process is
-# stopped by its PID. Then the reports: `vinenav experiment` on the simulator's own bag OUT/sim (the
-# messages it published, with the datum and landmark map ROS 1 topics do not carry: the offline
-# pipeline, OUT/report); from the recording OUT/live.bag, `vinenav fuse` of the node's own inputs
-# (OUT/offline_fuse.tum: what the node should have computed) and `vinenav evaluate` of the node's
-# live /odometry/filtered ("live") and of that offline replay ("offline_fuse") against
+# camera off: it renders at about a quarter of real time here, and the GPS filter does not read
+# odometry/vo; tests/ros1/test_node_vo.py runs the node's visual odometry). When the simulation ends
+# every process is stopped by its PID. Then the reports: `vinenav experiment` on the simulator's own
+# bag OUT/sim (the messages it published, with the datum and landmark map ROS 1 topics do not carry:
+# the offline pipeline, OUT/report); from the recording OUT/live.bag, `vinenav fuse` of the node's
+# own inputs (OUT/offline_fuse.tum: what the node should have computed) and `vinenav evaluate` of
+# the node's live /odometry/filtered ("live") and of that offline replay ("offline_fuse") against
 # /ground_truth/odom (OUT/node_report, OUT/node.json).
 # DURATION_S (simulated; default the preset's) of 6 s at least: the simulated receiver reaches its
 # first RTK fix at 5 s, and `vinenav fuse` refuses a recording without /odometry/gps.

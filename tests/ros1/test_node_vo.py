@@ -34,8 +34,8 @@ REPLAY_PEER = Path(__file__).with_name("replay_peer.py")
 BAD_PEER = Path(__file__).with_name("bad_rgbd_peer.py")
 LIVE_VS_OFFLINE = 1e-9
 """Largest difference of any field of the live odometry/vo from vinenav vo's on the same stamps
-(m, rad, m², m/s...): the same tracker on the same frames (measured: 0, bit for bit, in 4 runs
-of each test without a dropped frame)."""
+(m, rad, m², m/s...): the same tracker on the same frames (measured: 0, bit for bit, in every
+run without a dropped frame: 2 of each test)."""
 FIELDS = ("position_xyz", "quat_xyzw", "pose_cov", "linear_velocity", "angular_velocity",
           "twist_cov")  # fmt: skip
 RECORD = ["/usr/lib/rosbag/record"]
