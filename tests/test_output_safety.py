@@ -193,6 +193,7 @@ INPUT_OPTIONS = {
     ("experiment", "--bag"), ("experiment", "--robot"), ("experiment", "--reference"),
     ("sweep", "experiment"), ("tune", "bags"), ("tune", "--params"),
     ("node", "--params"), ("node", "--wheel-params"), ("node", "--navsat-params"),
+    ("node", "--vo-params"),
 }  # fmt: skip
 """Path parameters that are read, never written (arguments by name, options by flag)."""
 CASES = sorted(OUTPUTS)

@@ -69,6 +69,9 @@ msg = wire(messages.message_from_sample(info))
 assert (msg.width, msg.height, msg.distortion_model) == (640, 480, "plumb_bob")
 np.testing.assert_array_equal(np.reshape(msg.K, (3, 3)), K)
 np.testing.assert_array_equal(np.reshape(msg.P, (3, 4))[:, :3], K)
+back = messages.camera_info_from_message(msg)  # (what the node's visual odometry reads)
+assert (back.width, back.height, back.frame_id, back.stamp_s) == (640, 480, "camera_optical", stamp)
+np.testing.assert_array_equal(back.K, K)
 
 for encoding, pixels in (("rgb8", rng.integers(0, 255, (4, 5, 3), dtype=np.uint8)),
                          ("16UC1", rng.integers(0, 65535, (4, 5), dtype=np.uint16))):
@@ -77,6 +80,17 @@ for encoding, pixels in (("rgb8", rng.integers(0, 255, (4, 5, 3), dtype=np.uint8
     assert msg.step == 5 * pixels.itemsize * (3 if pixels.ndim == 3 else 1)
     decoded = np.frombuffer(msg.data, pixels.dtype).reshape(pixels.shape)
     np.testing.assert_array_equal(decoded, pixels)
+    back = messages.image_from_message(msg)
+    assert (back.encoding, back.stamp_s, back.data.dtype) == (encoding, stamp, pixels.dtype)
+    np.testing.assert_array_equal(back.data, pixels)
+try:
+    yuv = messages.MESSAGE_CLASSES["image"](encoding="yuv422", height=2, width=2, step=4,
+                                            data=bytes(8))
+    messages.sample_from_message("image", wire(yuv))
+except Exception as exc:
+    assert type(exc).__name__ == "InputError" and "yuv422" in str(exc), exc
+else:
+    raise AssertionError("an unknown encoding converted")
 
 mount = StaticTransform("base_link", "imu_link", np.array([0.1, 0.0, 0.3]), imu.quat_xyzw)
 (tf,) = messages.transforms_from_message(wire(messages.static_tf_message([mount], 0.0)))

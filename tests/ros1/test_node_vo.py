@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -153,6 +154,9 @@ def test_bad_camera_input_is_logged_once_counted_and_the_node_goes_on(ros1, tmp_
         assert node.poll() is None, ros.log("vinenav")
         assert ros.stop(node, signal.SIGINT) == 0, ros.log("vinenav")
         log = ros.log("vinenav")
+        # the worker (and multiprocessing's helper) ended with the node: nothing of its session
+        left = subprocess.run(["pgrep", "-s", str(node.pid)], capture_output=True, text=True)
+        assert left.stdout == ""
     vo = report["diagnostics"]
     print(f"visual odometry diagnostics: {vo}")
     assert int(vo["bad_camera_info"]) >= 5 and int(vo["size_mismatch"]) >= 5

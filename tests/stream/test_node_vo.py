@@ -5,6 +5,8 @@ when it falls behind; and its configuration is checked before ROS starts."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -149,3 +151,18 @@ def test_vo_params_are_checked_before_ros_starts(tmp_path):
     assert isinstance(frontend, VoFrontend) and frontend.output_topic == "odometry/vo"
     assert frontend.inputs == {SIM_TOPICS.colour: "image", SIM_TOPICS.depth: "image",
                                SIM_TOPICS.camera_info: "camera_info"}  # fmt: skip
+
+
+def test_a_bad_vo_file_is_one_line_and_exit_2(tmp_path):
+    filters = tmp_path / "filter.yaml"
+    filters.write_text(yaml.safe_dump({"odom0": "/odometry/vo", "odom0_config": [True] * 15}))
+    bad = tmp_path / "vo.yaml"
+    bad.write_text("features: surf\n")
+    result = subprocess.run(
+        [sys.executable, "-m", "vinenav", "node", "--params", str(filters),
+         "--vo-params", str(bad)],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "features" in lines[0] and str(bad) in lines[0], lines

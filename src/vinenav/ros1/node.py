@@ -8,9 +8,12 @@ between sensor frames and base_link) and, when the world frame is the map, ``/tf
 ``/use_sim_time``, which rospy honours); publishes ``odometry/filtered`` (a relative name:
 ``ROS_NAMESPACE``, ``__ns:=`` and ``odometry/filtered:=…`` apply), the transform on ``/tf`` with
 ``publish_tf``, and ``/diagnostics`` at 1 Hz (per-sensor counts, bad input included). Its
-front-ends (:class:`~vinenav.stream.core.Frontend`: wheel and GNSS odometry) read their raw
-topics and publish their odometry (``odometry/wheel``, ``odometry/gps``), which the filters read
-like any other topic, as from a separate navsat_transform node.
+front-ends (:class:`~vinenav.stream.core.Frontend`: wheel, GNSS and visual odometry) read their
+raw topics and publish their odometry (``odometry/wheel``, ``odometry/gps``, ``odometry/vo``),
+which the filters read like any other topic, as from a separate navsat_transform node. A
+:class:`~vinenav.stream.core.WorkerFrontend` (the visual odometry) is started before the
+subscriptions; its callbacks only hand frames over, and a thread of its own publishes the
+results as its worker process returns them.
 
 Callbacks run on rospy's threads; one lock serialises every call into the core. SIGINT and
 SIGTERM go to rospy's own shutdown (SIGHUP too); the node then returns and the process exits.
