@@ -154,9 +154,17 @@ def test_bad_camera_input_is_logged_once_counted_and_the_node_goes_on(ros1, tmp_
         assert node.poll() is None, ros.log("vinenav")
         assert ros.stop(node, signal.SIGINT) == 0, ros.log("vinenav")
         log = ros.log("vinenav")
-        # the worker (and multiprocessing's helper) ended with the node: nothing of its session
-        left = subprocess.run(["pgrep", "-s", str(node.pid)], capture_output=True, text=True)
-        assert left.stdout == ""
+        # the worker (and multiprocessing's resource tracker, which ends when it sees its parent
+        # gone: a moment later) ended with the node: nothing of its session is left
+        deadline = time.monotonic() + 5.0
+        while True:
+            left = subprocess.run(["pgrep", "-s", str(node.pid)], capture_output=True, text=True)
+            if left.stdout == "" or time.monotonic() > deadline:
+                break
+            time.sleep(0.1)
+        assert left.stdout == "", subprocess.run(
+            ["ps", "-o", "pid,etime,cmd", "-s", str(node.pid)], capture_output=True, text=True
+        )
     vo = report["diagnostics"]
     print(f"visual odometry diagnostics: {vo}")
     assert int(vo["bad_camera_info"]) >= 5 and int(vo["size_mismatch"]) >= 5

@@ -23,7 +23,6 @@ from vinenav.io.rl_params import filter_node_names, read_rl_params
 from vinenav.odometry.config_files import read_navsat_config, read_vo_config, read_wheel_config
 from vinenav.odometry.gnss import NavsatTransform
 from vinenav.odometry.wheel import WheelOdometry
-from vinenav.pipeline.node_vo import VoFrontend
 from vinenav.recording import GNSS_ODOM_TOPIC, SIM_TOPICS, WHEEL_ODOM_TOPIC
 from vinenav.stream.core import Frontend, NodeSetup, check_frames
 from vinenav.types import (
@@ -139,6 +138,9 @@ def frontends_of(request: NodeRequest) -> tuple[Frontend, ...]:
         )
         stages.append(GnssFrontend(navsat, SIM_TOPICS.gnss, SIM_TOPICS.imu))
     if request.vo_params is not None:
+        # (here: OpenCV and the tracker are imported only by a node that runs them)
+        from vinenav.pipeline.node_vo import VoFrontend
+
         config = read_vo_config(request.vo_params)
         stages.append(VoFrontend(config, tuple(request.static_transforms)))
     return tuple(stages)
