@@ -3,9 +3,12 @@
 # Noise (issue #17): chosen on the simulated gnss_outage and thesis_replica experiments, seeds 0-3
 # only (candidates were compared on subsets of them: gnss_outage 0-3, thesis_replica 0-3), by
 # comparing each source's reported covariance with its error against the simulator's
-# truth (NEES, seed 0 of gnss_outage) and then the ATE / outage error of a few candidate settings;
-# checked on seeds 4-11 (not fitted). The *_covariance_scale keys are vinenav's factors on the
-# covariances the messages report (pose, twist, acceleration); robot_localization ignores them.
+# truth (NEES, seed 0 of gnss_outage) and then the ATE / outage error of a few candidate settings.
+# Checked on seeds 4-11 (not fitted; benchmarks/bench_fused_sweep.py, README "Fused filter"):
+# issue #17's goal (fused ATE <= 1.1x the best single filter, in-outage max error <= ekf_vo's)
+# is NOT met on them, nor on every tuning seed. The *_covariance_scale keys are vinenav's
+# factors on the covariances the messages report (pose, twist, acceleration); robot_localization
+# ignores them.
 # robot_localization parameters (ROS 2 layout); load with `vinenav fuse BAG --params <this file>`.
 # Diagonals of process_noise_covariance and initial_estimate_covariance: SPEC.md §5
 # (state order x y z roll pitch yaw vx vy vz vroll vpitch vyaw ax ay az).
@@ -47,8 +50,13 @@ fused_ekf:
         # 2 dof, gnss_outage seed 0), and it is correlated over seconds (the antenna lever arm is
         # removed with the IMU yaw, whose error wanders by 1-5 degrees), which a filter fusing
         # every 0.2 s fix as independent would trust far too much; x16 gave the lowest ATE of
-        # x1.6 / x4 / x16 (thesis_replica 0-1, gnss_outage 0 and 2).
-        odom1_covariance_scale: [16.0, 1.0, 1.0]
+        # x1.6 / x4 / x16 (thesis_replica 0-1, gnss_outage 0 and 2). Then x32, with the IMU's
+        # x1e4 below, from x4 / x16 / x32 / x64 / x128 / x256 / x1024 (with IMU x1e2 - x1e5 and
+        # other scales: 29 settings on thesis_replica 0-3, the best 5 also on gnss_outage 0-3):
+        # worst seed's ratio to the best single filter (ATE or in-outage max error) 2.47 against
+        # 2.95 for x16 / x1e5 (x32 alone: 2.44, with higher mean ratios); x64 and up help the
+        # short thesis run and hurt the outage. Neither meets issue #17's goal (README).
+        odom1_covariance_scale: [32.0, 1.0, 1.0]
         odom2: /odometry/vo
         odom2_config: [false, false, false,
                        false, false, false,
@@ -76,7 +84,10 @@ fused_ekf:
         # up to 4.8 degrees, gnss_outage seeds 0-1) against its reported 2 degrees; fused at
         # 100 Hz as independent it dragged the heading (outage max error 0.085 m at x1, 0.023 m
         # at x1e5, seed 0); the yaw now follows the wheel and VO yaw rates between GNSS fixes.
-        imu0_covariance_scale: [1.0e+5, 1.0, 1.0]
+        # x1e4 rather than x1e5: the first IMU message sets the yaw's initial variance, and at
+        # x1e5 the first GNSS fixes swung the heading by up to 26 degrees (thesis_replica seed 0,
+        # a 0.06 m error in the first second); chosen with the GNSS x32 above (same seeds).
+        imu0_covariance_scale: [1.0e+4, 1.0, 1.0]
         # Process noise: x, y 1e-5 (GNSS corrects only slow drift), yaw 1e-6 and vyaw 1e-3
         # (heading integrated from the yaw rates): chosen from 1e-3/1e-4/1e-5 (x, y) and
         # 1e-4/1e-6/1e-8 (yaw) on the ATE of gnss_outage 0-3 and thesis_replica 0-3; the rest is
