@@ -33,7 +33,8 @@ SHORT_OUTAGE = {
         "sensors": {"gnss": {"fix_reacquire_s": 0.0}},
     },
 }
-# Measured on seed 12 (README, "Fused filter"): fused / best 1.16, in-outage fused / ekf_vo 0.98.
+# Measured on seed 12 (README, "Fused filter"): fused / best 1.16, in-outage fused / ekf_vo 0.98;
+# with the visual odometry's second guided search 1.18 and 0.96.
 ATE_RATIO_BOUND = 1.3
 OUTAGE_RATIO_BOUND = 1.1
 
