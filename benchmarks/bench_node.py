@@ -37,6 +37,7 @@ import time
 import xmlrpc.client
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -83,6 +84,28 @@ def stop(proc: subprocess.Popen[bytes]) -> None:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def robot_messages() -> tuple[Any, Any, Any]:
+    """The robot's three messages (stamps to be set): wheel odometry at 0.4 m/s, a level IMU and
+    a GNSS position, with their covariances (ROS 1 message objects)."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu
+
+    odom, imu, gnss = Odometry(), Imu(), PoseWithCovarianceStamped()
+    odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
+    odom.twist.twist.linear.x = 0.4
+    odom.twist.covariance = [0.001 if i % 7 == 0 else 0.0 for i in range(36)]
+    imu.header.frame_id = "base_link"
+    imu.orientation.w = 1.0
+    for cov in ("orientation_covariance", "angular_velocity_covariance"):
+        setattr(imu, cov, [0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.01])
+    imu.linear_acceleration_covariance = [0.1, 0, 0, 0, 0.1, 0, 0, 0, 0.1]
+    gnss.header.frame_id = "odom"
+    gnss.pose.covariance = [0.0004 if i % 7 == 0 else 0.0 for i in range(36)]
+    gnss.pose.pose.orientation.w = 1.0
+    return odom, imu, gnss
 
 
 def wait_until(done: Callable[[], bool], what: str, timeout_s: float = 60.0) -> None:
@@ -140,18 +163,7 @@ def main() -> None:
             "/gnss/pose", PoseWithCovarianceStamped, queue_size=100, tcp_nodelay=True
         )
         pubs = (odom_pub, imu_pub, gnss_pub)
-        odom, imu, gnss = Odometry(), Imu(), PoseWithCovarianceStamped()
-        odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
-        odom.twist.twist.linear.x = 0.4
-        odom.twist.covariance = [0.001 if i % 7 == 0 else 0.0 for i in range(36)]
-        imu.header.frame_id = "base_link"
-        imu.orientation.w = 1.0
-        for cov in ("orientation_covariance", "angular_velocity_covariance"):
-            setattr(imu, cov, [0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.01])
-        imu.linear_acceleration_covariance = [0.1, 0, 0, 0, 0.1, 0, 0, 0, 0.1]
-        gnss.header.frame_id = "odom"
-        gnss.pose.covariance = [0.0004 if i % 7 == 0 else 0.0 for i in range(36)]
-        gnss.pose.pose.orientation.w = 1.0
+        odom, imu, gnss = robot_messages()
         setup = RL_BUILD / "devel" / "setup.bash"
         commands = {
             "vinenav": [sys.executable, "-m", "vinenav", "node", "--params", str(params),

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from bench_node import PARAMS, cpu_seconds, free_port, stop
+from bench_node import PARAMS, cpu_seconds, free_port, robot_messages, stop
 from vinenav.io.rosbag.read import read_samples, read_static_transforms
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 from vinenav.recording import SIM_TOPICS
@@ -111,19 +111,7 @@ class Robot:
                                                     queue_size=5, tcp_nodelay=True),
         }  # fmt: skip
         self.pubs = [self.odom_pub, self.imu_pub, self.gnss_pub, *self.camera_pubs.values()]
-        self.odom, self.imu, self.gnss = Odometry(), Imu(), PoseWithCovarianceStamped()
-        odom, imu, gnss = self.odom, self.imu, self.gnss
-        odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
-        odom.twist.twist.linear.x = 0.4
-        odom.twist.covariance = [0.001 if i % 7 == 0 else 0.0 for i in range(36)]
-        imu.header.frame_id = "base_link"
-        imu.orientation.w = 1.0
-        for cov in ("orientation_covariance", "angular_velocity_covariance"):
-            setattr(imu, cov, [0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.01])
-        imu.linear_acceleration_covariance = [0.1, 0, 0, 0, 0.1, 0, 0, 0, 0.1]
-        gnss.header.frame_id = "odom"
-        gnss.pose.covariance = [0.0004 if i % 7 == 0 else 0.0 for i in range(36)]
-        gnss.pose.pose.orientation.w = 1.0
+        self.odom, self.imu, self.gnss = robot_messages()
 
     def on_filtered(self, msg: Any) -> None:
         self.filtered.append((time.time(), msg.header.stamp.to_sec()))
