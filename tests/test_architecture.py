@@ -58,9 +58,10 @@ ROS1_PACKAGES = {
 }  # fmt: skip
 
 
-ALLOWED_MODULES = {"ros1": {"vinenav.io.rosbag.images"}}
+ALLOWED_MODULES = {"ros1": {"vinenav.io.rosbag.images", "vinenav.io.rosbag.fields"}}
 """Modules of a forbidden sub-package a package may still import: the pixel codec of
-``sensor_msgs/Image`` (numpy only) reads a bag's images and a live ROS 1 node's alike."""
+``sensor_msgs/Image`` and the message-field readers (numpy only) read a bag's messages and a live
+ROS 1 node's alike."""
 
 
 def imported_subpackages(path: Path, allowed: set[str] | frozenset[str] = frozenset()) -> set[str]:

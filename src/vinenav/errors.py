@@ -7,10 +7,12 @@ into a single line on stderr and exit code 2. Anything else is a bug and keeps i
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypeVar
 
 if TYPE_CHECKING:
-    from pydantic import ValidationError
+    from pydantic import BaseModel, ValidationError
+
+    Model = TypeVar("Model", bound=BaseModel)
 
 _PYDANTIC_MESSAGES = {
     "greater_than": "must be > {gt}",
@@ -67,6 +69,21 @@ class InputError(VinenavError, ValueError):
         if err["type"] not in ("missing", "extra_forbidden"):
             message = f"{message}, got {err['input']!r}"
         return cls(message, path=path, field=loc or "(top level)")
+
+
+def validated(model: type[Model], data: Any, source: str | Path | None) -> Model:
+    """``data`` (as read from a YAML file, or built from ``--set`` words) validated into ``model``.
+
+    Raises:
+        InputError: the first validation error as one line naming ``source`` and the dotted
+            field (:meth:`InputError.from_validation`).
+    """
+    from pydantic import ValidationError  # pydantic stays out of the commands that never use it
+
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise InputError.from_validation(exc, source) from None
 
 
 class TrajectoryError(VinenavError, ValueError):

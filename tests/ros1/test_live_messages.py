@@ -43,7 +43,7 @@ assert (back.frame_id, back.child_frame_id) == ("map", "base_link")
 
 joints = JointStateSample(stamp, ("front_left_wheel", "rear_left_wheel"), rng.normal(size=2),
                           rng.normal(size=2))
-back = messages.joint_state_from_message(wire(messages.message_from_sample(joints)))
+back = messages.sample_from_message("joint_state", wire(messages.message_from_sample(joints)))
 assert back.names == joints.names and back.stamp_s == stamp
 np.testing.assert_array_equal(back.positions_rad, joints.positions_rad)
 np.testing.assert_array_equal(back.velocities_rad_s, joints.velocities_rad_s)
@@ -52,7 +52,7 @@ fix = NavSatFixSample(stamp, "gps_link", 37.9588, 23.9167, 150.9, 2, np.diag([4e
                       2, fix_quality=5)
 msg = wire(messages.message_from_sample(fix))
 assert msg.status.status == 2 and msg.status.service == 1  # RTK float: status 2, as in the bag
-back = messages.navsatfix_from_message(msg)
+back = messages.sample_from_message("navsatfix", msg)
 assert (back.latitude_deg, back.longitude_deg, back.altitude_m) == (37.9588, 23.9167, 150.9)
 assert back.fix_quality is None and back.cov_type == 2
 np.testing.assert_array_equal(back.position_cov, fix.position_cov)
@@ -69,7 +69,7 @@ msg = wire(messages.message_from_sample(info))
 assert (msg.width, msg.height, msg.distortion_model) == (640, 480, "plumb_bob")
 np.testing.assert_array_equal(np.reshape(msg.K, (3, 3)), K)
 np.testing.assert_array_equal(np.reshape(msg.P, (3, 4))[:, :3], K)
-back = messages.camera_info_from_message(msg)  # (what the node's visual odometry reads)
+back = messages.sample_from_message("camera_info", msg)  # (what the node's visual odometry reads)
 assert (back.width, back.height, back.frame_id, back.stamp_s) == (640, 480, "camera_optical", stamp)
 np.testing.assert_array_equal(back.K, K)
 
@@ -80,7 +80,7 @@ for encoding, pixels in (("rgb8", rng.integers(0, 255, (4, 5, 3), dtype=np.uint8
     assert msg.step == 5 * pixels.itemsize * (3 if pixels.ndim == 3 else 1)
     decoded = np.frombuffer(msg.data, pixels.dtype).reshape(pixels.shape)
     np.testing.assert_array_equal(decoded, pixels)
-    back = messages.image_from_message(msg)
+    back = messages.sample_from_message("image", msg)
     assert (back.encoding, back.stamp_s, back.data.dtype) == (encoding, stamp, pixels.dtype)
     np.testing.assert_array_equal(back.data, pixels)
 try:

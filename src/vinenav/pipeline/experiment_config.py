@@ -34,9 +34,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from vinenav.errors import InputError
+from vinenav.errors import InputError, validated
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.io.yaml_files import load_yaml, resolve_relative
 from vinenav.pipeline.robot_config import is_shipped_name
@@ -140,10 +140,7 @@ def experiment_from_dict(data: dict[str, Any], source: Path | None = None) -> Ex
     Raises:
         InputError: one line naming the first bad field and what was expected.
     """
-    try:
-        config = ExperimentConfig.model_validate(data)
-    except ValidationError as exc:
-        raise InputError.from_validation(exc, source) from None
+    config = validated(ExperimentConfig, data, source)
     if (config.scenario is None) == (config.bag is None):
         raise InputError("give exactly one of 'scenario' and 'bag'", path=source, field="scenario")
     base = source.parent if source is not None else Path.cwd()

@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from vinenav.errors import InputError
+from vinenav.errors import InputError, validated
 from vinenav.io.yaml_files import load_yaml, resolve_relative
 from vinenav.pipeline.static_tf import TransformWords, transform_from_words
 from vinenav.recording import FRAMES, normalise_frame
@@ -150,10 +150,7 @@ def robot_from_dict(data: dict[str, Any], source: Path | None = None) -> RobotDe
     Raises:
         InputError: one line naming the first bad field and what was expected.
     """
-    try:
-        robot = RobotDescription.model_validate(data)
-    except ValidationError as exc:
-        raise InputError.from_validation(exc, source) from None
+    robot = validated(RobotDescription, data, source)
     base = source.parent if source is not None else Path.cwd()
     return robot.model_copy(
         update={

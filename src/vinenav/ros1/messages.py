@@ -2,6 +2,8 @@
 
 Stamps are float seconds (``secs + nsecs·1e-9``, correctly rounded) in, integer nanoseconds out;
 covariances are the messages' row-major 6x6 / 3x3 arrays as matrices. Frames are the messages'.
+Reading maps the fields as a bag's are read (:class:`vinenav.io.rosbag.fields.SampleReader`),
+with ``genpy`` stamps and the frame ids as received.
 Every sample the simulator records becomes the ROS 1 message of the same ROS 2 type the bag holds
 (:func:`message_from_sample`, the fields as :mod:`vinenav.io.rosbag.convert` writes them: a
 monocular ``CameraInfo`` with R = I and P = [K 0], a fix's GGA quality as its ``status``, images
@@ -38,7 +40,7 @@ from tf2_msgs.msg import TFMessage
 
 from vinenav.fusion.localizer import FilteredState
 from vinenav.fusion.prepare import Sample
-from vinenav.io.rosbag.images import pixels_from_image
+from vinenav.io.rosbag.fields import SampleReader, quaternion, vector
 from vinenav.stream.core import SensorDiagnostics, StampedTransform
 from vinenav.types import (
     CameraInfoSample,
@@ -91,79 +93,37 @@ def stamp_from_seconds(stamp_s: float) -> Time:
     return Time(ns // _NS_PER_S, ns % _NS_PER_S)
 
 
-def _vec(v: Any) -> np.ndarray:
-    return np.array([v.x, v.y, v.z], dtype=np.float64)
+_LIVE = SampleReader(stamp_s=seconds_from_stamp, frame=str)
+"""Messages as the node receives them: frame ids as sent (the stream core counts a leading '/')."""
+
+LiveSample = Sample | JointStateSample | NavSatFixSample | ImageSample | CameraInfoSample
+"""What the node's subscribers read: the filters' samples and the front-ends' inputs."""
+
+SAMPLE_READERS: dict[str, Callable[[Any], LiveSample]] = {
+    "odom": _LIVE.odometry,
+    "imu": _LIVE.imu,
+    "pose": _LIVE.pose,
+    "twist": _LIVE.twist,
+    "joint_state": _LIVE.joint_state,
+    "navsatfix": _LIVE.navsatfix,
+    "image": _LIVE.image,
+    "camera_info": _LIVE.camera_info,
+}
+"""Sensor kind (:data:`MESSAGE_CLASSES`) -> its reader."""
 
 
-def _quat(q: Any) -> np.ndarray:
-    return np.array([q.x, q.y, q.z, q.w], dtype=np.float64)
-
-
-def _mat(values: Sequence[float], n: int) -> np.ndarray:
-    return np.asarray(values, dtype=np.float64).reshape(n, n).copy()
-
-
-def sample_from_message(
-    kind: str, msg: Any
-) -> Sample | JointStateSample | NavSatFixSample | ImageSample | CameraInfoSample:
+def sample_from_message(kind: str, msg: Any) -> LiveSample:
     """The vinenav sample of one message of sensor kind ``kind`` (see :data:`MESSAGE_CLASSES`).
 
     Raises:
         InputError: an image whose encoding or layout cannot be read.
     """
-    if kind == "joint_state":
-        return joint_state_from_message(msg)
-    if kind == "navsatfix":
-        return navsatfix_from_message(msg)
-    if kind == "image":
-        return image_from_message(msg)
-    if kind == "camera_info":
-        return camera_info_from_message(msg)
-    stamp = seconds_from_stamp(msg.header.stamp)
-    frame = msg.header.frame_id
-    if kind == "imu":
-        return ImuSample(
-            stamp,
-            frame,
-            _quat(msg.orientation),
-            _mat(msg.orientation_covariance, 3),
-            _vec(msg.angular_velocity),
-            _mat(msg.angular_velocity_covariance, 3),
-            _vec(msg.linear_acceleration),
-            _mat(msg.linear_acceleration_covariance, 3),
-        )
-    if kind == "odom":
-        return OdometrySample(
-            stamp,
-            frame,
-            msg.child_frame_id,
-            _vec(msg.pose.pose.position),
-            _quat(msg.pose.pose.orientation),
-            _mat(msg.pose.covariance, 6),
-            _vec(msg.twist.twist.linear),
-            _vec(msg.twist.twist.angular),
-            _mat(msg.twist.covariance, 6),
-        )
-    if kind == "pose":
-        return pose_from_message(msg)
-    return TwistSample(
-        stamp,
-        frame,
-        _vec(msg.twist.twist.linear),
-        _vec(msg.twist.twist.angular),
-        _mat(msg.twist.covariance, 6),
-    )
+    return SAMPLE_READERS[kind](msg)
 
 
 def pose_from_message(msg: PoseWithCovarianceStamped) -> PoseSample:
     """A ``geometry_msgs/PoseWithCovarianceStamped`` (a sensor's, or ``set_pose``)."""
-    return PoseSample(
-        seconds_from_stamp(msg.header.stamp),
-        msg.header.frame_id,
-        _vec(msg.pose.pose.position),
-        _quat(msg.pose.pose.orientation),
-        _mat(msg.pose.covariance, 6),
-    )
+    return _LIVE.pose(msg)
 
 
 def transforms_from_message(msg: TFMessage) -> list[StampedTransform]:
@@ -173,8 +133,8 @@ def transforms_from_message(msg: TFMessage) -> list[StampedTransform]:
             seconds_from_stamp(tf.header.stamp),
             tf.header.frame_id,
             tf.child_frame_id,
-            _vec(tf.transform.translation),
-            _quat(tf.transform.rotation),
+            vector(tf.transform.translation),
+            quaternion(tf.transform.rotation),
         )
         for tf in msg.transforms
     ]
@@ -428,57 +388,3 @@ def static_tf_message(transforms: Sequence[StaticTransform], stamp_s: float) -> 
 def clock_message(stamp_s: float) -> Clock:
     """``rosgraph_msgs/Clock`` at ``stamp_s`` (s)."""
     return Clock(clock=stamp_from_seconds(stamp_s))
-
-
-def joint_state_from_message(msg: JointState) -> JointStateSample:
-    """A ``sensor_msgs/JointState`` (wheel angles, rad; rates, rad/s)."""
-    return JointStateSample(
-        seconds_from_stamp(msg.header.stamp),
-        tuple(str(name) for name in msg.name),
-        np.asarray(msg.position, dtype=np.float64),
-        np.asarray(msg.velocity, dtype=np.float64),
-    )
-
-
-def navsatfix_from_message(msg: NavSatFix) -> NavSatFixSample:
-    """A ``sensor_msgs/NavSatFix`` (raw fields; the GGA quality is left for the GNSS stage)."""
-    return NavSatFixSample(
-        seconds_from_stamp(msg.header.stamp),
-        msg.header.frame_id,
-        float(msg.latitude),
-        float(msg.longitude),
-        float(msg.altitude),
-        int(msg.status.status),
-        _mat(msg.position_covariance, 3),
-        int(msg.position_covariance_type),
-        None,
-        int(msg.status.service),
-    )
-
-
-def image_from_message(msg: Image) -> ImageSample:
-    """A ``sensor_msgs/Image``: its pixels as a new native-order array (the bag reader's codec,
-    :func:`~vinenav.io.rosbag.images.pixels_from_image`).
-
-    Raises:
-        InputError: an unsupported encoding, or ``step``/``data`` too short for the size.
-    """
-    return ImageSample(
-        seconds_from_stamp(msg.header.stamp),
-        msg.header.frame_id,
-        msg.encoding,
-        pixels_from_image(msg),
-    )
-
-
-def camera_info_from_message(msg: CameraInfo) -> CameraInfoSample:
-    """A ``sensor_msgs/CameraInfo`` (size, K as a matrix, D, the distortion model)."""
-    return CameraInfoSample(
-        seconds_from_stamp(msg.header.stamp),
-        msg.header.frame_id,
-        int(msg.width),
-        int(msg.height),
-        _mat(msg.K, 3),
-        np.asarray(msg.D, dtype=np.float64),
-        msg.distortion_model,
-    )

@@ -7,9 +7,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import ValidationError
 
-from vinenav.errors import InputError
+from vinenav.errors import InputError, validated
 from vinenav.io.yaml_files import load_yaml
 from vinenav.sim.checks import check_scenario
 from vinenav.sim.scenario import Scenario
@@ -24,10 +23,7 @@ def scenario_from_dict(data: Any, source: str = "scenario") -> Scenario:
     """
     if not isinstance(data, dict):
         raise InputError(f"a scenario must be a mapping, got {type(data).__name__}", path=source)
-    try:
-        scenario = Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise InputError.from_validation(exc, source) from None
+    scenario = validated(Scenario, data, source)
     check_scenario(scenario, source)
     return scenario
 

@@ -38,7 +38,8 @@ from numpy.typing import NDArray
 from rosbags.typesys.store import Typestore
 
 from vinenav.errors import InputError
-from vinenav.io.rosbag.images import image_rows, pixels_from_image
+from vinenav.io.rosbag.fields import SampleReader
+from vinenav.io.rosbag.images import image_rows
 from vinenav.io.rosbag.open import humble_typestore
 from vinenav.io.rosbag.time import seconds_from_time, time_from_seconds
 from vinenav.recording import normalise_frame
@@ -317,142 +318,21 @@ def tf_message_from_static_transforms(transforms: Sequence[StaticTransform], sta
 # --- reading --------------------------------------------------------------------------------------
 
 
-def _stamp_s(header: Any) -> float:
-    return seconds_from_time(header.stamp.sec, header.stamp.nanosec)
-
-
-def _vec(v: Any) -> NDArray[np.float64]:
-    return np.array([v.x, v.y, v.z], dtype=np.float64)
-
-
-def _quat(q: Any) -> NDArray[np.float64]:
-    return np.array([q.x, q.y, q.z, q.w], dtype=np.float64)
-
-
-def _matrix(values: Any, n: int) -> NDArray[np.float64]:
-    return np.array(values, dtype=np.float64).reshape(n, n)
-
-
-def _array(values: Any) -> NDArray[np.float64]:
-    return np.array(values, dtype=np.float64)
-
-
-def _imu(msg: Any) -> ImuSample:
-    return ImuSample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        _quat(msg.orientation),
-        _matrix(msg.orientation_covariance, 3),
-        _vec(msg.angular_velocity),
-        _matrix(msg.angular_velocity_covariance, 3),
-        _vec(msg.linear_acceleration),
-        _matrix(msg.linear_acceleration_covariance, 3),
-    )
-
-
-def _odometry(msg: Any) -> OdometrySample:
-    pose, twist = msg.pose, msg.twist
-    return OdometrySample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        normalise_frame(msg.child_frame_id),
-        _vec(pose.pose.position),
-        _quat(pose.pose.orientation),
-        _matrix(pose.covariance, 6),
-        _vec(twist.twist.linear),
-        _vec(twist.twist.angular),
-        _matrix(twist.covariance, 6),
-    )
-
-
-def _pose(msg: Any) -> PoseSample:
-    return PoseSample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        _vec(msg.pose.pose.position),
-        _quat(msg.pose.pose.orientation),
-        _matrix(msg.pose.covariance, 6),
-    )
-
-
-def _twist(msg: Any) -> TwistSample:
-    return TwistSample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        _vec(msg.twist.twist.linear),
-        _vec(msg.twist.twist.angular),
-        _matrix(msg.twist.covariance, 6),
-    )
-
-
-def _navsatfix(msg: Any) -> NavSatFixSample:
-    return NavSatFixSample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        float(msg.latitude),
-        float(msg.longitude),
-        float(msg.altitude),
-        int(msg.status.status),
-        _matrix(msg.position_covariance, 3),
-        int(msg.position_covariance_type),
-        None,
-        int(msg.status.service),
-    )
-
-
-def _joint_state(msg: Any) -> JointStateSample:
-    return JointStateSample(
-        _stamp_s(msg.header), tuple(msg.name), _array(msg.position), _array(msg.velocity)
-    )
-
-
-def _laser_scan(msg: Any) -> LaserScanSample:
-    return LaserScanSample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        float(msg.angle_min),
-        float(msg.angle_increment),
-        float(msg.range_min),
-        float(msg.range_max),
-        _array(msg.ranges),
-        _array(msg.intensities),
-        float(msg.time_increment),
-        float(msg.scan_time),
-    )
-
-
-def _camera_info(msg: Any) -> CameraInfoSample:
-    ros1 = hasattr(msg, "K")  # ROS 1 spells the matrices in capitals
-    return CameraInfoSample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        int(msg.width),
-        int(msg.height),
-        _matrix(msg.K if ros1 else msg.k, 3),
-        _array(msg.D if ros1 else msg.d),
-        msg.distortion_model,
-    )
-
-
-def _image(msg: Any) -> ImageSample:
-    return ImageSample(
-        _stamp_s(msg.header),
-        normalise_frame(msg.header.frame_id),
-        msg.encoding,
-        pixels_from_image(msg),
-    )
-
+_BAG = SampleReader(
+    stamp_s=lambda stamp: seconds_from_time(stamp.sec, stamp.nanosec), frame=normalise_frame
+)
+"""A bag's messages as ``rosbags`` deserialises them (ROS 1 stamps too: ``sec``/``nanosec``)."""
 
 _READ: dict[str, Callable[[Any], Sample]] = {
-    IMU: _imu,
-    ODOMETRY: _odometry,
-    POSE: _pose,
-    TWIST: _twist,
-    NAVSATFIX: _navsatfix,
-    JOINT_STATE: _joint_state,
-    LASER_SCAN: _laser_scan,
-    CAMERA_INFO: _camera_info,
-    IMAGE: _image,
+    IMU: _BAG.imu,
+    ODOMETRY: _BAG.odometry,
+    POSE: _BAG.pose,
+    TWIST: _BAG.twist,
+    NAVSATFIX: _BAG.navsatfix,
+    JOINT_STATE: _BAG.joint_state,
+    LASER_SCAN: _BAG.laser_scan,
+    CAMERA_INFO: _BAG.camera_info,
+    IMAGE: _BAG.image,
 }
 
 
@@ -474,13 +354,5 @@ def sample_from_message(msg: Any, msgtype: str) -> Sample:
 
 def static_transforms_from_message(msg: Any) -> list[StaticTransform]:
     """The transforms ``T_parent_child`` of a ``tf2_msgs/msg/TFMessage`` (ROS 1 ``tf/tfMessage``
-    alike): translation in metres, rotation as a quaternion xyzw."""
-    return [
-        StaticTransform(
-            normalise_frame(tf.header.frame_id),
-            normalise_frame(tf.child_frame_id),
-            _vec(tf.transform.translation),
-            _quat(tf.transform.rotation),
-        )
-        for tf in msg.transforms
-    ]
+    alike): translation in metres, rotation as a quaternion xyzw, frame ids normalised."""
+    return _BAG.static_transforms(msg)
