@@ -23,7 +23,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from vinenav.io.rosbag.convert import Sample, message_from_sample
+from vinenav.io.rosbag.convert import message_from_sample
+from vinenav.io.rosbag.msgtypes import Sample
 from vinenav.io.rosbag.open import humble_typestore
 from vinenav.io.rosbag.read import read_samples
 from vinenav.io.rosbag.time import nanoseconds_from_seconds

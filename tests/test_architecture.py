@@ -58,7 +58,15 @@ ROS1_PACKAGES = {
 }  # fmt: skip
 
 
-ALLOWED_MODULES = {"ros1": {"vinenav.io.rosbag.images", "vinenav.io.rosbag.fields"}}
+ALLOWED_MODULES = {
+    "ros1": {
+        "vinenav.io.rosbag.images",
+        "vinenav.io.rosbag.fields",
+        "vinenav.io.rosbag.builder",
+        "vinenav.io.rosbag.msgtypes",
+        "vinenav.io.rosbag.time",
+    }
+}
 """Modules of a forbidden sub-package a package may still import: the pixel codec of
 ``sensor_msgs/Image`` and the message-field readers (numpy only) read a bag's messages and a live
 ROS 1 node's alike."""

@@ -99,8 +99,8 @@ np.testing.assert_array_equal(tf.translation_xyz, mount.translation_xyz)
 assert messages.clock_message(stamp).clock.to_nsec() == 12345678901
 try:
     messages.message_from_sample(object())
-except TypeError as exc:
-    assert "no ROS 1 message for object" in str(exc)
+except Exception as exc:
+    assert type(exc).__name__ == "InputError" and "cannot write a object" in str(exc), exc
 else:
     raise AssertionError("an unknown sample converted")
 print("ok")

@@ -27,7 +27,7 @@ from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.io.gnss_fixes import LogStats
 from vinenav.io.gnss_logs import read_gnss_log
-from vinenav.io.rosbag.convert import Sample
+from vinenav.io.rosbag.msgtypes import Sample
 from vinenav.io.rosbag.read import (
     bag_time_range,
     describe_topics,

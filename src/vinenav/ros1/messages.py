@@ -5,15 +5,17 @@ covariances are the messages' row-major 6x6 / 3x3 arrays as matrices. Frames are
 Reading maps the fields as a bag's are read (:class:`vinenav.io.rosbag.fields.SampleReader`),
 with ``genpy`` stamps and the frame ids as received.
 Every sample the simulator records becomes the ROS 1 message of the same ROS 2 type the bag holds
-(:func:`message_from_sample`, the fields as :mod:`vinenav.io.rosbag.convert` writes them: a
-monocular ``CameraInfo`` with R = I and P = [K 0], a fix's GGA quality as its ``status``, images
-in the machine's byte order without row padding).
+(:func:`message_from_sample`, built by the bag writer's own
+:class:`~vinenav.io.rosbag.builder.MessageBuilder`: a monocular ``CameraInfo`` with R = I and
+P = [K 0], a fix's GGA quality as its ``status``, images in the machine's byte order without row
+padding).
 """
 
 from __future__ import annotations
 
-import sys
+import importlib
 from collections.abc import Callable, Sequence
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -31,29 +33,24 @@ from sensor_msgs.msg import (
     Image,
     Imu,
     JointState,
-    LaserScan,
     NavSatFix,
-    NavSatStatus,
-    RegionOfInterest,
 )
 from tf2_msgs.msg import TFMessage
 
 from vinenav.fusion.localizer import FilteredState
 from vinenav.fusion.prepare import Sample
+from vinenav.io.rosbag.builder import MessageBuilder
 from vinenav.io.rosbag.fields import SampleReader, quaternion, vector
+from vinenav.io.rosbag.msgtypes import MSGTYPE_OF_SAMPLE
+from vinenav.io.rosbag.time import NS_PER_S, nanoseconds_from_seconds, seconds_from_time
 from vinenav.stream.core import SensorDiagnostics, StampedTransform
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,
-    ImuSample,
     JointStateSample,
-    LaserScanSample,
     NavSatFixSample,
-    OdometrySample,
     PoseSample,
     StaticTransform,
-    TwistSample,
-    status_of_fix,
 )
 
 MESSAGE_CLASSES: dict[str, Any] = {
@@ -67,30 +64,22 @@ MESSAGE_CLASSES: dict[str, Any] = {
     "camera_info": CameraInfo,
 }
 """The ROS 1 message class each sensor kind subscribes to (the last four: the node's front-ends)."""
-MESSAGE_CLASS_OF_SAMPLE: dict[type, Any] = {
-    ImuSample: Imu,
-    OdometrySample: Odometry,
-    PoseSample: PoseWithCovarianceStamped,
-    TwistSample: TwistWithCovarianceStamped,
-    NavSatFixSample: NavSatFix,
-    JointStateSample: JointState,
-    LaserScanSample: LaserScan,
-    CameraInfoSample: CameraInfo,
-    ImageSample: Image,
-}
-"""The ROS 1 message class each sample is published as (:func:`message_from_sample`)."""
-_NS_PER_S = 1_000_000_000
 
 
 def seconds_from_stamp(stamp: Any) -> float:
     """Float seconds of a ``genpy.Time`` (the float64 nearest to ``secs + nsecs·1e-9``)."""
-    return (int(stamp.secs) * _NS_PER_S + int(stamp.nsecs)) / _NS_PER_S
+    return seconds_from_time(stamp.secs, stamp.nsecs)
 
 
 def stamp_from_seconds(stamp_s: float) -> Time:
-    """A ``genpy.Time`` of float seconds (rounded to the nanosecond)."""
-    ns = round(stamp_s * _NS_PER_S)
-    return Time(ns // _NS_PER_S, ns % _NS_PER_S)
+    """A ``genpy.Time`` of float seconds (the bag writer's rounding to the nanosecond,
+    :func:`~vinenav.io.rosbag.time.nanoseconds_from_seconds`).
+
+    Raises:
+        InputError: a stamp that is not finite.
+    """
+    secs, nsecs = divmod(nanoseconds_from_seconds(stamp_s), NS_PER_S)
+    return Time(secs, nsecs)
 
 
 _LIVE = SampleReader(stamp_s=seconds_from_stamp, frame=str)
@@ -225,164 +214,52 @@ def diagnostics_message(
 # --- samples to messages (what the live simulator publishes) -------------------------------------
 
 
-def _set_vec(target: Any, values: Any) -> None:
-    target.x, target.y, target.z = (float(v) for v in np.asarray(values, dtype=np.float64)[:3])
+@cache
+def message_class(msgtype: str) -> Any:
+    """The genpy class of a message type spelled the ROS 2 way (``sensor_msgs/msg/Imu``)."""
+    package, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
-def _set_quat(target: Any, values: Any) -> None:
-    q = np.asarray(values, dtype=np.float64)
-    target.x, target.y, target.z, target.w = (float(v) for v in q[:4])
+class _Ros1Kit:
+    """genpy messages: lists for arrays, bytes for image data, ``genpy.Time`` stamps."""
+
+    camera_matrices = ("D", "K", "R", "P")
+
+    def new(self, msgtype: str, **fields: Any) -> Any:
+        return message_class(msgtype)(**fields)
+
+    def time(self, stamp_s: float) -> Time:
+        return stamp_from_seconds(stamp_s)
+
+    def array(self, values: np.ndarray) -> list[float]:
+        return list(values.tolist())
+
+    def data(self, data: np.ndarray) -> bytes:
+        return data.tobytes()
 
 
-def _flat(values: Any) -> list[float]:
-    return [float(v) for v in np.asarray(values, dtype=np.float64).ravel()]
+_BUILDER = MessageBuilder(_Ros1Kit())
 
-
-def _header(msg: Any, stamp_s: float, frame_id: str) -> None:
-    msg.header.stamp = stamp_from_seconds(stamp_s)
-    msg.header.frame_id = frame_id
-
-
-def _imu_message(s: ImuSample) -> Imu:
-    msg = Imu()
-    _header(msg, s.stamp_s, s.frame_id)
-    _set_quat(msg.orientation, s.quat_xyzw)
-    msg.orientation_covariance = _flat(s.orientation_cov)
-    _set_vec(msg.angular_velocity, s.angular_velocity)
-    msg.angular_velocity_covariance = _flat(s.angular_velocity_cov)
-    _set_vec(msg.linear_acceleration, s.linear_acceleration)
-    msg.linear_acceleration_covariance = _flat(s.linear_acceleration_cov)
-    return msg
-
-
-def _odometry_sample_message(s: OdometrySample) -> Odometry:
-    msg = Odometry()
-    _header(msg, s.stamp_s, s.frame_id)
-    msg.child_frame_id = s.child_frame_id
-    _set_vec(msg.pose.pose.position, s.position_xyz)
-    _set_quat(msg.pose.pose.orientation, s.quat_xyzw)
-    msg.pose.covariance = _flat(s.pose_cov)
-    _set_vec(msg.twist.twist.linear, s.linear_velocity)
-    _set_vec(msg.twist.twist.angular, s.angular_velocity)
-    msg.twist.covariance = _flat(s.twist_cov)
-    return msg
-
-
-def _pose_message(s: PoseSample) -> PoseWithCovarianceStamped:
-    msg = PoseWithCovarianceStamped()
-    _header(msg, s.stamp_s, s.frame_id)
-    _set_vec(msg.pose.pose.position, s.position_xyz)
-    _set_quat(msg.pose.pose.orientation, s.quat_xyzw)
-    msg.pose.covariance = _flat(s.pose_cov)
-    return msg
-
-
-def _twist_message(s: TwistSample) -> TwistWithCovarianceStamped:
-    msg = TwistWithCovarianceStamped()
-    _header(msg, s.stamp_s, s.frame_id)
-    _set_vec(msg.twist.twist.linear, s.linear_velocity)
-    _set_vec(msg.twist.twist.angular, s.angular_velocity)
-    msg.twist.covariance = _flat(s.twist_cov)
-    return msg
-
-
-def _navsatfix_message(s: NavSatFixSample) -> NavSatFix:
-    msg = NavSatFix()
-    _header(msg, s.stamp_s, s.frame_id)
-    msg.status = NavSatStatus(status=status_of_fix(s), service=int(s.service))
-    msg.latitude, msg.longitude = float(s.latitude_deg), float(s.longitude_deg)
-    msg.altitude = float(s.altitude_m)
-    msg.position_covariance = _flat(s.position_cov)
-    msg.position_covariance_type = int(s.cov_type)
-    return msg
-
-
-def _joint_state_message(s: JointStateSample) -> JointState:
-    msg = JointState()
-    _header(msg, s.stamp_s, "")
-    msg.name = [str(name) for name in s.names]
-    msg.position = _flat(s.positions_rad)
-    msg.velocity = _flat(s.velocities_rad_s)
-    return msg
-
-
-def _laser_scan_message(s: LaserScanSample) -> LaserScan:
-    msg = LaserScan()
-    _header(msg, s.stamp_s, s.frame_id)
-    ranges = np.asarray(s.ranges_m, dtype=np.float32).ravel()
-    msg.angle_min = float(s.angle_min_rad)
-    msg.angle_max = float(s.angle_min_rad) + max(ranges.size - 1, 0) * float(s.angle_increment_rad)
-    msg.angle_increment = float(s.angle_increment_rad)
-    msg.time_increment, msg.scan_time = float(s.time_increment_s), float(s.scan_time_s)
-    msg.range_min, msg.range_max = float(s.range_min_m), float(s.range_max_m)
-    msg.ranges = ranges.tolist()
-    msg.intensities = np.asarray(s.intensities, dtype=np.float32).ravel().tolist()
-    return msg
-
-
-def _camera_info_message(s: CameraInfoSample) -> CameraInfo:
-    msg = CameraInfo()
-    _header(msg, s.stamp_s, s.frame_id)
-    msg.height, msg.width = int(s.height), int(s.width)
-    msg.distortion_model = s.distortion_model
-    k = np.asarray(s.K, dtype=np.float64).reshape(3, 3)
-    msg.D = _flat(s.D)
-    msg.K = _flat(k)
-    msg.R = _flat(np.eye(3))
-    msg.P = _flat(np.hstack([k, np.zeros((3, 1))]))
-    msg.roi = RegionOfInterest()
-    return msg
-
-
-def _image_message(s: ImageSample) -> Image:
-    pixels = np.ascontiguousarray(s.data)
-    msg = Image()
-    _header(msg, s.stamp_s, s.frame_id)
-    msg.height, msg.width = int(pixels.shape[0]), int(pixels.shape[1])
-    msg.encoding = s.encoding
-    msg.is_bigendian = int(sys.byteorder == "big")
-    msg.step = int(pixels.nbytes // max(msg.height, 1))
-    msg.data = pixels.tobytes()
-    return msg
-
-
-_TO_MESSAGE: dict[type, Callable[[Any], Any]] = {
-    ImuSample: _imu_message,
-    OdometrySample: _odometry_sample_message,
-    PoseSample: _pose_message,
-    TwistSample: _twist_message,
-    NavSatFixSample: _navsatfix_message,
-    JointStateSample: _joint_state_message,
-    LaserScanSample: _laser_scan_message,
-    CameraInfoSample: _camera_info_message,
-    ImageSample: _image_message,
+MESSAGE_CLASS_OF_SAMPLE: dict[type, Any] = {
+    sample_type: message_class(msgtype) for sample_type, msgtype in MSGTYPE_OF_SAMPLE.items()
 }
+"""The ROS 1 message class each sample is published as (:func:`message_from_sample`)."""
 
 
 def message_from_sample(sample: object) -> Any:
-    """The ROS 1 message of a :mod:`vinenav.types` sample (class: :data:`MESSAGE_CLASS_OF_SAMPLE`).
+    """The ROS 1 message of a :mod:`vinenav.types` sample (class: :data:`MESSAGE_CLASS_OF_SAMPLE`),
+    its fields as a bag's (:class:`~vinenav.io.rosbag.builder.MessageBuilder`).
 
     Raises:
-        TypeError: a sample class with no ROS 1 message.
+        InputError: not a vinenav sample, or a field of the wrong shape or dtype.
     """
-    convert = _TO_MESSAGE.get(type(sample))
-    if convert is None:
-        raise TypeError(f"no ROS 1 message for {type(sample).__name__}")
-    return convert(sample)
+    return _BUILDER.build(sample)
 
 
 def static_tf_message(transforms: Sequence[StaticTransform], stamp_s: float) -> TFMessage:
     """``/tf_static``: every fixed transform ``T_parent_child``, stamped ``stamp_s``."""
-    out = []
-    for tf in transforms:
-        entry = TransformStamped()
-        entry.header.stamp = stamp_from_seconds(stamp_s)
-        entry.header.frame_id = tf.parent_frame
-        entry.child_frame_id = tf.child_frame
-        _set_vec(entry.transform.translation, tf.translation_xyz)
-        _set_quat(entry.transform.rotation, tf.quat_xyzw)
-        out.append(entry)
-    return TFMessage(transforms=out)
+    return _BUILDER.tf_message(transforms, stamp_s)
 
 
 def clock_message(stamp_s: float) -> Clock:

@@ -14,15 +14,15 @@ from hypothesis import strategies as st
 from rosbags.typesys import Stores, get_typestore
 
 from vinenav.errors import InputError
-from vinenav.io.rosbag import convert
+from vinenav.io.rosbag import msgtypes
 from vinenav.io.rosbag.convert import (
-    Sample,
     message_from_sample,
     sample_from_message,
     static_transforms_from_message,
     tf_message_from_static_transforms,
 )
 from vinenav.io.rosbag.images import IMAGE_ENCODINGS, pixels_from_image
+from vinenav.io.rosbag.msgtypes import Sample
 from vinenav.io.rosbag.time import (
     nanoseconds_from_seconds,
     seconds_from_time,
@@ -404,8 +404,8 @@ def test_static_transforms_round_trip():
         StaticTransform("base_link", "laser", np.array([0.4, 0.0, 0.6]), np.array([0, 0, 0, 1.0])),
     ]
     msg = tf_message_from_static_transforms(transforms, 5.25)
-    raw = HUMBLE.serialize_cdr(msg, convert.TF_MESSAGE)
-    back = static_transforms_from_message(HUMBLE.deserialize_cdr(raw, convert.TF_MESSAGE))
+    raw = HUMBLE.serialize_cdr(msg, msgtypes.TF_MESSAGE)
+    back = static_transforms_from_message(HUMBLE.deserialize_cdr(raw, msgtypes.TF_MESSAGE))
     assert [tf.child_frame for tf in back] == ["imu_link", "laser"]
     assert msg.transforms[0].header.stamp.nanosec == 250_000_000
     for got, want in zip(back, transforms, strict=True):

@@ -20,8 +20,8 @@ from rosbags.typesys.store import Typestore
 
 from tests.io.rosbag.test_convert import assert_same_sample, example_samples
 from vinenav.errors import InputError
-from vinenav.io.rosbag import convert
-from vinenav.io.rosbag.convert import Sample
+from vinenav.io.rosbag import convert, msgtypes
+from vinenav.io.rosbag.msgtypes import Sample
 from vinenav.io.rosbag.read import (
     list_topics,
     read_bag_metadata,
@@ -179,7 +179,7 @@ def test_static_transforms_wait_for_first_stamp_or_use_given_one(tmp_path: Path)
     with AnyReader([tmp_path / "c"]) as reader:
         conns = reader.topics["/tf_static"].connections
         [(_, log_ns, raw)] = list(reader.messages(connections=conns))
-        stamp = reader.deserialize(raw, convert.TF_MESSAGE).transforms[0].header.stamp
+        stamp = reader.deserialize(raw, msgtypes.TF_MESSAGE).transforms[0].header.stamp
     assert log_ns == nanoseconds_from_seconds(odd)
     assert (stamp.sec, stamp.nanosec) == time_from_seconds(odd)
     with BagWriter(tmp_path / "b") as bag:
@@ -285,11 +285,11 @@ def test_ros2_sqlite3_bag_is_read(tmp_path: Path):
     store = get_typestore(Stores.ROS2_HUMBLE)
     samples = [s for t, s in _recording(3) if t == "/scan"]
     with Writer2(tmp_path / "db", version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
-        conn = writer.add_connection("/scan", convert.LASER_SCAN, typestore=store)
+        conn = writer.add_connection("/scan", msgtypes.LASER_SCAN, typestore=store)
         for sample in samples:
             _, msg = convert.message_from_sample(sample)
             ns = nanoseconds_from_seconds(sample.stamp_s)
-            writer.write(conn, ns, store.serialize_cdr(msg, convert.LASER_SCAN))
+            writer.write(conn, ns, store.serialize_cdr(msg, msgtypes.LASER_SCAN))
     back = _pairs(tmp_path / "db")
     assert len(back) == 3
     for (_, got), want in zip(back, samples, strict=True):
@@ -305,7 +305,7 @@ def _ros1_message(store: Typestore, msgtype: str, sample: Sample) -> object:
         fields = dict(store.fielddefs[typename][1])
         kwargs = {}
         for name, (kind, detail) in fields.items():
-            source = name.lower() if msgtype == convert.CAMERA_INFO and len(name) == 1 else name
+            source = name.lower() if msgtype == msgtypes.CAMERA_INFO and len(name) == 1 else name
             if name == "seq":
                 kwargs[name] = 0
             elif kind.name == "NAME":
@@ -335,7 +335,7 @@ def test_ros1_bag_is_read_with_its_own_definitions(tmp_path: Path):
         for k in range(3):
             samples = example_samples(T0 + k, rng)
             for topic in topics:
-                msgtype = convert.MSGTYPE_OF_SAMPLE[type(samples[topic])]
+                msgtype = msgtypes.MSGTYPE_OF_SAMPLE[type(samples[topic])]
                 if topic not in conns:
                     conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
                 msg = _ros1_message(store, msgtype, samples[topic])

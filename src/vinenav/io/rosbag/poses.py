@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vinenav.errors import InputError
-from vinenav.io.rosbag.convert import ODOMETRY, POSE
+from vinenav.io.rosbag.msgtypes import ODOMETRY, POSE
 from vinenav.io.rosbag.open import PathLike, bag_of, open_bags
 from vinenav.io.rosbag.read import read_records, select_connections
 from vinenav.io.rosbag.time import NS_PER_S, seconds_from_nanoseconds

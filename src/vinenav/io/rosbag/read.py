@@ -16,14 +16,13 @@ from typing import Any, Generic, TypeVar
 from rosbags.interfaces import Connection, TopicInfo
 
 from vinenav.errors import InputError
-from vinenav.io.rosbag.convert import (
+from vinenav.io.rosbag.convert import sample_from_message, static_transforms_from_message
+from vinenav.io.rosbag.msgtypes import (
     SAMPLE_MSGTYPES,
     SENSOR_MSGTYPES,
     TF_MESSAGE,
     Sample,
     SensorSample,
-    sample_from_message,
-    static_transforms_from_message,
 )
 from vinenav.io.rosbag.open import (
     BagPaths,

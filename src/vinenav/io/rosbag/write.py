@@ -29,12 +29,8 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 
 from vinenav import interrupts
 from vinenav.errors import InputError
-from vinenav.io.rosbag.convert import (
-    TF_MESSAGE,
-    Sample,
-    message_from_sample,
-    tf_message_from_static_transforms,
-)
+from vinenav.io.rosbag.convert import message_from_sample, tf_message_from_static_transforms
+from vinenav.io.rosbag.msgtypes import TF_MESSAGE, Sample
 from vinenav.io.rosbag.open import PathLike, humble_typestore
 from vinenav.io.rosbag.time import nanoseconds_from_seconds
 from vinenav.output_files import (
