@@ -159,6 +159,11 @@ def register_experiment(app: typer.Typer) -> None:
         Estimates computed elsewhere are scored beside the filters: ``--set
         estimates.NAME.topic=/odometry/filtered`` (a pose topic of the recording), ``--set
         estimates.NAME.file=FILE`` (TUM, KITTI, EuRoC; with ``.topic``, a pose topic of a bag).
+
+        Stage results are cached in ``$VINENAV_CACHE`` (default ``~/.cache/vinenav``), so a
+        re-run redoes only what changed; the cache keeps within ``$VINENAV_CACHE_MAX_GB``
+        (default 20; ``inf``: no limit) by removing the results used longest ago (never one
+        used in the last hour), and says so.
         """
         from rich.progress import Progress
 
@@ -195,6 +200,8 @@ def register_experiment(app: typer.Typer) -> None:
         print_summary(outcome)
         for note in outcome.notes:
             console.print(f"[yellow]note:[/yellow] {note}", highlight=False)
+        if outcome.cache_note is not None:
+            console.print(f"cache: {outcome.cache_note}", highlight=False)
         console.print(f"report: {outcome.report_path}", highlight=False)
 
 

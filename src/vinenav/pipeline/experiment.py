@@ -112,6 +112,8 @@ class ExperimentOutcome:
     stage_seconds: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     plan: RecordingPlan | None = None
+    cache_note: str | None = None
+    """What the stage cache removed to stay within its bound, if anything."""
 
 
 def _deep_merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
@@ -302,7 +304,8 @@ def run_experiment(
     check_outputs(request.outputs(), request.input_paths(), overwrite=request.overwrite)
     config = request.config
     setup = resolve_setup(config)
-    run = StageRunner(config, StageCache(request.cache_dir or default_cache_dir()), on_stage)
+    cache = StageCache(request.cache_dir or default_cache_dir())
+    run = StageRunner(config, cache, on_stage)
     if config.bag is not None:
         if not config.bag.exists():
             raise InputError("no such recording", path=config.bag)
@@ -336,7 +339,13 @@ def run_experiment(
         )
     report_path = None if page is None else request.out_dir / page.name
     return ExperimentOutcome(
-        result, report_path, request.out_dir, dict(run.seconds), run.notes, plan
+        result,
+        report_path,
+        request.out_dir,
+        dict(run.seconds),
+        run.notes,
+        plan,
+        cache.pruned.summary(),
     )
 
 
