@@ -154,3 +154,32 @@ def test_bad_seed_lists_are_errors():
     for text in ("5..3", "a..b", "x"):
         with pytest.raises(InputError, match="--seeds"):
             parse_seeds(text)
+
+
+def test_a_filter_file_edited_during_a_sweep_stops_it_by_name(tmp_path: Path) -> None:
+    """The fingerprints taken at the start hold every file the experiment reads; a seed that
+    would run on an edited copy refuses, naming the file, instead of mixing two versions."""
+    from vinenav.pipeline.experiment_setup import resolve_setup
+    from vinenav.pipeline.sweep import check_unchanged, input_fingerprints
+
+    shipped = load_experiment(DEFAULT_EXPERIMENT)
+    shipped_gps = next(
+        p for p in resolve_setup(shipped).inputs() if p and p.stem == "thesis_ekf_gps"
+    )
+    params = tmp_path / "my_gps.yaml"
+    params.write_text(shipped_gps.read_text())
+    config = shipped.model_copy(update={"filters": {"ekf_gps": params}})
+    fingerprints = input_fingerprints(config)
+    assert str(params) in fingerprints
+    read = {Path(p).name for p in fingerprints}
+    # the robot description and its front-end files are read; its own filters are replaced
+    assert {"husky_sim.yaml", "navsat_rtk.yaml", "husky_wheel.yaml"} <= read
+    assert not {"thesis_ekf_vo.yaml", "fused.yaml"} & read
+    check_unchanged(fingerprints)  # nothing changed yet
+    params.write_text(params.read_text() + "\n# tuned while the sweep ran\n")
+    with pytest.raises(InputError, match="changed after the sweep started") as caught:
+        check_unchanged(fingerprints)
+    assert caught.value.path == str(params)
+    params.unlink()
+    with pytest.raises(InputError, match="changed after the sweep started"):
+        check_unchanged(fingerprints)

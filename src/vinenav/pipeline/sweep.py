@@ -3,7 +3,9 @@
 Each run is a full experiment written to ``OUT/seed_<n>/`` (numbers only: ``summary.json`` and
 the trajectories); the stage cache is shared, so a sweep that is run again only recomputes what
 changed. The aggregate holds, per estimate and reference, the mean ATE RMSE over the seeds with
-a 95 % Student-t confidence interval.
+a 95 % Student-t confidence interval. Every seed runs with the inputs as they were when the sweep
+started: a file the experiment reads (a filter's parameters, the robot description...) that is
+edited meanwhile stops the sweep with an error naming it, rather than mixing two versions.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from vinenav.evaluation.result import ExperimentResult
 from vinenav.output_files import Output, check_outputs, report_kind, staged_folder, write_json
 from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import ExperimentConfig, experiment_from_dict
-from vinenav.pipeline.stage_cache import default_cache_dir
+from vinenav.pipeline.stage_cache import default_cache_dir, file_fingerprint
 
 
 @dataclass(frozen=True)
@@ -60,8 +62,39 @@ class SweepOutcome:
     report_path: Path
 
 
-def run_one(config_data: dict[str, Any], seed: int, out_dir: str, cache_dir: str) -> dict[str, Any]:
-    """One seed of the sweep (runs on a worker; plain data in and out)."""
+def input_fingerprints(config: ExperimentConfig) -> dict[str, str]:
+    """``{path: fingerprint}`` of every existing file the experiment reads."""
+    request = ExperimentRequest(config=config, out_dir=Path())
+    paths = {Path(p) for p in request.input_paths() if p is not None and Path(p).exists()}
+    return {str(p): file_fingerprint(p) for p in sorted(paths)}
+
+
+def check_unchanged(fingerprints: dict[str, str]) -> None:
+    """Raise if a file changed (or went) since its fingerprint was taken.
+
+    Raises:
+        InputError: naming the first such file.
+    """
+    for path, fingerprint in fingerprints.items():
+        now = file_fingerprint(Path(path)) if Path(path).exists() else None
+        if now != fingerprint:
+            raise InputError(
+                "changed after the sweep started; every seed must run with the same inputs: "
+                "run the sweep again",
+                path=path,
+            )
+
+
+def run_one(
+    config_data: dict[str, Any],
+    seed: int,
+    out_dir: str,
+    cache_dir: str,
+    fingerprints: dict[str, str],
+) -> dict[str, Any]:
+    """One seed of the sweep (runs on a worker; plain data in and out), with the experiment's
+    inputs checked against ``fingerprints`` before and after it."""
+    check_unchanged(fingerprints)
     config = experiment_from_dict({**config_data, "seed": seed})
     request = ExperimentRequest(
         config=config,
@@ -69,7 +102,9 @@ def run_one(config_data: dict[str, Any], seed: int, out_dir: str, cache_dir: str
         cache_dir=Path(cache_dir),
         write_report=False,
     )
-    return run_experiment(request).result.to_json()
+    result = run_experiment(request).result.to_json()
+    check_unchanged(fingerprints)
+    return result
 
 
 def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
@@ -158,6 +193,7 @@ def _run_seeds(
 
     cache = str(request.cache_dir or default_cache_dir())
     data = request.config.model_dump(mode="json")
+    fingerprints = input_fingerprints(request.config)
     cluster = None
     try:
         if request.scheduler is None:
@@ -175,7 +211,9 @@ def _run_seeds(
     runs: dict[int, ExperimentResult] = {}
     try:
         futures = {
-            client.submit(run_one, data, seed, str(work / f"seed_{seed}"), cache, pure=False): seed
+            client.submit(
+                run_one, data, seed, str(work / f"seed_{seed}"), cache, fingerprints, pure=False
+            ): seed
             for seed in request.seeds
         }
         completed = as_completed(futures)  # type: ignore[no-untyped-call]
