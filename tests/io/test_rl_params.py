@@ -228,3 +228,40 @@ def test_frame_names_lose_their_leading_slash(tmp_path):
         "base_link",
     )
     assert params.world_frame == "odom"
+
+
+def _frames_yaml(tmp_path: Path, extra: str) -> Path:
+    path = tmp_path / "frames.yaml"
+    path.write_text("ekf:\n  ros__parameters:\n    odom0: /odom\n" + extra, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        "    odom_frame: map\n",
+        "    base_link_frame: odom\n",
+        "    base_link_frame_output: map\n",
+    ],
+)
+def test_frames_robot_localization_stops_on_are_one_clear_error(tmp_path, extra):
+    path = _frames_yaml(tmp_path, extra)
+    with pytest.raises(InputError, match="must be distinct") as caught:
+        read_rl_params(path)
+    assert caught.value.path == str(path)
+
+
+def test_a_world_frame_that_is_neither_map_nor_odom_is_said(tmp_path):
+    params = read_rl_params(_frames_yaml(tmp_path, "    world_frame: odm\n"))
+    assert params.world_frame == "odm"  # robot_localization runs with it: so does vinenav
+    assert any("world_frame 'odm' is neither" in w for w in params.warnings), params.warnings
+    clean = read_rl_params(_frames_yaml(tmp_path, "    world_frame: map\n"))
+    assert not any("world_frame" in w for w in clean.warnings), clean.warnings
+
+
+def test_ukf_parameters_without_filter_type_say_the_ekf_runs(tmp_path):
+    params = read_rl_params(_frames_yaml(tmp_path, "    alpha: 0.001\n    kappa: 0\n"))
+    assert params.filter_type == "ekf"
+    assert any("alpha, kappa set but no filter_type" in w for w in params.warnings)
+    chosen = read_rl_params(_frames_yaml(tmp_path, "    filter_type: ukf\n    alpha: 0.001\n"))
+    assert chosen.filter_type == "ukf" and not any("filter_type" in w for w in chosen.warnings)

@@ -388,6 +388,13 @@ def read_rl_params(
     for key in ("map_frame", "odom_frame", "base_link_frame", "base_link_frame_output",
                 "world_frame"):  # fmt: skip
         values[key] = normalise_frame(values[key])  # '/odom' is 'odom', as tf2 has it
+    _check_frames(reader, values, warnings)
+    ukf_keys = [k for k in ("alpha", "kappa", "beta") if k in params]
+    if ukf_keys and "filter_type" not in params:
+        warnings.append(
+            f"{', '.join(ukf_keys)} set but no filter_type: the EKF runs (robot_localization picks "
+            "the filter by its node, ukf_localization_node; here add filter_type: ukf)"
+        )
     values["initial_state"] = reader.numbers("initial_state", (STATE_SIZE,))
     control = reader.bools("control_config", 6)
     values["control_config"] = control if control is not None else _DEFAULTS["control_config"]
@@ -410,6 +417,28 @@ def read_rl_params(
             FilterParams, node=name, sensors=sensors, warnings=tuple(warnings), **values
         )
     )
+
+
+def _check_frames(reader: _Reader, values: dict[str, Any], warnings: list[str]) -> None:
+    """robot_localization's frame rules at start-up: map, odom and base_link frames (and
+    ``base_link_frame_output``) distinct, else it stops; a world frame that is neither the map
+    nor the odom frame is a warning here (the filter still runs; no transform is published)."""
+    map_frame, odom_frame = values["map_frame"], values["odom_frame"]
+    base, output = values["base_link_frame"], values["base_link_frame_output"]
+    if len({map_frame, odom_frame, base}) != 3 or output in (map_frame, odom_frame):
+        raise reader.error(
+            "odom_frame",
+            f"map_frame, odom_frame and base_link_frame (and base_link_frame_output) must be "
+            f"distinct, got {map_frame!r}, {odom_frame!r}, {base!r}"
+            + (f", {output!r}" if output else ""),
+        )
+    world = values["world_frame"]
+    if world not in (map_frame, odom_frame):
+        warnings.append(
+            f"world_frame {world!r} is neither map_frame ({map_frame!r}) nor odom_frame "
+            f"({odom_frame!r}): poses are fused in {world!r} and no transform can be published "
+            "(vinenav node refuses it)"
+        )
 
 
 def tuned_params_text(
