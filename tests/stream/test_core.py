@@ -149,7 +149,9 @@ def test_a_timer_event_publishes_what_arrived_before_it(first_jitter_s):
         rng = np.random.default_rng(0)
         outputs = []
         cfg = FilterParams(sensors=config().sensors, frequency=100.0, world_frame="odom")
-        core = StreamCore(cfg, on_output=outputs.append)
+        core = StreamCore(
+            cfg, on_output=outputs.append, timer_period_s=period if use_timer else None
+        )
         published_at: dict[float, float] = {}
         for k in range(200):
             if k > 0:  # the timer starts before the first message
@@ -161,7 +163,7 @@ def test_a_timer_event_publishes_what_arrived_before_it(first_jitter_s):
             jitter = first_jitter_s if k == 0 else float(rng.uniform(0.0, 0.002))
             event = k * period + jitter
             n = len(outputs)
-            core.on_timer(event, period) if use_timer else core.tick(event)
+            core.on_timer(event) if use_timer else core.tick(event)
             for out in outputs[n:]:
                 published_at.setdefault(out.state.stamp_s, event)
         waits = np.array([at - stamp for stamp, at in published_at.items()])

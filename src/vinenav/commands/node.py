@@ -72,6 +72,17 @@ def register(app: typer.Typer) -> None:
                 "the tracker in a worker process.",
             ),
         ] = None,
+        publish_on_measurement: Annotated[
+            bool,
+            typer.Option(
+                "--publish-on-measurement",
+                help="Publish odometry/filtered (and the transform) as each message is fused, "
+                "in its callback, instead of at the next cycle of 'frequency' (the YAML key "
+                "publish_on_measurement: true does the same per filter; a vinenav extension). "
+                "The cycles still run at 'frequency' for robot_localization's sensor_timeout and "
+                "predict_to_current_time predictions and publish only those.",
+            ),
+        ] = False,
         rl_differential_covariance: RlDifferentialCovariance = False,
         rl_ukf_correction: RlUkfCorrection = False,
         strict: StrictParams = False,
@@ -103,6 +114,7 @@ def register(app: typer.Typer) -> None:
                 static_transforms=transforms,
                 rl_differential_covariance=rl_differential_covariance,
                 rl_ukf_correction=rl_ukf_correction,
+                publish_on_measurement=publish_on_measurement,
                 strict=strict,
                 wheel_params=wheel_params,
                 navsat_params=navsat_params,

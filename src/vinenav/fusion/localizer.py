@@ -11,6 +11,24 @@ newer than the last one published.
 A measurement older than the filter time is fused without prediction (robot_localization's rule)
 unless ``smooth_lagged_data`` is on: then the filter rewinds to the newest saved state before it
 and replays the later measurements (``history_length`` seconds are kept).
+
+The cycles run on one of two clocks. A replay (``timer_period_s=None``) runs them on the arrival
+clock, each once the clock has passed it (:meth:`Localizer.advance`). Live, a timer of period
+``timer_period_s`` calls :meth:`Localizer.on_timer` and the cycle due at an event runs at the
+event itself; a message's arrival then runs only cycles over half a timer period overdue.
+
+``publish_on_measurement`` (a vinenav extension) adds one cycle per message at its arrival
+(:meth:`Localizer.on_arrival`): the queued measurements whose stamps are not in the future are
+fused at once and the state is published when its stamp is newer than the last one published.
+The periodic cycles still run, with robot_localization's rules unchanged: each one counts as
+"without data" only when no message was queued since the previous one (even if an arrival's cycle
+has fused it already), so the ``sensor_timeout`` and ``predict_to_current_time`` predictions run
+at the same cycles, and it publishes only a state not published yet (those predictions) or, with
+``permit_corrected_publication``, the current one again. The filter therefore runs the very same
+predictions and corrections in both modes whenever messages arrive in stamp order, and publishes
+in addition the state after each message; a message arriving after a newer-stamped one is fused
+in arrival order, late (by the rule above), where a periodic cycle would have sorted the two by
+stamp had both arrived within one period.
 """
 
 from __future__ import annotations
@@ -209,6 +227,11 @@ class Localizer:
             label (``odom0_twist``…), its NIS ``νᵀ S⁻¹ ν``, ``S`` (m, m) and the components the
             sensor measured (see :meth:`_measured_dof`), e.g. to sum the innovation
             log-likelihood.
+        timer_period_s: live: the period (s) of the timer that calls :meth:`on_timer` (at most
+            ``1 / frequency``); ``None``: a replay, cycles on the arrival clock (module docstring).
+
+    Raises:
+        LocalizerError: ``timer_period_s`` not a positive number of seconds.
     """
 
     def __init__(
@@ -218,6 +241,8 @@ class Localizer:
         on_output: Callable[[FilteredState], None] | None = None,
         warn: Callable[[str], None] | None = None,
         on_innovation: Callable[[str, float, Array, int], None] | None = None,
+        *,
+        timer_period_s: float | None = None,
     ) -> None:
         self.config = config
         self.filter = make_filter(config)
@@ -240,7 +265,12 @@ class Localizer:
         self.outputs_published = 0
         self._period = 1.0 / config.frequency
         self._next_cycle_s: float | None = None
-        self._timer_slack_s = 0.0  # half the live timer's period, once on_timer drives cycles
+        if timer_period_s is not None and not (0.0 < timer_period_s < math.inf):
+            raise LocalizerError(f"timer period must be positive seconds, got {timer_period_s}")
+        self.timer_period_s = timer_period_s
+        # live, a cycle is the timer's unless the timer is over half its period late
+        self._timer_slack_s = 0.0 if timer_period_s is None else 0.5 * timer_period_s
+        self._queued_since_cycle = False
         self._last_receive_s = -math.inf
         self._queue: list[tuple[float, int, Measurement, bool]] = []
         self._seq = 0
@@ -255,16 +285,22 @@ class Localizer:
         self.tree.add(tf)
 
     def feed_topic(self, topic: str, sample: Sample, receive_s: float | None = None) -> None:
-        """Feed a message of ``topic`` to every sensor reading that topic (none: ignored)."""
-        for sensor in self.by_topic.get(topic, ()):
+        """Feed a message of ``topic`` to every sensor reading that topic (none: ignored), then
+        :meth:`on_arrival`."""
+        sensors = self.by_topic.get(topic, ())
+        for sensor in sensors:
             self.feed(sensor.name, sample, receive_s)
+        if sensors:
+            self.on_arrival(float(sample.stamp_s if receive_s is None else receive_s))
 
     def feed(self, sensor_name: str, sample: Sample, receive_s: float | None = None) -> None:
         """Feed one message to sensor ``sensor_name`` (``odom0``…), arriving at ``receive_s``.
 
-        Cycles due before the arrival run first (live, once :meth:`on_timer` drives the cycles:
-        only those more than half a timer period overdue). Raises :class:`LocalizerError` for
-        an unknown sensor or a sample of the wrong type.
+        Cycles due before the arrival run first (live: only those more than half a timer period
+        overdue, none before the first timer event). With ``publish_on_measurement``, call
+        :meth:`on_arrival` once the message is fed to every sensor reading it (as
+        :meth:`feed_topic` does). Raises :class:`LocalizerError` for an unknown sensor or a
+        sample of the wrong type.
         """
         sensor = self.sensors.get(sensor_name)
         if sensor is None:
@@ -274,8 +310,9 @@ class Localizer:
                 f"sensor {sensor_name} ({sensor.kind}) cannot read a {type(sample).__name__}"
             )
         arrival = float(sample.stamp_s if receive_s is None else receive_s)
-        if math.isfinite(arrival):
-            # (live, a cycle is the timer's unless the timer is over half its period late)
+        if math.isfinite(arrival) and (
+            self.timer_period_s is None or self._next_cycle_s is not None
+        ):
             self.advance(arrival - self._timer_slack_s)
         stats = self.stats[sensor_name]
         stats.messages += 1
@@ -289,6 +326,7 @@ class Localizer:
             return
         for meas in self.builder.build(sensor, sample, memory, self.filter.state):
             self._push(meas, False)
+            self._queued_since_cycle = True
         memory.last_stamp_s = stamp
 
     def set_pose(self, pose: PoseSample, now_s: float) -> None:
@@ -313,6 +351,7 @@ class Localizer:
             self._warn(f"set_pose at {pose.stamp_s} s ignored: pose or covariance not finite")
             return
         self._queue.clear()
+        self._queued_since_cycle = False
         self._history_states.clear()
         self._history_measurements.clear()
         for name in self._memory:
@@ -334,22 +373,26 @@ class Localizer:
             self.cycle(self._next_cycle_s)
             self._next_cycle_s += self._period
 
-    def on_timer(self, now_s: float, timer_period_s: float) -> None:
+    def on_timer(self, now_s: float) -> None:
         """A live timer event at ``now_s`` (robot_localization's periodic update).
 
         The cycle grid is anchored at the first event (its phase is the timer's); the event
-        nearest a due grid point (within half the timer's period ``timer_period_s``) runs that
-        cycle at ``now_s`` itself, so a measurement that arrived before the event is published
-        by it. Grid points a stalled timer missed run first, at their own times; from the first
-        event on, a message's arrival runs only cycles over half a timer period overdue.
-        (:meth:`advance` runs cycles only once the clock has passed them: the right rule for a
-        replay, whose clock is the messages' arrival, but live it would run each cycle at the
-        next event, one timer period late whenever that event's jitter is below the first
-        one's.)
+        nearest a due grid point (within half the timer's period) runs that cycle at ``now_s``
+        itself, so a measurement that arrived before the event is published by it. Grid points
+        a stalled timer missed run first, at their own times; a message's arrival runs only
+        cycles over half a timer period overdue. (:meth:`advance` runs cycles only once the
+        clock has passed them: the right rule for a replay, whose clock is the messages'
+        arrival, but live it would run each cycle at the next event, one timer period late
+        whenever that event's jitter is below the first one's.)
+
+        Raises:
+            LocalizerError: the localizer was made for a replay (no ``timer_period_s``).
         """
+        if self.timer_period_s is None:
+            raise LocalizerError("on_timer needs the live timer's period (timer_period_s)")
         if self._next_cycle_s is None:
             self._next_cycle_s = now_s
-        half = self._timer_slack_s = 0.5 * timer_period_s
+        half = self._timer_slack_s
         self.advance(now_s - half)
         self._last_receive_s = max(self._last_receive_s, now_s)
         if now_s >= self._next_cycle_s - half:
@@ -364,9 +407,22 @@ class Localizer:
             self.cycle(end)
         return self.latest
 
+    def on_arrival(self, now_s: float) -> None:
+        """A message was fed at ``now_s`` (arrival clock, s): with ``publish_on_measurement``,
+        fuse the queued measurements stamped up to ``now_s`` and publish the state at once (no
+        prediction to ``now_s``: that stays the periodic cycles'); otherwise nothing."""
+        event_mode = self.config.publish_on_measurement and math.isfinite(now_s)
+        if event_mode and self._integrate(now_s, at_arrival=True):
+            self._publish()
+
     def cycle(self, now_s: float) -> None:
         """One filter cycle at ``now_s``: integrate, maybe predict, publish, trim history."""
         self._integrate(now_s)
+        self._publish()
+
+    def _publish(self) -> None:
+        """Publish the state when its stamp is newer than the last published one (or with
+        ``permit_corrected_publication``), then trim the history."""
         flt = self.filter
         if flt.initialized:
             stamp = flt.last_time_s
@@ -386,25 +442,36 @@ class Localizer:
         if self.config.smooth_lagged_data:
             self._trim_history(flt.last_time_s - self.config.history_length)
 
-    def _integrate(self, now_s: float) -> None:
+    def _integrate(self, now_s: float, *, at_arrival: bool = False) -> bool:
+        """Fuse the queued measurements stamped up to ``now_s``; at a periodic cycle (not
+        ``at_arrival``) predict to ``now_s`` after a ``sensor_timeout`` without data, or always
+        with ``predict_to_current_time``. Returns whether a measurement was taken off the queue."""
         flt = self.filter
         queue = self._queue
-        predict_now = self.config.predict_to_current_time
+        # ("without data": nothing queued since the last cycle, even if an arrival fused it)
+        without_data = not (queue or self._queued_since_cycle)
+        predict_now = self.config.predict_to_current_time and not at_arrival
+        if not at_arrival:
+            self._queued_since_cycle = False
+        taken = False
         if queue:
             if self.config.smooth_lagged_data and queue[0][0] < flt.last_time_s:
                 self._revert_to(queue[0][0])
             while queue and queue[0][0] <= now_s:
                 _stamp, _, meas, replay = heapq.heappop(queue)
+                taken = True
                 self._process(meas, replay)
                 if self.config.smooth_lagged_data:
                     self._history_measurements.append((self._seq, meas))
                     self._seq += 1
                     if not queue or queue[0][0] != flt.last_time_s:
                         self._history_states.append(flt.snapshot())
-        elif flt.initialized and now_s - flt.last_time_s >= self.config.timeout_s:
+        timed_out = flt.initialized and now_s - flt.last_time_s >= self.config.timeout_s
+        if without_data and timed_out and not at_arrival:
             predict_now = True
         if flt.initialized and predict_now:
             flt.predict_to(now_s)
+        return taken
 
     def _process(self, meas: Measurement, replay: bool) -> None:
         flt = self.filter

@@ -11,11 +11,13 @@ key ("did you mean two_d_mode?"), or raise with ``strict``; values of the wrong 
 values the model refuses, and negative variances on the diagonal of the covariance matrices,
 raise :class:`~vinenav.errors.InputError` naming the file and the key.
 
-One vinenav extension: ``<sensor>_covariance_scale: [pose, twist, acceleration]`` multiplies the
-covariance each message reports for that part (a differential pose sensor's measurements are
-twists) before it is fused; ``vinenav tune`` writes it. Absent, it is ``[1, 1, 1]`` and the
-filter is robot_localization's; robot_localization itself ignores the key (scale the covariance
-at its source to carry a tuned value there).
+Two vinenav extensions, which robot_localization itself ignores: ``<sensor>_covariance_scale:
+[pose, twist, acceleration]`` multiplies the covariance each message reports for that part (a
+differential pose sensor's measurements are twists) before it is fused; ``vinenav tune`` writes
+it. Absent, it is ``[1, 1, 1]`` and the filter is robot_localization's (scale the covariance at
+its source to carry a tuned value there). ``publish_on_measurement: true`` publishes a state at
+each message's arrival instead of at the next cycle (:mod:`vinenav.fusion.localizer`); absent or
+false, the cycles are robot_localization's.
 """
 
 from __future__ import annotations
@@ -78,6 +80,7 @@ _FLOATS = (
 _BOOLS = (
     "two_d_mode", "smooth_lagged_data", "dynamic_process_noise_covariance", "use_control",
     "predict_to_current_time", "permit_corrected_publication", "publish_tf",
+    "publish_on_measurement",
 )  # fmt: skip
 _STRINGS = ("filter_type", "map_frame", "odom_frame", "base_link_frame", "base_link_frame_output")
 _MATRICES = ("process_noise_covariance", "initial_estimate_covariance")

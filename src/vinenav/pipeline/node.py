@@ -100,6 +100,8 @@ class NodeRequest:
         nodes: the filter nodes of the YAML to run (none: every filter node it holds).
         static_transforms: ``T_parent_child`` given by the user (``/tf_static`` adds more).
         rl_differential_covariance, rl_ukf_correction: as ``vinenav fuse``'s options.
+        publish_on_measurement: every filter publishes at each message's arrival, as with the
+            YAML's ``publish_on_measurement: true`` (otherwise each filter's YAML decides).
         strict: unknown keys in the YAML are errors instead of warnings.
         wheel_params: wheel odometry parameters (``vinenav wheel-odom --params``): the node then
             turns ``/wheel/joint_states`` into ``odometry/wheel``.
@@ -115,6 +117,7 @@ class NodeRequest:
     static_transforms: Sequence[StaticTransform] = ()
     rl_differential_covariance: bool = False
     rl_ukf_correction: bool = False
+    publish_on_measurement: bool = False
     strict: bool = False
     wheel_params: Path | None = None
     navsat_params: Path | None = None
@@ -161,10 +164,12 @@ def prepare_node(request: NodeRequest) -> NodeSetup:
     file_name = Path(request.params_path).name
     candidates: list[str | None] = list(names) if names else [None]
     for name in candidates:
+        read = read_rl_params(request.params_path, name or None, strict=request.strict)
         params = replace(
-            read_rl_params(request.params_path, name or None, strict=request.strict),
+            read,
             rl_differential_covariance=request.rl_differential_covariance,
             rl_ukf_correction=request.rl_ukf_correction,
+            publish_on_measurement=read.publish_on_measurement or request.publish_on_measurement,
         )
         if not params.sensors:
             raise InputError(f"{params.node or 'the node'}: no sensor inputs configured",

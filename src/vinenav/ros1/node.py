@@ -77,6 +77,7 @@ class _Filter:
             publish_tf=params.publish_tf,
             on_output=lambda output: node.publish(self, output),
             warn=lambda text: rospy.logwarn(f"{self.label}: {text}" if prefix else text),
+            timer_period_s=node.timer_period_s,
         )
         self.set_pose_sub = rospy.Subscriber(
             prefix + "set_pose", PoseWithCovarianceStamped, node.on_set_pose, callback_args=self
@@ -114,6 +115,9 @@ class _Node:
         self.transforms = tuple(setup.transforms)
         self.tf_pub = rospy.Publisher(TF_TOPIC, TFMessage, queue_size=QUEUE_SIZE)
         self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        # One timer at the highest frequency ticks every core (each runs the cycles of its own
+        # period), the map filters last: they see the odom -> base_link of the same cycle.
+        self.timer_period_s = 1.0 / max(f.frequency for f in setup.filters)
         several = len(setup.filters) > 1
         self.filters = [
             _Filter(self, f, f"{f.node.rsplit('/', 1)[-1]}/" if several else "")
@@ -155,10 +159,7 @@ class _Node:
         ]
         if self.map_filters:
             self.subscribers.append(rospy.Subscriber(TF_TOPIC, TFMessage, self.on_tf))
-        # One timer at the highest frequency ticks every core (each runs the cycles of its own
-        # period), the map filters last: they see the odom -> base_link of the same cycle.
         self.tick_order = sorted(self.filters, key=lambda f: f in self.map_filters)
-        self.timer_period_s = 1.0 / max(f.config.frequency for f in self.filters)
         self.timers = [rospy.Timer(rospy.Duration(self.timer_period_s), self.on_cycle)]
         self.timers.append(rospy.Timer(rospy.Duration(DIAGNOSTICS_PERIOD_S), self.on_diagnostics))
 
@@ -187,7 +188,9 @@ class _Node:
                 if topic in stage.frontend.inputs:
                     stage.feed(topic, sample)
             if topic in self.filter_topics and not isinstance(sample, FRONTEND_ONLY):
-                for f in self.tick_order:  # (a feed may run due cycles too: local filters first)
+                # (a feed may run due cycles too, and with publish_on_measurement it publishes:
+                # local filters first, so the map filters have their odom -> base_link)
+                for f in self.tick_order:
                     f.core.feed(topic, sample, arrival_s)
 
     def on_set_pose(self, msg: PoseWithCovarianceStamped, target: _Filter) -> None:
@@ -229,7 +232,7 @@ class _Node:
         now_s = rospy.get_time()
         with self.lock:
             for f in self.tick_order:
-                f.core.on_timer(now_s, self.timer_period_s)
+                f.core.on_timer(now_s)
 
     def on_diagnostics(self, _event: Any) -> None:
         with self.lock:

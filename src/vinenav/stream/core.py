@@ -2,9 +2,10 @@
 
 :class:`StreamCore` takes :mod:`vinenav.types` samples in the order they arrive (``feed``), runs
 the :class:`~vinenav.fusion.localizer.Localizer`'s cycles as the arrival clock advances
-(``tick`` as the clock passes them, or ``on_timer`` at a live node's timer events) and hands every
-published state to ``on_output`` as a :class:`CoreOutput`: the filtered odometry and, with
-``publish_tf``, the transform robot_localization would broadcast:
+(``tick`` as the clock passes them, or ``on_timer`` at a live node's timer events; with the
+filter's ``publish_on_measurement``, also one at each message's arrival, inside ``feed``) and
+hands every published state to ``on_output`` as a :class:`CoreOutput`: the filtered odometry
+and, with ``publish_tf``, the transform robot_localization would broadcast:
 
 * ``world_frame == odom_frame``: ``odom → base_link`` (``T_odom_base``, the filtered pose);
 * ``world_frame == map_frame``: ``map → odom``, ``T_map_odom = T_map_base · T_odom_base⁻¹``, with
@@ -229,6 +230,8 @@ class StreamCore:
         on_output: receives each output.
         warn: receives warning texts (each bad-input kind once per sensor).
         silence_s: arrival-clock seconds without a message after which a sensor counts as stopped.
+        timer_period_s: live: the period (s) of the timer calling :meth:`on_timer`; ``None``: a
+            replay driven by :meth:`tick` (see :class:`~vinenav.fusion.localizer.Localizer`).
 
     Raises:
         StreamConfigError: with ``publish_tf``, frames robot_localization refuses
@@ -244,6 +247,7 @@ class StreamCore:
         on_output: Callable[[CoreOutput], None] | None = None,
         warn: Callable[[str], None] | None = None,
         silence_s: float = 1.0,
+        timer_period_s: float | None = None,
     ) -> None:
         if publish_tf:
             check_frames(config)
@@ -253,7 +257,11 @@ class StreamCore:
         self._on_output = on_output
         self._warn = warn or (lambda _text: None)
         self.localizer = Localizer(
-            config, (self._clean_static(t) for t in transforms), self._publish, self._warn
+            config,
+            (self._clean_static(t) for t in transforms),
+            self._publish,
+            self._warn,
+            timer_period_s=timer_period_s,
         )
         self.health: dict[str, SensorHealth] = {s.name: SensorHealth() for s in config.sensors}
         self._warned: set[tuple[str, str]] = set()
@@ -279,7 +287,8 @@ class StreamCore:
         self._odom_base.append(tf)
 
     def feed(self, topic: str, sample: Sample, receive_s: float) -> None:
-        """Feed one message of ``topic`` that arrived at ``receive_s`` (s) to its sensors."""
+        """Feed one message of ``topic`` that arrived at ``receive_s`` (s) to its sensors; with
+        ``publish_on_measurement`` the state with it is published before this returns."""
         sensors = self.localizer.by_topic.get(topic, ())
         if not sensors:
             return
@@ -299,6 +308,7 @@ class StreamCore:
             self.localizer.feed(s.name, sample, receive_s)
             if stats.stale + stats.duplicate > before:
                 self._count(s.name, "stamp_backwards")
+        self.localizer.on_arrival(receive_s)
 
     def set_pose(self, pose: PoseSample, now_s: float) -> None:
         """robot_localization's ``set_pose`` (see :meth:`Localizer.set_pose`)."""
@@ -311,10 +321,11 @@ class StreamCore:
         self.localizer.advance(now_s)
         self._notice_silence(now_s)
 
-    def on_timer(self, now_s: float, timer_period_s: float) -> None:
-        """A live timer event (the node's cycle timer of period ``timer_period_s``): the cycle
-        due at it runs at ``now_s`` (:meth:`Localizer.on_timer`); silent sensors are noticed."""
-        self.localizer.on_timer(now_s, timer_period_s)
+    def on_timer(self, now_s: float) -> None:
+        """A live timer event (the node's cycle timer, of the core's ``timer_period_s``): the
+        cycle due at it runs at ``now_s`` (:meth:`Localizer.on_timer`); silent sensors are
+        noticed."""
+        self.localizer.on_timer(now_s)
         self._notice_silence(now_s)
 
     def _notice_silence(self, now_s: float) -> None:
