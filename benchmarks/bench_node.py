@@ -1,28 +1,34 @@
 """Latency and CPU share of ``vinenav node`` live on ROS 1 (localhost, wall-clock time).
 
-A roscore on a free port, ``vinenav node`` as its own process, and this process as the robot:
-wheel odometry at 50 Hz (``nav_msgs/Odometry``, twist), an IMU at 100 Hz (orientation, angular
+A roscore on a free port, two ``vinenav node`` processes and this process as the robot: wheel
+odometry at 50 Hz (``nav_msgs/Odometry``, twist), an IMU at 100 Hz (orientation, angular
 velocity, acceleration) and a GNSS position at 5 Hz (``PoseWithCovarianceStamped``, the form
 navsat_transform's output takes) for ``DURATION_S`` seconds, every message stamped with the wall
-clock when it is published. The node's filter runs at ``FREQUENCY_HZ``. For each state it
-publishes, the latency is the time from the newest fused message's stamp (its publication) to
-this process receiving the estimate: transport both ways plus the wait for the filter's cycle
-(at most 1 / frequency, as robot_localization's timer-driven node). CPU share: the node's user +
-system time over the measured window, in % of one core.
+clock just before it is published (so no two share a stamp). The filters run at
+``FREQUENCY_HZ``. For each state a filter publishes, the latency is the time from the newest
+fused message's stamp (its publication) to this process receiving the estimate: transport both
+ways, the filter's work, and the wait for the filter's cycle where there is one. CPU share: the
+process's user + system time over the measured window, in % of one core.
+
+The filters, all on the same stream with the same parameters in the same runs:
+
+* ``timer``: ``vinenav node``, robot_localization's periodic cycle (the default): a message waits
+  for the next cycle, at most 1 / frequency;
+* ``event``: ``vinenav node --publish-on-measurement``: the state is published in the message's
+  callback (the cycles still run for robot_localization's timeout predictions);
+* ``rl``: robot_localization's own ``ekf_localization_node`` (the 2.7.5 build of
+  ``../shared/oracles``, from ``$VINENAV_RL_ORACLE`` or ``~/.cache/vinenav/rl-oracle``, as the
+  tests build it), when it is built.
 
 The sensors here run at multiples of the filter's rate on the same clock, so within one run the
-wait for the cycle is nearly constant: it is the phase between the filter's timer and the
+wait for a periodic cycle is nearly constant: it is the phase between the filter's timer and the
 sensors, which is set by when the node started. One run's median is therefore one phase, not
 the node; the benchmark starts the filters afresh ``RUNS`` times and pools the latencies of all
 runs (each run's median is printed too).
 
-The peer: robot_localization's own ``ekf_localization_node`` (the 2.7.5 build of
-``../shared/oracles``, from ``$VINENAV_RL_ORACLE`` or ``~/.cache/vinenav/rl-oracle``, as the
-tests build it) runs beside the node on the same stream with the same parameters, when it is
-built; its latency and CPU share are measured the same way in the same run.
-
 ``bench_node.py [FREQUENCY_HZ]`` (the filters' frequency, default 100). Prints median, p99 and
-the CPU share of each; the last line is ``node_latency_median VALUE ms``.
+the CPU share of each; the last line is the event mode's pooled median,
+``node_event_latency_median VALUE ms``.
 """
 
 from __future__ import annotations
@@ -132,7 +138,7 @@ def main() -> None:
     params.write_text(yaml.safe_dump(PARAMS))
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
     core = subprocess.Popen(["roscore", "-p", str(port)], **quiet)  # type: ignore[call-overload]
-    who_runs = ["vinenav"] + (["rl"] if RL_NODE.is_file() else [])
+    who_runs = ["timer", "event"] + (["rl"] if RL_NODE.is_file() else [])
     received: dict[str, list[tuple[float, float]]] = {who: [] for who in who_runs}
     pooled: dict[str, list[float]] = {who: [] for who in who_runs}
     cpu: dict[str, list[float]] = {who: [] for who in who_runs}
@@ -165,9 +171,12 @@ def main() -> None:
         pubs = (odom_pub, imu_pub, gnss_pub)
         odom, imu, gnss = robot_messages()
         setup = RL_BUILD / "devel" / "setup.bash"
+        vinenav = [sys.executable, "-m", "vinenav", "node", "--params", str(params)]
         commands = {
-            "vinenav": [sys.executable, "-m", "vinenav", "node", "--params", str(params),
-                        "odometry/filtered:=/vinenav/odometry/filtered", "/tf:=/vinenav/tf"],
+            "timer": [*vinenav, "__name:=timer", "odometry/filtered:=/timer/odometry/filtered",
+                      "/tf:=/timer/tf"],
+            "event": [*vinenav, "--publish-on-measurement", "__name:=event",
+                      "odometry/filtered:=/event/odometry/filtered", "/tf:=/event/tf"],
             "rl": ["bash", "-c", f"source '{setup}' && exec '{RL_NODE}' __name:=rl "
                    "odometry/filtered:=/rl/odometry/filtered"],
         }  # fmt: skip
@@ -183,14 +192,13 @@ def main() -> None:
             cpu_start = {who: cpu_seconds(p.pid) for who, p in procs.items()}
             tick = 0
             while time.time() - start < DURATION_S:
-                now = rospy.Time.from_sec(time.time())
-                imu.header.stamp = now
+                imu.header.stamp = rospy.Time.from_sec(time.time())
                 imu_pub.publish(imu)
                 if tick % 2 == 0:
-                    odom.header.stamp = now
+                    odom.header.stamp = rospy.Time.from_sec(time.time())
                     odom_pub.publish(odom)
                 if tick % 20 == 0:
-                    gnss.header.stamp = now
+                    gnss.header.stamp = rospy.Time.from_sec(time.time())
                     gnss.pose.pose.position.x = 0.4 * (time.time() - start)
                     gnss_pub.publish(gnss)
                 tick += 1
@@ -212,17 +220,20 @@ def main() -> None:
         for proc in procs.values():
             stop(proc)
         stop(core)
-    if len(who_runs) == 1:
+    if "rl" not in who_runs:
         print(f"no robot_localization peer: {RL_NODE} is not built (tests/ros1 build it)")
     medians = {who: float(np.median(pooled[who])) for who in who_runs}
     for who in who_runs:
         p99 = np.percentile(pooled[who], 99)
         print(f"{who}: {RUNS} runs of {DURATION_S - 2:g} s (filter at {FREQUENCY_HZ:g} Hz), "
-              f"latency median {medians[who]:.2f} ms, p99 {p99:.2f} ms, "
-              f"CPU {np.median(cpu[who]):.1f} % of a core")  # fmt: skip
+              f"{len(pooled[who])} states, latency median {medians[who]:.2f} ms, "
+              f"p99 {p99:.2f} ms, CPU {np.median(cpu[who]):.1f} % of a core")  # fmt: skip
     if "rl" in medians:
-        print(f"node_vs_rl_latency_ratio {medians['vinenav'] / medians['rl']:.2f} x")
-    print(f"node_latency_median {medians['vinenav']:.2f} ms")
+        for who in ("timer", "event"):
+            print(f"node_{who}_vs_rl_latency_ratio {medians[who] / medians['rl']:.2f} x")
+    print(f"node_timer_latency_median {medians['timer']:.2f} ms")
+    print(f"node_event_latency_p99 {np.percentile(pooled['event'], 99):.2f} ms")
+    print(f"node_event_latency_median {medians['event']:.2f} ms")
 
 
 if __name__ == "__main__":
