@@ -20,8 +20,17 @@ received: list[list[float]] = []
 
 def on_filtered(msg: Odometry) -> None:
     pose, twist = msg.pose.pose, msg.twist.twist
-    received.append([msg.header.stamp.secs, msg.header.stamp.nsecs, pose.position.x,
-                     pose.position.y, pose.orientation.z, twist.linear.x, msg.pose.covariance[0]])
+    received.append(
+        [
+            msg.header.stamp.secs,
+            msg.header.stamp.nsecs,
+            pose.position.x,
+            pose.position.y,
+            pose.orientation.z,
+            twist.linear.x,
+            msg.pose.covariance[0],
+        ]
+    )
 
 
 def main() -> None:
