@@ -5,10 +5,12 @@ odometry at 50 Hz (``nav_msgs/Odometry``, twist), an IMU at 100 Hz (orientation,
 velocity, acceleration) and a GNSS position at 5 Hz (``PoseWithCovarianceStamped``, the form
 navsat_transform's output takes) for ``DURATION_S`` seconds, every message stamped with the wall
 clock just before it is published (so no two share a stamp). The filters run at
-``FREQUENCY_HZ``. For each state a filter publishes, the latency is the time from the newest
-fused message's stamp (its publication) to this process receiving the estimate: transport both
-ways, the filter's work, and the wait for the filter's cycle where there is one. CPU share: the
-process's user + system time over the measured window, in % of one core.
+``FREQUENCY_HZ``. For each state a filter publishes at a message's stamp, the latency is the
+time from the newest fused message's stamp (its publication) to this process receiving the
+estimate: transport both ways, the filter's work, and the wait for the filter's cycle where
+there is one. States at other stamps (a cycle's prediction after ``sensor_timeout`` without
+data, whose stamp is the cycle's time) are counted apart and left out. CPU share: the process's
+user + system time over the measured window, in % of one core.
 
 The filters, all on the same stream with the same parameters in the same runs:
 
@@ -114,6 +116,25 @@ def robot_messages() -> tuple[Any, Any, Any]:
     return odom, imu, gnss
 
 
+def latencies_ms(
+    received: list[tuple[float, int]], sent_ns: list[int], after_s: float
+) -> tuple[list[float], int]:
+    """Receipt time minus stamp (ms) of the states stamped at a sent message's stamp after
+    ``after_s``, and how many other states there were (a filter's float seconds hold a stamp
+    near 1.8e9 s to 0.24 us: a stamp within 1 us is the message's)."""
+    sent = np.sort(np.asarray(sent_ns, dtype=np.int64))
+    out, others = [], 0
+    for receipt_s, stamp_ns in received:
+        if stamp_ns < after_s * 1e9:
+            continue
+        i = int(np.clip(np.searchsorted(sent, stamp_ns), 1, len(sent) - 1))
+        if min(abs(int(sent[i]) - stamp_ns), abs(int(sent[i - 1]) - stamp_ns)) <= 1000:
+            out.append(1000.0 * (receipt_s - stamp_ns / 1e9))
+        else:
+            others += 1
+    return out, others
+
+
 def wait_until(done: Callable[[], bool], what: str, timeout_s: float = 60.0) -> None:
     deadline = time.time() + timeout_s
     while not done():
@@ -139,7 +160,8 @@ def main() -> None:
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
     core = subprocess.Popen(["roscore", "-p", str(port)], **quiet)  # type: ignore[call-overload]
     who_runs = ["timer", "event"] + (["rl"] if RL_NODE.is_file() else [])
-    received: dict[str, list[tuple[float, float]]] = {who: [] for who in who_runs}
+    received: dict[str, list[tuple[float, int]]] = {who: [] for who in who_runs}
+    predictions = dict.fromkeys(who_runs, 0)
     pooled: dict[str, list[float]] = {who: [] for who in who_runs}
     cpu: dict[str, list[float]] = {who: [] for who in who_runs}
     procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -158,7 +180,7 @@ def main() -> None:
         rospy.init_node("bench_node_robot", disable_signals=True)
 
         def on_filtered(msg: Odometry, who: str) -> None:
-            received[who].append((time.time(), msg.header.stamp.to_sec()))
+            received[who].append((time.time(), msg.header.stamp.to_nsec()))
 
         for who in who_runs:
             rospy.Subscriber(f"/{who}/odometry/filtered", Odometry, on_filtered, who,
@@ -191,16 +213,20 @@ def main() -> None:
             start = time.time()
             cpu_start = {who: cpu_seconds(p.pid) for who, p in procs.items()}
             tick = 0
+            sent_ns: list[int] = []
             while time.time() - start < DURATION_S:
                 imu.header.stamp = rospy.Time.from_sec(time.time())
                 imu_pub.publish(imu)
+                sent_ns.append(imu.header.stamp.to_nsec())
                 if tick % 2 == 0:
                     odom.header.stamp = rospy.Time.from_sec(time.time())
                     odom_pub.publish(odom)
+                    sent_ns.append(odom.header.stamp.to_nsec())
                 if tick % 20 == 0:
                     gnss.header.stamp = rospy.Time.from_sec(time.time())
                     gnss.pose.pose.position.x = 0.4 * (time.time() - start)
                     gnss_pub.publish(gnss)
+                    sent_ns.append(gnss.header.stamp.to_nsec())
                 tick += 1
                 time.sleep(max(0.0, start + tick / 100.0 - time.time()))
             elapsed = time.time() - start
@@ -212,8 +238,9 @@ def main() -> None:
             procs.clear()
             line = []
             for who in who_runs:
-                warm = [1000.0 * (r - s) for r, s in received[who] if s > start + 2.0]
+                warm, others = latencies_ms(received[who], sent_ns, start + 2.0)
                 pooled[who] += warm
+                predictions[who] += others
                 line.append(f"{who} {np.median(warm):.2f} ms ({len(warm)} states)")
             print(f"run {run + 1}/{RUNS}: median latency " + ", ".join(line), flush=True)
     finally:
@@ -226,7 +253,8 @@ def main() -> None:
     for who in who_runs:
         p99 = np.percentile(pooled[who], 99)
         print(f"{who}: {RUNS} runs of {DURATION_S - 2:g} s (filter at {FREQUENCY_HZ:g} Hz), "
-              f"{len(pooled[who])} states, latency median {medians[who]:.2f} ms, "
+              f"{len(pooled[who])} states ({predictions[who]} others left out), "
+              f"latency median {medians[who]:.2f} ms, "
               f"p99 {p99:.2f} ms, CPU {np.median(cpu[who]):.1f} % of a core")  # fmt: skip
     if "rl" in medians:
         for who in ("timer", "event"):
