@@ -126,15 +126,19 @@ def by_stamp(states: list[FilteredState]) -> dict[float, FilteredState]:
     return {s.stamp_s: s for s in states}
 
 
-def check_same_math(periodic: list[FilteredState], event: list[FilteredState], messages) -> None:
-    """Every periodic state is an event state, bit for bit; the event mode's other states
-    are at message stamps; the periodic mode published predictions the event mode has too."""
+def check_same_math(
+    periodic: list[FilteredState], event: list[FilteredState], messages, atol: float = 0.0
+) -> None:
+    """Every periodic state is an event state, bit for bit (to ``atol``); the event mode's other
+    states are at message stamps; the periodic mode published predictions the event mode has
+    too."""
     timer_states, event_states = by_stamp(periodic), by_stamp(event)
     message_stamps = {float(m[1].stamp_s) for m in messages}
     assert set(timer_states) <= set(event_states)
     for stamp, state in timer_states.items():
-        assert np.array_equal(state.state, event_states[stamp].state), stamp
-        assert np.array_equal(state.covariance, event_states[stamp].covariance), stamp
+        want = event_states[stamp]
+        np.testing.assert_allclose(state.state, want.state, rtol=0, atol=atol, err_msg=str(stamp))
+        np.testing.assert_allclose(state.covariance, want.covariance, rtol=0, atol=atol)
     assert set(event_states) - set(timer_states) <= message_stamps
     predictions = set(timer_states) - message_stamps  # (sensor_timeout: during the silence)
     assert len(predictions) >= 10, len(predictions)
@@ -142,7 +146,14 @@ def check_same_math(periodic: list[FilteredState], event: list[FilteredState], m
 
 
 @pytest.mark.parametrize(
-    "changes", [{}, {"predict_to_current_time": True}, {"filter_type": "ukf"}], ids=str
+    "changes",
+    [
+        {},
+        {"predict_to_current_time": True},
+        {"filter_type": "ukf"},
+        {"smooth_lagged_data": True, "history_length": 1.0},
+    ],
+    ids=str,
 )
 def test_a_replay_publishes_the_periodic_states_and_one_per_message(changes):
     messages = robot_stream()
@@ -205,10 +216,8 @@ def test_an_output_is_published_inside_feed_and_a_timer_event_adds_none():
     assert [s.stamp_s for s in outputs][1:] == [sample.stamp_s]
 
 
-def test_a_message_arriving_after_a_newer_one_is_fused_late_in_event_mode_only():
-    """The one difference: the periodic cycle sorts the two messages of one period by stamp,
-    the event mode has fused the newer one already (robot_localization's rule for a late
-    measurement: fused without prediction, no new state published for it)."""
+def swapped_stream() -> tuple[list[Message], Message, Message]:
+    """The robot's stream with one odometry message arriving just after the next IMU one."""
     messages = robot_stream()
     i = next(
         i
@@ -217,6 +226,14 @@ def test_a_message_arriving_after_a_newer_one_is_fused_late_in_event_mode_only()
     )
     odom, imu = messages[i], messages[i + 1]  # odometry at +3 ms, then the IMU at +10 ms
     messages[i : i + 2] = [(imu[0], imu[1], imu[2]), (odom[0], odom[1], imu[2] + 0.0001)]
+    return messages, odom, imu
+
+
+def test_a_message_arriving_after_a_newer_one_is_fused_late_in_event_mode_only():
+    """The one difference: the periodic cycle sorts the two messages of one period by stamp,
+    the event mode has fused the newer one already (robot_localization's rule for a late
+    measurement: fused without prediction, no new state published for it)."""
+    messages, odom, _ = swapped_stream()
     counts = {}
     for mode in (False, True):
         outputs, core = live(filter_params(publish_on_measurement=mode), messages)
@@ -224,6 +241,19 @@ def test_a_message_arriving_after_a_newer_one_is_fused_late_in_event_mode_only()
         if mode:
             assert odom[1].stamp_s not in {s.stamp_s for s, *_ in outputs}
     assert counts == {False: 0, True: 1}
+
+
+def test_with_smooth_lagged_data_the_event_mode_rewinds_to_the_periodic_states():
+    """``smooth_lagged_data``: the late message makes the event mode rewind and fuse both in
+    stamp order, so the states after the newer message's stamp are the periodic mode's again
+    (to the last bit: 6e-17 found, from the rewind's restored state)."""
+    messages, _, imu = swapped_stream()
+    changes = {"smooth_lagged_data": True, "history_length": 1.0}
+    periodic, _ = live(filter_params(**changes), messages)
+    event, core = live(filter_params(publish_on_measurement=True, **changes), messages)
+    assert core.localizer.counts()["imu0"]["replayed"] >= 1
+    after = [[s for s, *_ in out if s.stamp_s > imu[1].stamp_s] for out in (periodic, event)]
+    check_same_math(after[0], after[1], messages, atol=1e-12)
 
 
 def test_vinenav_fuse_replays_the_yaml_key_as_the_core_does(tmp_path):

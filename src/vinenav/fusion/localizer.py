@@ -28,7 +28,10 @@ at the same cycles, and it publishes only a state not published yet (those predi
 predictions and corrections in both modes whenever messages arrive in stamp order, and publishes
 in addition the state after each message; a message arriving after a newer-stamped one is fused
 in arrival order, late (by the rule above), where a periodic cycle would have sorted the two by
-stamp had both arrived within one period.
+stamp had both arrived within one period. (Where preparing a measurement reads the filter's
+state, at the message's arrival: the lever arm of a twist sensor mounted away from base_link,
+``t × ω``, and gravity for an IMU without orientation, that state already holds the previous
+messages in the event mode, only those of the last cycle in the periodic one.)
 """
 
 from __future__ import annotations
