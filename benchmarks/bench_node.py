@@ -118,21 +118,30 @@ def robot_messages() -> tuple[Any, Any, Any]:
 
 def latencies_ms(
     received: list[tuple[float, int]], sent_ns: list[int], after_s: float
-) -> tuple[list[float], int]:
-    """Receipt time minus stamp (ms) of the states stamped at a sent message's stamp after
-    ``after_s``, and how many other states there were (a filter's float seconds hold a stamp
-    near 1.8e9 s to 0.24 us: a stamp within 1 us is the message's)."""
+) -> tuple[list[float], list[float], int]:
+    """The latencies (ms) of one filter in one run, after ``after_s``: of each state stamped at a
+    sent message's stamp, receipt time minus stamp (the newest message it holds); of each sent
+    message, the receipt of the first such state stamped at or after it minus its stamp (the
+    first estimate holding it); and how many other states there were. (A filter's float seconds
+    hold a stamp near 1.8e9 s to 0.24 us: a stamp within 1 us is the message's.)"""
     sent = np.sort(np.asarray(sent_ns, dtype=np.int64))
-    out, others = [], 0
+    newest, receipts, stamps, others = [], [], [], 0
     for receipt_s, stamp_ns in received:
-        if stamp_ns < after_s * 1e9:
-            continue
         i = int(np.clip(np.searchsorted(sent, stamp_ns), 1, len(sent) - 1))
-        if min(abs(int(sent[i]) - stamp_ns), abs(int(sent[i - 1]) - stamp_ns)) <= 1000:
-            out.append(1000.0 * (receipt_s - stamp_ns / 1e9))
-        else:
-            others += 1
-    return out, others
+        if min(abs(int(sent[i]) - stamp_ns), abs(int(sent[i - 1]) - stamp_ns)) > 1000:
+            others += stamp_ns >= after_s * 1e9
+            continue
+        receipts.append(receipt_s)
+        stamps.append(stamp_ns)
+        if stamp_ns >= after_s * 1e9:
+            newest.append(1000.0 * (receipt_s - stamp_ns / 1e9))
+    holding = np.maximum.accumulate(np.asarray(stamps, dtype=np.int64)) + 1000
+    every = []
+    for stamp_ns in sent[sent >= after_s * 1e9]:
+        k = int(np.searchsorted(holding, stamp_ns))
+        if k < len(holding):
+            every.append(1000.0 * (receipts[k] - int(stamp_ns) / 1e9))
+    return newest, every, others
 
 
 def wait_until(done: Callable[[], bool], what: str, timeout_s: float = 60.0) -> None:
@@ -163,6 +172,7 @@ def main() -> None:
     received: dict[str, list[tuple[float, int]]] = {who: [] for who in who_runs}
     predictions = dict.fromkeys(who_runs, 0)
     pooled: dict[str, list[float]] = {who: [] for who in who_runs}
+    per_message: dict[str, list[float]] = {who: [] for who in who_runs}
     cpu: dict[str, list[float]] = {who: [] for who in who_runs}
     procs: dict[str, subprocess.Popen[bytes]] = {}
     try:
@@ -238,8 +248,9 @@ def main() -> None:
             procs.clear()
             line = []
             for who in who_runs:
-                warm, others = latencies_ms(received[who], sent_ns, start + 2.0)
+                warm, every, others = latencies_ms(received[who], sent_ns, start + 2.0)
                 pooled[who] += warm
+                per_message[who] += every
                 predictions[who] += others
                 line.append(f"{who} {np.median(warm):.2f} ms ({len(warm)} states)")
             print(f"run {run + 1}/{RUNS}: median latency " + ", ".join(line), flush=True)
@@ -255,10 +266,14 @@ def main() -> None:
         print(f"{who}: {RUNS} runs of {DURATION_S - 2:g} s (filter at {FREQUENCY_HZ:g} Hz), "
               f"{len(pooled[who])} states ({predictions[who]} others left out), "
               f"latency median {medians[who]:.2f} ms, "
-              f"p99 {p99:.2f} ms, CPU {np.median(cpu[who]):.1f} % of a core")  # fmt: skip
+              f"p99 {p99:.2f} ms, CPU {np.median(cpu[who]):.1f} % of a core; every message "
+              f"({len(per_message[who])}) to the first state holding it: median "
+              f"{np.median(per_message[who]):.2f} ms, p99 "
+              f"{np.percentile(per_message[who], 99):.2f} ms")  # fmt: skip
     if "rl" in medians:
         for who in ("timer", "event"):
             print(f"node_{who}_vs_rl_latency_ratio {medians[who] / medians['rl']:.2f} x")
+    print(f"node_event_every_message_latency_median {np.median(per_message['event']):.2f} ms")
     print(f"node_timer_latency_median {medians['timer']:.2f} ms")
     print(f"node_event_latency_p99 {np.percentile(pooled['event'], 99):.2f} ms")
     print(f"node_event_latency_median {medians['event']:.2f} ms")
