@@ -9,8 +9,11 @@ clock just before it is published (so no two share a stamp). The filters run at
 time from the newest fused message's stamp (its publication) to this process receiving the
 estimate: transport both ways, the filter's work, and the wait for the filter's cycle where
 there is one. States at other stamps (a cycle's prediction after ``sensor_timeout`` without
-data, whose stamp is the cycle's time) are counted apart and left out. CPU share: the process's
-user + system time over the measured window, in % of one core.
+data, whose stamp is the cycle's time) are counted apart and left out. That is the latency of
+the newest message a state holds; a periodic cycle's older messages waited longer. So, second,
+for every message sent: the time from its stamp to the receipt of the first such state stamped
+at or after it (the first estimate holding it). CPU share: the process's user + system time over
+the measured window, in % of one core.
 
 The filters, all on the same stream with the same parameters in the same runs:
 
@@ -29,8 +32,8 @@ the node; the benchmark starts the filters afresh ``RUNS`` times and pools the l
 runs (each run's median is printed too).
 
 ``bench_node.py [FREQUENCY_HZ]`` (the filters' frequency, default 100). Prints median, p99 and
-the CPU share of each; the last line is the event mode's pooled median,
-``node_event_latency_median VALUE ms``.
+the CPU share of each; the last line is the event mode's pooled median of the first measure
+(newest message), ``node_event_latency_median VALUE ms``.
 """
 
 from __future__ import annotations
