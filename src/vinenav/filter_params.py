@@ -138,9 +138,6 @@ class FilterParams:
         predict_to_current_time: predict to the cycle time at every cycle.
         permit_corrected_publication: publish again a stamp already published after a rewind.
         publish_tf: broadcast the world → base_link (or map → odom) transform.
-        publish_on_measurement: vinenav extension key (robot_localization has no such mode):
-            run a cycle at each message's arrival and publish its state at once, instead of
-            waiting for the next ``frequency`` cycle (see :mod:`vinenav.fusion.localizer`).
         dynamic_process_noise_covariance: scale ``Q``'s pose block by the squared twist norm.
         process_noise_covariance: (15, 15) ``Q`` per second (``None``:
             :data:`DEFAULT_PROCESS_NOISE_DIAGONAL`).
@@ -162,6 +159,9 @@ class FilterParams:
             difference quotient).
         rl_ukf_correction: vinenav compatibility option (not a YAML key): the UKF corrects as
             robot_localization 2.7.5 does (see :mod:`vinenav.fusion.ukf`).
+        publish_on_measurement: vinenav extension key (robot_localization has no such mode):
+            run a cycle at each message's arrival and publish its state at once, instead of
+            waiting for the next ``frequency`` cycle (see :mod:`vinenav.fusion.localizer`).
         node: the node name in the YAML the parameters were read from (``""``: ROS 1 flat
             parameters, or built in code).
         warnings: unknown keys and settings robot_localization would also have warned about.
@@ -181,7 +181,6 @@ class FilterParams:
     predict_to_current_time: bool = False
     permit_corrected_publication: bool = False
     publish_tf: bool = True
-    publish_on_measurement: bool = False
     dynamic_process_noise_covariance: bool = False
     process_noise_covariance: Array | None = None
     initial_estimate_covariance: Array | None = None
@@ -204,6 +203,7 @@ class FilterParams:
     world_frame: str = "odom"
     rl_differential_covariance: bool = False
     rl_ukf_correction: bool = False
+    publish_on_measurement: bool = False
     node: str = ""
     warnings: tuple[str, ...] = field(default=())
 

@@ -80,8 +80,9 @@ _FLOATS = (
 _BOOLS = (
     "two_d_mode", "smooth_lagged_data", "dynamic_process_noise_covariance", "use_control",
     "predict_to_current_time", "permit_corrected_publication", "publish_tf",
-    "publish_on_measurement",
 )  # fmt: skip
+_VINENAV_BOOLS = ("publish_on_measurement",)
+"""vinenav's own keys (robot_localization ignores them), booleans."""
 _STRINGS = ("filter_type", "map_frame", "odom_frame", "base_link_frame", "base_link_frame_output")
 _MATRICES = ("process_noise_covariance", "initial_estimate_covariance")
 _SIX = ("acceleration_limits", "acceleration_gains", "deceleration_limits", "deceleration_gains")
@@ -325,6 +326,7 @@ def _sensors(reader: _Reader, warnings: list[str]) -> tuple[SensorParams, ...]:
 _KNOWN = (
     frozenset(_FLOATS) | frozenset(_BOOLS) | frozenset(_STRINGS) | frozenset(_MATRICES)
     | frozenset(_SIX) | {"world_frame", "initial_state", "control_config"} | _IGNORED
+    | frozenset(_VINENAV_BOOLS)
 )  # fmt: skip
 
 
@@ -384,7 +386,7 @@ def read_rl_params(
     if not sensors:
         warnings.append("no odomN, poseN, twistN or imuN inputs configured")
     values: dict[str, Any] = {k: reader.floating(k, _DEFAULTS[k]) for k in _FLOATS}
-    values |= {k: reader.boolean(k, _DEFAULTS[k]) for k in _BOOLS}
+    values |= {k: reader.boolean(k, _DEFAULTS[k]) for k in _BOOLS + _VINENAV_BOOLS}
     values |= {k: reader.string(k, _DEFAULTS[k]) for k in _STRINGS}
     values |= {k: reader.matrix(k) for k in _MATRICES}
     values["world_frame"] = reader.string("world_frame", "") or values["odom_frame"]

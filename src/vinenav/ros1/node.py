@@ -111,13 +111,13 @@ class _Node:
 
     def __init__(self, setup: NodeSetup) -> None:
         self.lock = threading.Lock()
+        # One timer at the highest frequency ticks every core (each runs the cycles of its own
+        # period), the map filters last: they see the odom -> base_link of the same cycle.
+        self.timer_period_s = 1.0 / max(f.frequency for f in setup.filters)
         self.name = rospy.get_name()
         self.transforms = tuple(setup.transforms)
         self.tf_pub = rospy.Publisher(TF_TOPIC, TFMessage, queue_size=QUEUE_SIZE)
         self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
-        # One timer at the highest frequency ticks every core (each runs the cycles of its own
-        # period), the map filters last: they see the odom -> base_link of the same cycle.
-        self.timer_period_s = 1.0 / max(f.frequency for f in setup.filters)
         several = len(setup.filters) > 1
         self.filters = [
             _Filter(self, f, f"{f.node.rsplit('/', 1)[-1]}/" if several else "")
