@@ -159,6 +159,9 @@ class FilterParams:
             difference quotient).
         rl_ukf_correction: vinenav compatibility option (not a YAML key): the UKF corrects as
             robot_localization 2.7.5 does (see :mod:`vinenav.fusion.ukf`).
+        publish_on_measurement: vinenav extension key (robot_localization has no such mode):
+            run a cycle at each message's arrival and publish its state at once, instead of
+            waiting for the next ``frequency`` cycle (see :mod:`vinenav.fusion.localizer`).
         node: the node name in the YAML the parameters were read from (``""``: ROS 1 flat
             parameters, or built in code).
         warnings: unknown keys and settings robot_localization would also have warned about.
@@ -200,6 +203,7 @@ class FilterParams:
     world_frame: str = "odom"
     rl_differential_covariance: bool = False
     rl_ukf_correction: bool = False
+    publish_on_measurement: bool = False
     node: str = ""
     warnings: tuple[str, ...] = field(default=())
 
