@@ -20,6 +20,7 @@ import yaml
 
 from tests.ros1.harness import ros_system, vinenav_node_args
 from vinenav.io.rl_params import read_rl_params
+from vinenav.io.rosbag.time import NS_PER_S, nanoseconds_from_seconds
 from vinenav.stream.core import StreamCore
 from vinenav.types import OdometrySample
 
@@ -32,7 +33,6 @@ PARAMS = {
     "odom0": "/odom",
     "odom0_config": [True, True, False, False, False, True, True, True] + [False] * 7,
 }
-NS_PER_S = 1_000_000_000
 
 
 def test_every_message_is_published_at_once_with_the_offline_state(ros1, tmp_path):
@@ -51,13 +51,13 @@ def test_every_message_is_published_at_once_with_the_offline_state(ros1, tmp_pat
     received = {secs * NS_PER_S + nsecs: rest for secs, nsecs, *rest in report["received"]}
     assert len(sent) == 300
     # (float seconds near 1.8e9 s hold a stamp to 0.24 us: a state's stamp is the nanosecond
-    # nearest its float, as the node writes it)
-    assert {round(ns / NS_PER_S * NS_PER_S) for ns, _ in sent} <= set(received)  # one each
+    # nearest its float's exact value, as the node and the bag writer write it)
+    assert {nanoseconds_from_seconds(ns / NS_PER_S) for ns, _ in sent} <= set(received)
 
     offline: dict[int, OdometrySample] = {}
     config = replace(read_rl_params(params), publish_on_measurement=True)
     core = StreamCore(config, on_output=lambda out: offline.setdefault(
-        round(out.state.stamp_s * NS_PER_S), out.state.odometry()))  # fmt: skip
+        nanoseconds_from_seconds(out.state.stamp_s), out.state.odometry()))  # fmt: skip
     for ns, x in sent:
         stamp_s = ns / NS_PER_S
         sample = OdometrySample(

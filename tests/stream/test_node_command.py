@@ -28,7 +28,7 @@ def node(*args, cwd):
     ("params", "words", "message"),
     [
         ({**GOOD, "world_frame": "earth"}, [], "world_frame 'earth' must be map_frame"),
-        ({**GOOD, "odom_frame": "base_link"}, [], "must differ"),
+        ({**GOOD, "odom_frame": "base_link"}, [], "must be distinct"),
         ({"odom0_config": [True] * 15}, [], "not robot_localization filter parameters"),
         (GOOD, ["not_a_remap"], "unexpected argument 'not_a_remap'"),
         (GOOD, ["--static-tf", "a", "b", "1"], "--static-tf needs PARENT CHILD"),
