@@ -146,3 +146,43 @@ def test_deferred_holds_a_signal_until_the_block_is_done(installed_handlers: Non
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(1.0)  # the handler raises here at the latest
     assert interrupts.exit_code() == 143
+
+
+def _group_size(pgid: int) -> int:
+    count = 0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        count += int(fields[2]) == pgid
+    return count
+
+
+@pytest.mark.parametrize(
+    ("processes", "settle_s"),
+    [(2, 0.0), (4, 3.0)],
+    ids=["while-the-cluster-starts", "while-the-workers-score"],
+)
+def test_ctrl_c_on_tune_is_one_line_and_stops_its_dask_workers(
+    tmp_path: Path, shared_data: Path, processes: int, settle_s: float
+):
+    """Ctrl-C reaches the whole foreground group (the command and its local Dask workers): the
+    command says one line, no worker prints its cancelled work, nothing is left running; also
+    when it comes as the first worker process starts."""
+    folder = shared_data / "robot_localization"
+    out = tmp_path / "tuned.yaml"
+    params = folder / "test_ekf_localization_node_bag2.yaml"
+    proc = start("tune", folder / "test2.bag", "--params", params, "--out", out, "--workers", 2)
+    wait_for(lambda: _group_size(proc.pid) >= processes, proc, timeout_s=120)
+    time.sleep(settle_s)
+    os.killpg(proc.pid, signal.SIGINT)  # what the terminal does on Ctrl-C
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGINT, stderr
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert lines == [
+        "vinenav: interrupted by SIGINT before the command finished; only complete outputs were "
+        "kept"
+    ], stderr
+    assert not out.exists() and hidden(tmp_path) == []
+    assert group_is_gone(proc.pid), "a Dask worker outlived the command"

@@ -22,6 +22,7 @@ from scipy import stats as scipy_stats
 from vinenav.errors import InputError
 from vinenav.evaluation.result import ExperimentResult
 from vinenav.output_files import Output, check_outputs, report_kind, staged_folder, write_json
+from vinenav.pipeline.cluster import dask_client
 from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 from vinenav.pipeline.experiment_config import ExperimentConfig, experiment_from_dict
 from vinenav.pipeline.stage_cache import default_cache_dir, file_fingerprint
@@ -189,27 +190,13 @@ def _run_seeds(
     request: SweepRequest, work: Path, on_done: Callable[[int, int], None] | None
 ) -> dict[int, ExperimentResult]:
     """Every seed's experiment result, run on the cluster into ``work/seed_<n>``."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
 
     cache = str(request.cache_dir or default_cache_dir())
     data = request.config.model_dump(mode="json")
     fingerprints = input_fingerprints(request.config)
-    cluster = None
-    try:
-        if request.scheduler is None:
-            cluster = LocalCluster(  # type: ignore[no-untyped-call]
-                n_workers=request.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-            )
-            client = Client(cluster)  # type: ignore[no-untyped-call]
-        else:
-            client = Client(request.scheduler, timeout="10s")  # type: ignore[no-untyped-call]
-    except OSError as exc:
-        raise InputError(f"cannot reach the Dask scheduler ({exc})", field="--scheduler") from None
     runs: dict[int, ExperimentResult] = {}
-    try:
+    with dask_client(request.scheduler, request.workers) as client:
         futures = {
             client.submit(
                 run_one, data, seed, str(work / f"seed_{seed}"), cache, fingerprints, pure=False
@@ -225,8 +212,4 @@ def _run_seeds(
                 raise InputError(f"seed {seed}: {exc}") from None
             if on_done is not None:
                 on_done(done, len(futures))
-    finally:
-        client.close()  # type: ignore[no-untyped-call]
-        if cluster is not None:
-            cluster.close()
     return dict(sorted(runs.items()))

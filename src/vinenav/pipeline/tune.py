@@ -22,6 +22,7 @@ checked as Bar-Shalom et al. (2001, §5.4) check filters: the NIS of each sensor
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -42,6 +43,7 @@ from vinenav.io.rl_params import read_rl_params, tuned_params_text
 from vinenav.io.rosbag.poses import read_pose_topic
 from vinenav.io.rosbag.read import list_topics, read_sensor_messages, read_static_transforms
 from vinenav.output_files import Output, check_outputs, json_text, write_text
+from vinenav.pipeline.cluster import dask_client
 from vinenav.recording import SIM_TOPICS
 from vinenav.types import StaticTransform, Trajectory
 
@@ -226,31 +228,15 @@ def tune_recording(
 
 
 class _Evaluator:
-    """Scores configurations in this process or on Dask (the recording sent once)."""
+    """Scores configurations in this process, or on Dask with ``client`` (the recording sent
+    to every worker once)."""
 
-    def __init__(self, recording: Recording, scheduler: str | None, workers: int) -> None:
+    def __init__(self, recording: Recording, client: Any = None) -> None:
         self.recording = recording
-        self.client: Any = None
-        self.cluster: Any = None
+        self.client = client
         self.evaluations = 0
-        if scheduler is None and workers == 0:
-            return
-        from dask.distributed import Client, LocalCluster
-
-        try:
-            if scheduler is None:
-                self.cluster = LocalCluster(  # type: ignore[no-untyped-call]
-                    n_workers=workers, threads_per_worker=1, processes=True,
-                    dashboard_address=None,
-                )  # fmt: skip
-                self.client = Client(self.cluster)  # type: ignore[no-untyped-call]
-            else:
-                self.client = Client(scheduler, timeout="10s")  # type: ignore[no-untyped-call]
-        except OSError as exc:
-            raise InputError(
-                f"cannot reach the Dask scheduler ({exc})", field="--scheduler"
-            ) from None
-        self._remote = self.client.scatter(recording, broadcast=True)
+        if client is not None:
+            self._remote = client.scatter(recording, broadcast=True)
 
     def __call__(self, configs: Sequence[FilterParams]) -> list[Score]:
         self.evaluations += len(configs)
@@ -258,12 +244,6 @@ class _Evaluator:
             return [score(self.recording, c) for c in configs]
         futures = [self.client.submit(score, self._remote, c, pure=False) for c in configs]
         return list(self.client.gather(futures))
-
-    def close(self) -> None:
-        if self.client is not None:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
 
 
 def compass_search(
@@ -346,14 +326,16 @@ def run_tune(
     if not base.sensors:
         raise InputError("no sensor inputs configured", path=request.params_path)
     recording = load_recording(request.bag_paths, base, request.truth_topic)
-    evaluator = _Evaluator(recording, request.scheduler, request.workers)
-    try:
+    with contextlib.ExitStack() as stack:
+        local_only = request.scheduler is None and request.workers == 0
+        client = None if local_only else stack.enter_context(
+            dask_client(request.scheduler, request.workers)
+        )  # fmt: skip
+        evaluator = _Evaluator(recording, client)
         names, theta, before, trace = tune_recording(
             recording, base, evaluator, request.max_rounds, request.process_noise,
             request.measurement_noise,
         )  # fmt: skip
-    finally:
-        evaluator.close()
     if on_round is not None:
         for entry in trace:
             on_round(entry)
