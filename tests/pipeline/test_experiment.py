@@ -119,7 +119,10 @@ def test_users_recording_skips_stages_whose_topics_are_missing(test_data, cache_
         assert f"{stage} skipped" in notes, stage
     # The Husky's joint states are not there; the Jackal's own wheel odometry is detected.
     assert outcome.plan is not None
-    assert outcome.plan.roles["joint_states"].note == "/wheel/joint_states is not in the recording"
+    assert outcome.plan.roles["joint_states"].note == (
+        "/wheel/joint_states, named by the robot description, is not in the recording; its "
+        "sensor_msgs/msg/JointState topics: none"
+    )
     wheel = outcome.plan.planned("wheel")
     assert wheel is not None and wheel.inputs == ("/jackal_velocity_controller/odom",)
     assert outcome.result.reference == "none"

@@ -28,7 +28,6 @@ from vinenav.pipeline.experiment_config import CONFIGS_DIR, experiment_from_dict
 from vinenav.pipeline.experiment_setup import constant_transforms
 from vinenav.pipeline.frontends import WheelOdomRequest, run_wheel_odometry
 from vinenav.pipeline.fuse import FuseRequest, run_fuse
-from vinenav.pipeline.robot_config import ROBOTS_DIR
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 from vinenav.recording import DATUM_KEYS, SIM_TOPICS
 from vinenav.sim.presets import preset
@@ -66,11 +65,15 @@ def test_jackal_recording_with_its_description(test_data: Path, cache_dir: Path,
     assert "/jackal_velocity_controller/odom" in text and "/imu/data" in text
     assert plan.topic("wheel_odom") == "/jackal_velocity_controller/odom"
     assert plan.topic("imu") == "/imu/data"
+    assert {plan.roles[r].source for r in ("wheel_odom", "imu")} == {"robot description"}
     assert not plan.planned("ekf_global").runs  # no GNSS: skipped, with the reason
-    assert "/odometry/gps" in plan.planned("ekf_global").reason
+    assert plan.planned("ekf_global").reason == (
+        "missing input /odometry/gps, the output of the gnss stage, which is skipped"
+    )
+    assert plan.planned("gnss").reason == "no sensor_msgs/NavSatFix in the recording"
     # ekf_local is `vinenav fuse` with the same parameters (the Jackal's topic names).
     params = tmp_path / "ekf_local.yaml"
-    text = (ROBOTS_DIR / "jackal_ekf_local.yaml").read_text(encoding="utf-8")
+    text = (CONFIGS_DIR / "jackal_ekf_local.yaml").read_text(encoding="utf-8")
     text = text.replace("/odometry/wheel", "/jackal_velocity_controller/odom")
     params.write_text(text, encoding="utf-8")
     run_fuse(FuseRequest(bag_paths=[bag], params_path=params, tum_path=tmp_path / "fuse.tum"))
@@ -92,6 +95,45 @@ def test_jackal_recording_with_its_description(test_data: Path, cache_dir: Path,
     # The wheel estimate is compared with ekf_local: a difference, labelled as one.
     assert outcome.result.references() == ["ekf_local"]
     assert outcome.result.ate_rmse("wheel", "ekf_local") is not None
+
+
+def test_jackal_recording_with_another_robots_description(test_data: Path, tmp_path: Path):
+    """The Husky template names topics test2.bag lacks: those stages are skipped, each with
+    the true reason (the named topic, and what the recording has instead)."""
+    bag = test_data / "robot_localization" / "test2.bag"
+    config = experiment_from_dict({"bag": str(bag), "robot": "husky_gnss_template"})
+    plans: list = []
+    run_experiment(
+        ExperimentRequest(config=config, out_dir=tmp_path / "r", cache_dir=tmp_path / "c"),
+        on_plan=plans.append,
+    )
+    plan = plans[0]
+    wheel = ("wheel_odom: /husky_velocity_controller/odom, named by the robot description, is "
+             "not in the recording; its nav_msgs/msg/Odometry topics: "
+             "/jackal_velocity_controller/odom")  # fmt: skip
+    assert plan.planned("wheel").reason == wheel
+    assert plan.planned("gnss").reason == (
+        "gnss: /navsat/fix, named by the robot description, is not in the recording; its "
+        "sensor_msgs/msg/NavSatFix topics: none"
+    )
+    assert plan.planned("ekf_local").reason == (
+        "missing input /odometry/wheel, the output of the wheel stage, which is skipped"
+    )
+    assert plan.roles["imu"].topic == "/imu/data"  # named and there
+    # A topic given with --set that the recording lacks stops the run before any stage.
+    from vinenav.errors import InputError
+
+    config = experiment_from_dict({"bag": str(bag), "topics": {"imu": "/imu/dta"}})
+    stages: list = []
+    with pytest.raises(InputError, match=re.escape(
+        "field 'topics.imu': /imu/dta (given with --set) is not in the recording; its "
+        "sensor_msgs/msg/Imu topics: /imu/data"
+    )):  # fmt: skip
+        run_experiment(
+            ExperimentRequest(config=config, out_dir=tmp_path / "x", cache_dir=tmp_path / "c"),
+            on_stage=lambda *args: stages.append(args),
+        )
+    assert stages == [] and not (tmp_path / "x").exists()
 
 
 # --- the simulated Husky, re-recorded as a foreign robot ----------------------------------------
@@ -263,14 +305,26 @@ def test_without_truth_the_rtk_fixes_are_the_reference(native_and_foreign, cache
     assert vs_rtk is not None and vs_truth is not None and vs_rtk < 0.05
     page = (root / "report_rtk" / "index.html").read_text(encoding="utf-8")
     assert 'data-reference="rtk_gnss"' in page
-    # A reference file (the truth as TUM) gives the truth's numbers.
-    truth = root / "truth.tum"
+    # A reference file (the truth as TUM) gives the truth's numbers, under the file's name.
+    truth = root / "mocap_run.tum"
     shutil.copy(root / "report_native" / "truth.tum", truth)
     given = run_experiment(ExperimentRequest(
         config=experiment_from_dict({"name": "file", **common, "reference": str(truth)}),
         out_dir=root / "report_file", cache_dir=cache_dir))  # fmt: skip
     assert given.result.reference == "file"
-    assert given.result.ate_rmse("ekf_gps", "file") == pytest.approx(vs_truth, abs=1e-6)
+    assert given.result.ate_rmse("ekf_gps", "mocap_run") == pytest.approx(vs_truth, abs=1e-6)
+    assert given.plan is not None and given.plan.reference_name == "mocap_run"
+    summary = json.loads((root / "report_file" / "summary.json").read_text(encoding="utf-8"))
+    assert summary["reference"] == "file" and summary["plan"]["reference_name"] == "mocap_run"
+    assert "vs_mocap_run" in summary["estimates"]["ekf_gps"]
+    # A file named like a stage is renamed, never mixed with it.
+    wheel = root / "wheel.tum"
+    shutil.copy(truth, wheel)
+    clash = run_experiment(ExperimentRequest(
+        config=experiment_from_dict({"name": "file", **common, "reference": str(wheel)}),
+        out_dir=root / "report_clash", cache_dir=cache_dir))  # fmt: skip
+    assert clash.result.ate_rmse("ekf_gps", "wheel_2") == pytest.approx(vs_truth, abs=1e-6)
+    assert clash.result.ate_rmse("wheel", "wheel_2") is not None
 
 
 def test_constant_transforms_on_tf_are_mounts_and_moving_ones_are_not():

@@ -16,7 +16,9 @@ if TYPE_CHECKING:
 
 
 def parse_settings(words: list[str] | None) -> dict[str, Any]:
-    """``key=value`` pairs (values parsed as YAML scalars: ``3``, ``0.5``, ``true``, ``text``)."""
+    """``key=value`` pairs (values parsed as YAML scalars: ``3``, ``0.5``, ``true``, ``text``);
+    an empty value of a topic role (``topics.ground_truth=``) is ``""``: the robot has no such
+    sensor."""
     import yaml
 
     out: dict[str, Any] = {}
@@ -24,6 +26,9 @@ def parse_settings(words: list[str] | None) -> dict[str, Any]:
         key, sep, value = word.partition("=")
         if not sep or not key:
             raise InputError(f"expected KEY=VALUE, got {word!r}", field="--set")
+        if key.strip().startswith("topics.") and not value.strip():
+            out[key.strip()] = ""
+            continue
         try:
             out[key.strip()] = yaml.safe_load(value)
         except yaml.YAMLError as exc:
@@ -64,6 +69,11 @@ def _experiment_config(
     )
     from vinenav.pipeline.robot_config import is_shipped_name
 
+    if bag is not None and seed is not None:
+        raise InputError(
+            "the seed is the simulator's; a recording (--bag) has none: drop --seed",
+            field="--seed",
+        )
     path = experiment or DEFAULT_EXPERIMENT
     config = load_experiment(path)
     extra = parse_settings(settings)
@@ -127,7 +137,9 @@ def register_experiment(app: typer.Typer) -> None:
             Path,
             typer.Option(help="Report folder (built beside, moved into place when complete)."),
         ] = Path("experiment_out"),
-        seed: Annotated[int | None, typer.Option(help="Simulation seed.")] = None,
+        seed: Annotated[
+            int | None, typer.Option(help="Simulation seed (not with --bag: a recording has none).")
+        ] = None,
         settings: Annotated[
             list[str] | None,
             typer.Option("--set", help="Override a setting: --set duration_s=5 (repeatable)."),
@@ -136,8 +148,9 @@ def register_experiment(app: typer.Typer) -> None:
             Path | None,
             typer.Option(
                 help="Robot description YAML (topics by role, mounts, filters), or a shipped "
-                "one by name: husky_sim, jackal_test2. Without it every role is detected from "
-                "the recording's message types; --set topics.ROLE=TOPIC names one."
+                "one by name: husky_sim, jackal_test2, husky_gnss_template. Without it every "
+                "role is detected from the recording's message types; --set topics.ROLE=TOPIC "
+                "names one (it must be in the recording; an empty TOPIC: no such sensor)."
             ),
         ] = None,
         reference: Annotated[

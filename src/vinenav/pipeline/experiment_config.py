@@ -22,15 +22,16 @@ bag, e.g. what ``vinenav node`` published live). ``--set estimates.NAME.topic=/o
 
 ``robot`` is a robot description (:mod:`vinenav.pipeline.robot_config`; a shipped one by name,
 e.g. ``jackal_test2``); without one every role is detected from the recording. ``topics``
-overrides single roles (``--set topics.gnss=/fix``), ``static_transforms`` (``--static-tf``) add
-to and win over the description's. ``filters`` and ``gnss_params`` win over the
-description's. ``reference`` is a TUM file to score against when the recording has no truth.
+overrides single roles (``--set topics.gnss=/fix``; the topic must be in the recording; ``""``: the
+robot has no such sensor; ``null``: detect it), ``static_transforms`` (``--static-tf``) add
+to and win over the description's. ``seed``, ``duration_s`` and ``camera`` shape a simulation
+only: with a ``bag`` the plan notes them as not used. ``filters`` and ``gnss_params`` win over
+the description's. ``reference`` is a TUM file to score against when the recording has no truth.
 Relative paths are relative to the YAML file. Unknown keys are errors (a typo is never ignored).
 """
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -39,12 +40,10 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from vinenav.errors import InputError, validated
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.io.yaml_files import load_yaml, resolve_relative
+from vinenav.pipeline.robot_config import CONFIGS_DIR as CONFIGS_DIR  # re-exported
 from vinenav.pipeline.robot_config import is_shipped_name
 from vinenav.pipeline.static_tf import TransformWords
 
-CONFIGS_DIR = Path(str(resources.files("vinenav") / "configs"))
-"""The shipped configurations (package data; ``configs/`` in a checkout links here)."""
-"""The repository's shipped presets (present in a source checkout, as ``make demo`` uses)."""
 DEFAULT_EXPERIMENT = CONFIGS_DIR / "experiments" / "thesis_replica.yaml"
 
 
@@ -90,7 +89,7 @@ class ExperimentConfig(BaseModel):
     filters: dict[str, Path] = Field(default_factory=dict)
     gnss_params: Path | None = None
     robot: Path | None = None
-    topics: dict[str, str] = Field(default_factory=dict)
+    topics: dict[str, str | None] = Field(default_factory=dict)
     static_transforms: list[TransformWords] = Field(default_factory=list)
     reference: Path | None = None
     estimates: dict[str, RecordedEstimate] = Field(default_factory=dict)
@@ -125,6 +124,18 @@ class ExperimentConfig(BaseModel):
         if unknown:
             raise ValueError(f"unknown ground-truth method(s) {unknown}; known: lsq, thesis")
         return value
+
+
+SIMULATION_ONLY = ("seed", "duration_s", "camera")
+"""Settings that shape the simulated run and mean nothing for a recording."""
+
+
+def simulation_only_settings(config: ExperimentConfig) -> list[str]:
+    """``key=value`` of each :data:`SIMULATION_ONLY` setting ``config`` gives (other than its
+    default), for a note when the experiment runs on a recording."""
+    defaults = ExperimentConfig.model_fields
+    return [f"{key}={getattr(config, key)}" for key in SIMULATION_ONLY
+            if getattr(config, key) != defaults[key].default]  # fmt: skip
 
 
 def _resolve_robot(base: Path, robot: Path | None) -> Path | None:

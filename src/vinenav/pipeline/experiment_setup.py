@@ -19,9 +19,10 @@ import numpy as np
 from vinenav.errors import InputError
 from vinenav.io.rl_params import read_rl_params
 from vinenav.io.rosbag.poses import POSE_MSGTYPES, read_pose_topic
-from vinenav.io.rosbag.read import read_samples, read_static_transforms
+from vinenav.io.rosbag.read import bag_time_range, read_samples, read_static_transforms
+from vinenav.names import unique_names
 from vinenav.odometry.gnss import FixQuality, fix_quality_of
-from vinenav.pipeline.experiment_config import CONFIGS_DIR, ExperimentConfig
+from vinenav.pipeline.experiment_config import ExperimentConfig, simulation_only_settings
 from vinenav.pipeline.fuse import remapped
 from vinenav.pipeline.recording_plan import (
     RecordingPlan,
@@ -30,12 +31,23 @@ from vinenav.pipeline.recording_plan import (
     produced_topics,
 )
 from vinenav.pipeline.robot_config import (
+    CONFIGS_DIR,
     ROBOTS_DIR,
     RobotDescription,
     RobotTopics,
     load_robot,
 )
-from vinenav.recording import LANDMARKS_FILE, STAGES, TF_STATIC_TOPIC, TF_TOPIC
+from vinenav.recording import (
+    GNSS_ODOM_TOPIC,
+    LANDMARKS_FILE,
+    ROLE_TYPES,
+    SIM_TOPICS,
+    STAGES,
+    TF_STATIC_TOPIC,
+    TF_TOPIC,
+    VO_ODOM_TOPIC,
+    WHEEL_ODOM_TOPIC,
+)
 from vinenav.types import NavSatFixSample, StaticTransform, Trajectory
 
 SIM_ROBOT = ROBOTS_DIR / "husky_sim.yaml"
@@ -64,11 +76,16 @@ class Setup:
         robot: the description (its ``topics`` with the experiment's overrides).
         filters: ``name -> robot_localization YAML``; ``None`` until the plan chose defaults.
         gnss_params: navsat parameters of the GNSS stage (``None``: navsat defaults).
+        set_roles: the roles whose topic the experiment gives (``--set topics.ROLE=``).
+        set_transforms: how many of ``robot.static_transforms`` (the last ones) the experiment
+            gives (``--static-tf``).
     """
 
     robot: RobotDescription
     filters: dict[str, Path] | None
     gnss_params: Path | None
+    set_roles: frozenset[str] = frozenset()
+    set_transforms: int = 0
 
     def inputs(self) -> list[Path | None]:
         """Files the run reads besides the recording."""
@@ -103,7 +120,8 @@ def resolve_setup(config: ExperimentConfig) -> Setup:
     gnss_params = config.gnss_params or robot.gnss.params
     if gnss_params is None and filters is None:
         gnss_params = NAVSAT_GLOBAL
-    return Setup(robot, filters, gnss_params)
+    set_roles = frozenset(role for role, topic in config.topics.items() if topic is not None)
+    return Setup(robot, filters, gnss_params, set_roles, len(config.static_transforms))
 
 
 def _sensor_frames(bag: Path, plan: RecordingPlan) -> dict[str, str]:
@@ -129,25 +147,30 @@ def plan_recording(
         InputError: ambiguous or unusable roles, a sensor frame with no transform to the base.
     """
     robot = setup.robot
-    plan = RecordingPlan(robot.name, bag, choose_roles(types, robot, bag))
+    plan = RecordingPlan(robot.name, bag, choose_roles(types, robot, bag, setup.set_roles))
+    ignored = simulation_only_settings(config) if config.bag is not None else []
+    if ignored:
+        plan.notes.append(f"{', '.join(ignored)}: simulation settings, not used on a recording "
+                          "(the whole recording is used as it was recorded)")  # fmt: skip
     recorded = read_static_transforms(bag)
     moving = read_static_transforms(bag, TF_TOPIC) if TF_TOPIC in types else []
     constant = constant_transforms(moving)
     described = robot.transforms()
     given = [*constant, *described]
-    plan.transforms = [
-        *(_transform_line(t, TF_STATIC_TOPIC) for t in recorded),
-        *(_transform_line(t, f"constant on {TF_TOPIC}") for t in constant),
-        *(_transform_line(t, "robot description or --static-tf") for t in described),
-    ]
+    plan.transforms = transform_lines(
+        [(t, TF_STATIC_TOPIC) for t in recorded]
+        + [(t, f"constant on {TF_TOPIC}") for t in constant]
+        + list(zip(described, _described_sources(robot, setup.set_transforms), strict=True))
+    )
     check_frames(plan, _sensor_frames(bag, plan), [*recorded, *given], robot.base_frame)
     if setup.filters is None:
-        setup = Setup(robot, default_filters(plan.topic("rgb") is not None), setup.gnss_params)
+        filters = default_filters(plan.topic("rgb") is not None)
+        setup = dataclasses.replace(setup, filters=filters)
     _plan_front_ends(plan, robot.camera.intrinsics)
-    _plan_filters(plan, setup)
+    _plan_filters(plan, setup, types)
     _plan_lidar(plan, config)
     _plan_recorded(plan, config, types)
-    plan.reference = _reference_kind(config, plan, bag)
+    _plan_reference(plan, config, bag)
     return plan, setup, given
 
 
@@ -169,9 +192,36 @@ def constant_transforms(
     return [tf for key, tf in first.items() if key not in moving]
 
 
-def _transform_line(tf: StaticTransform, source: str) -> str:
+def _described_sources(robot: RobotDescription, set_transforms: int) -> list[str]:
+    """The source of each of ``robot.transforms()``: the description's rows, the experiment's
+    (``--static-tf``, the last ``set_transforms`` rows), then the identity frames."""
+    rows = len(robot.static_transforms)
+    return (["robot description"] * (rows - set_transforms) + ["--static-tf"] * set_transforms
+            + ["robot description (identity_frames)"] * len(robot.identity_frames))  # fmt: skip
+
+
+def _xyz(tf: StaticTransform) -> str:
     x, y, z = tf.translation_xyz.tolist()
-    return f"{tf.parent_frame} -> {tf.child_frame} ({x:.3f}, {y:.3f}, {z:.3f}) m, {source}"
+    return f"({x:.3f}, {y:.3f}, {z:.3f}) m"
+
+
+def transform_lines(transforms: list[tuple[StaticTransform, str]]) -> list[str]:
+    """The plan's transform lines from ``(transform, source)`` in order of precedence (later
+    ones win, as in the transform tree): one line per frame pair, the one used, with its
+    source and what it overrode."""
+    used: dict[frozenset[str], tuple[StaticTransform, str, list[str]]] = {}
+    for tf, source in transforms:
+        key = frozenset((tf.parent_frame, tf.child_frame))
+        previous = used.get(key)
+        overridden = []
+        if previous is not None:
+            overridden = [*previous[2], f"{previous[1]}'s {_xyz(previous[0])}"]
+        used[key] = (tf, source, overridden)
+    lines = []
+    for tf, source, overridden in used.values():
+        over = f" (overrides {'; '.join(overridden)})" if overridden else ""
+        lines.append(f"{tf.parent_frame} -> {tf.child_frame} {_xyz(tf)}, {source}{over}")
+    return lines
 
 
 def _plan_front_ends(
@@ -183,10 +233,13 @@ def _plan_front_ends(
     elif wheel_odom is not None:
         plan.add(STAGES.wheel, (wheel_odom,), note="the recorded wheel odometry, as it is")
     else:
-        plan.add(STAGES.wheel, (), "no joint states or wheel odometry in the recording")
+        why = plan.why_absent(("wheel_odom", "joint_states"),
+                              "no joint states or wheel odometry in the recording")  # fmt: skip
+        plan.add(STAGES.wheel, (), why)
     gnss, imu = plan.topic("gnss"), plan.topic("imu")
     if gnss is None:
-        plan.add(STAGES.gnss, (), "no sensor_msgs/NavSatFix in the recording")
+        plan.add(STAGES.gnss, (), plan.why_absent(("gnss",), "no sensor_msgs/NavSatFix in the "
+                                                  "recording"))  # fmt: skip
     else:
         plan.add(STAGES.gnss, (gnss,) + ((imu,) if imu else ()))
     rgb, depth, info = (plan.topic(r) for r in ("rgb", "depth", "camera_info"))
@@ -197,14 +250,39 @@ def _plan_front_ends(
                  "the description's camera intrinsics)")  # fmt: skip
 
 
-def _plan_filters(plan: RecordingPlan, setup: Setup) -> None:
+SIM_ROLE_TOPICS = {"imu": SIM_TOPICS.imu, "gnss": SIM_TOPICS.gnss, "joint_states":
+                   SIM_TOPICS.joint_states, "ground_truth": SIM_TOPICS.ground_truth}  # fmt: skip
+"""Roles whose simulator topic a shipped filter may read (remapped to the robot's)."""
+STAGE_OUTPUTS = {WHEEL_ODOM_TOPIC: STAGES.wheel, GNSS_ODOM_TOPIC: STAGES.gnss,
+                 VO_ODOM_TOPIC: STAGES.vo}  # fmt: skip
+"""The odometry topic each front-end stage makes, and the stage."""
+
+
+def _why_missing(plan: RecordingPlan, topic: str, types: dict[str, str]) -> str:
+    """Why a filter's input ``topic`` is in no input: the stage that makes it is skipped, or
+    the role it stands for has no topic, or the recording has it under no role."""
+    stage = plan.planned(STAGE_OUTPUTS.get(topic, ""))
+    if stage is not None and not stage.runs:
+        return f"{topic}, the output of the {stage.name} stage, which is skipped"
+    for role, sim_topic in SIM_ROLE_TOPICS.items():
+        if plan.topic(role) is None and topic == sim_topic:
+            why = plan.why_absent((role,), f"no {ROLE_TYPES[role]} in the recording")
+            return f"{topic}, the {role} role, which has no topic ({why})"
+    if topic in types:
+        return (f"{topic}, which is in the recording but no role's topic (name it with --set "
+                "topics.ROLE=TOPIC)")  # fmt: skip
+    return f"{topic}, which is neither in the recording nor made by a stage"
+
+
+def _plan_filters(plan: RecordingPlan, setup: Setup, types: dict[str, str]) -> None:
     running = [s.name for s in plan.stages if s.runs and not s.note]
     available = produced_topics(plan, running)
     for name, path in (setup.filters or {}).items():
         params = remapped(read_rl_params(path), dict(plan.remap()))
         topics = tuple(s.topic for s in params.sensors)
         missing = sorted(t for t in topics if t not in available)
-        plan.add(name, topics, f"its topics {missing} are in no input" if missing else "")
+        reason = "; ".join(_why_missing(plan, t, types) for t in missing)
+        plan.add(name, topics, f"missing input {reason}" if missing else "")
 
 
 def _plan_lidar(plan: RecordingPlan, config: ExperimentConfig) -> None:
@@ -224,7 +302,7 @@ RECORDED_NOTE = "recorded, scored as it is"
 def _plan_recorded(plan: RecordingPlan, config: ExperimentConfig, types: dict[str, str]) -> None:
     """The ``estimates`` of the experiment: names free, topics of the recording that hold poses,
     files that exist (their content is checked when read)."""
-    taken = {stage.name for stage in plan.stages} | {STAGES.truth, "file", "rtk_gnss"}
+    taken = {stage.name for stage in plan.stages} | {STAGES.truth, "rtk_gnss"}
     for name, source in config.estimates.items():
         where = f"estimates.{name}"
         if name in taken:
@@ -240,6 +318,38 @@ def _plan_recorded(plan: RecordingPlan, config: ExperimentConfig, types: dict[st
                 raise InputError(f"{source.topic}: expected a pose topic ({found}; pose topics "
                                  f"there: {', '.join(poses) or 'none'})", field=where)  # fmt: skip
         plan.add(name, (source.describe(),), note=RECORDED_NOTE)
+
+
+def _plan_reference(plan: RecordingPlan, config: ExperimentConfig, bag: Path) -> None:
+    """The plan's reference; a ``--reference`` file is read and must overlap the recording in
+    time, and is named after its stem (distinct from the estimates).
+
+    Raises:
+        InputError: an unreadable reference file, or one whose stamps do not overlap the
+            recording's (the file and both time ranges named).
+    """
+    plan.reference = _reference_kind(config, plan, bag)
+    path = config.reference
+    if path is None:
+        return
+    from vinenav.io.trajectories import read_tum
+
+    stamps = read_tum(path).stamps_s
+    if stamps is None or stamps.size == 0:
+        raise InputError("no poses to score against", path=path, field="reference")
+    first, last = bag_time_range(bag)
+    tol = config.t_max_diff_s
+    if stamps[0] > last + tol or stamps[-1] < first - tol:
+        raise InputError(f"its stamps {stamps[0]:.3f}–{stamps[-1]:.3f} s do not overlap the "
+                         f"recording's {first:.3f}–{last:.3f} s ({bag}): a reference must "
+                         "share the recording's clock", path=path, field="reference")  # fmt: skip
+    if plan.reference == STAGES.truth:
+        plan.notes.append(f"the reference file {path} is not used: the recording has its ground "
+                          f"truth {plan.topic('ground_truth')} (--set topics.ground_truth= to "
+                          "score against the file)")  # fmt: skip
+    elif plan.reference == "file":
+        taken = [s.name for s in plan.stages] + [STAGES.truth, "rtk_gnss"]
+        plan.reference_name = unique_names([*taken, path.stem])[-1]
 
 
 def _reference_kind(config: ExperimentConfig, plan: RecordingPlan, bag: Path) -> str:
@@ -277,7 +387,7 @@ def reference_trajectory(
         topic = plan.topic("ground_truth")
         return None if topic is None else read_pose_topic(bag, topic, name=STAGES.truth)
     if kind == "file" and config.reference is not None:
-        return read_tum(config.reference, name="file")
+        return read_tum(config.reference, name=plan.reference_name or config.reference.stem)
     if kind in ("rtk_gnss", "gnss") and gnss is not None and gnss.stamps_s is not None:
         topic = plan.topic("gnss")
         if kind == "rtk_gnss" and topic is not None:

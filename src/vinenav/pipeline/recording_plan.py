@@ -1,13 +1,18 @@
 """What an experiment will run on a recording: role -> topic -> stages, decided before any work.
 
-Each sensor role (:data:`~vinenav.pipeline.robot_config.ROLES`) takes the topic the robot
-description names; a role it leaves out is detected by message type when exactly one topic fits
-(several: the run stops and names them; none: the role is absent and its stages are skipped with
-the reason). The plan is printed before the run and saved in ``summary.json``.
+Each sensor role (:data:`~vinenav.pipeline.robot_config.ROLES`) takes the topic given with
+``--set topics.ROLE=`` (it must be in the recording), else the one the robot description names
+(absent from the recording: the role is absent and its stages say so); a role neither names is
+detected by message type when exactly one topic fits (several: the run stops and names them;
+none: the role is absent and its stages are skipped with the reason). A wheel odometry candidate
+whose name says it is something else (a filter's output such as ``/odometry/filtered``, GNSS or
+visual odometry) is set aside, and the plan says so. The plan is printed before the run and
+saved in ``summary.json``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,7 +32,13 @@ from vinenav.types import StaticTransform
 
 DRIVING_ROLES = ("wheel_odom", "joint_states", "imu", "gnss", "rgb", "scan")
 """Roles that feed a stage; a recording with none of them has nothing to run on."""
-_NOT_WHEELS = {"filtered", "gps", "gnss", "vo", "visual_odometry", "odometry_vo"}
+_NOT_WHEELS = {"filtered": "a filter's output", "gps": "GNSS odometry", "gnss": "GNSS odometry",
+               "vo": "visual odometry", "visual_odometry": "visual odometry",
+               "odometry_vo": "visual odometry"}  # fmt: skip
+"""Topic name segments that make a ``nav_msgs/Odometry`` no wheel odometry, and what it is."""
+SET_SOURCE = "--set"
+"""The source of a role's topic given with ``--set topics.ROLE=TOPIC`` (or an experiment's
+``topics``)."""
 
 
 @dataclass(frozen=True)
@@ -37,8 +48,8 @@ class RoleChoice:
     Attributes:
         role: the role name.
         topic: the topic, or ``None`` when the recording has none for it.
-        source: ``robot description``, ``detected`` or ``absent``.
-        note: why a described topic is unused, or what was detected among what.
+        source: ``--set``, ``robot description``, ``detected`` or ``absent``.
+        note: why a described topic is unused, or what was set aside among the candidates.
     """
 
     role: str
@@ -80,6 +91,9 @@ class RecordingPlan:
             on ``/tf``, the robot description; later ones win).
         reference: what estimates are scored against (``truth``, ``file``, ``rtk_gnss``,
             ``gnss``, ``none``); set once the GNSS stage has run.
+        reference_name: the reference trajectory's name in the scores (a reference file's
+            stem, made distinct from the estimates' names); empty for the other kinds.
+        notes: settings that do not apply to this run, and other remarks, printed with it.
     """
 
     robot: str
@@ -89,11 +103,20 @@ class RecordingPlan:
     stages: list[PlannedStage] = field(default_factory=list)
     transforms: list[str] = field(default_factory=list)
     reference: str = "none"
+    reference_name: str = ""
+    notes: list[str] = field(default_factory=list)
 
     def topic(self, role: str) -> str | None:
         """The topic of ``role``, ``None`` when absent."""
         choice = self.roles.get(role)
         return None if choice is None else choice.topic
+
+    def why_absent(self, roles: tuple[str, ...], default: str) -> str:
+        """Why none of ``roles`` has a topic: what was named and is not in the recording (or
+        that the robot has none), else ``default`` (nothing of their type was found)."""
+        choices = [c for role in roles if (c := self.roles.get(role)) is not None]
+        reasons = [f"{c.role}: {c.note}" for c in choices if c.topic is None and c.note]
+        return "; ".join(reasons) or default
 
     def planned(self, name: str) -> PlannedStage | None:
         """The stage called ``name``, if planned."""
@@ -141,7 +164,9 @@ class RecordingPlan:
                 out.append(f"  {stage.name:<13} <- {', '.join(stage.inputs) or '-'}{note}")
             else:
                 out.append(f"  {stage.name:<13} skipped: {stage.reason}")
-        out.append(f"reference: {self.reference}")
+        named = f" ({self.reference_name})" if self.reference_name else ""
+        out.append(f"reference: {self.reference}{named}")
+        out.extend(f"note: {note}" for note in self.notes)
         return out
 
     def to_json(self) -> dict[str, Any]:
@@ -167,6 +192,8 @@ class RecordingPlan:
                 for s in self.stages
             ],
             "reference": self.reference,
+            "reference_name": self.reference_name,
+            "notes": list(self.notes),
         }
 
 
@@ -177,7 +204,7 @@ def _fits(role: str, topic: str) -> bool:
     if role == "ground_truth":
         return "truth" in name
     if role == "wheel_odom":
-        return "truth" not in name and not segments & _NOT_WHEELS
+        return "truth" not in name and not segments & set(_NOT_WHEELS)
     if role == "depth":
         return "depth" in name
     if role in ("rgb", "camera_info"):
@@ -185,28 +212,63 @@ def _fits(role: str, topic: str) -> bool:
     return True
 
 
+def _of_type(types: dict[str, str], expected: str) -> str:
+    """The recording's topics of type ``expected``, for messages (``none``)."""
+    return ", ".join(sorted(t for t, ty in types.items() if ty == expected)) or "none"
+
+
+def _set_aside(role: str, types: dict[str, str]) -> str:
+    """The note on wheel odometry candidates set aside by their names (empty for other
+    roles): which, what they are, and how to take one anyway."""
+    if role != "wheel_odom":
+        return ""
+    expected = ROLE_TYPES[role]
+    notes = []
+    for topic in sorted(t for t, ty in types.items() if ty == expected):
+        what = [w for seg, w in _NOT_WHEELS.items() if seg in topic.lower().strip("/").split("/")]
+        if what and "truth" not in topic.lower():
+            notes.append(f"{topic} set aside: {what[0]}, not wheel odometry (--set "
+                         f"topics.{role}={topic} to use it)")  # fmt: skip
+    return "; ".join(notes)
+
+
 def choose_roles(
-    types: dict[str, str], robot: RobotDescription, recording: Path
+    types: dict[str, str],
+    robot: RobotDescription,
+    recording: Path,
+    set_roles: Collection[str] = (),
 ) -> dict[str, RoleChoice]:
     """Each role's topic: the description's, else the only topic of its type that fits.
 
+    ``set_roles`` are the roles whose topic in ``robot.topics`` was given with ``--set`` (the
+    user named it for this recording: it must be there).
+
     Raises:
-        InputError: a described topic of the wrong type; several candidates for a role (named,
-            with how to choose); no topic for any role that feeds a stage (the recording's
-            topics are named).
+        InputError: a topic given with ``--set`` that the recording lacks; a named topic of the
+            wrong type; several candidates for a role (named, with how to choose); no topic for
+            any role that feeds a stage (the recording's topics are named).
     """
     given = robot.topics.given()
     roles: dict[str, RoleChoice] = {}
     for role in ROLES:
         expected = ROLE_TYPES[role]
+        source = SET_SOURCE if role in set_roles else "robot description"
         if role in robot.topics.absent():
-            roles[role] = RoleChoice(role, None, "robot description", "none on this robot")
+            roles[role] = RoleChoice(role, None, source, "none on this robot")
             continue
         topic = given.get(role)
         if topic is not None:
+            if topic not in types and source == SET_SOURCE:
+                raise InputError(
+                    f"{topic} (given with --set) is not in the recording; its {expected} "
+                    f"topics: {_of_type(types, expected)}",
+                    path=recording,
+                    field=f"topics.{role}",
+                )
             if topic not in types:
-                roles[role] = RoleChoice(role, None, "robot description",
-                                         f"{topic} is not in the recording")  # fmt: skip
+                note = (f"{topic}, named by the robot description, is not in the recording; "
+                        f"its {expected} topics: {_of_type(types, expected)}")  # fmt: skip
+                roles[role] = RoleChoice(role, None, source, note)
                 continue
             if types[topic] != expected:
                 raise InputError(
@@ -214,7 +276,7 @@ def choose_roles(
                     path=recording,
                     field=f"topics.{role}",
                 )
-            roles[role] = RoleChoice(role, topic, "robot description")
+            roles[role] = RoleChoice(role, topic, source)
             continue
         candidates = sorted(t for t, ty in types.items() if ty == expected and _fits(role, t))
         if role == "camera_info" and len(candidates) > 1 and "rgb" in roles:
@@ -228,10 +290,11 @@ def choose_roles(
                 path=recording,
                 field=f"topics.{role}",
             )
+        aside = _set_aside(role, types)
         if candidates:
-            roles[role] = RoleChoice(role, candidates[0], "detected")
+            roles[role] = RoleChoice(role, candidates[0], "detected", aside)
         else:
-            roles[role] = RoleChoice(role, None, "absent")
+            roles[role] = RoleChoice(role, None, "absent", aside)
     if not any(roles[r].topic for r in DRIVING_ROLES):
         listing = ", ".join(f"{t} ({ty})" for t, ty in sorted(types.items())) or "none"
         wanted = sorted({ROLE_TYPES[r] for r in DRIVING_ROLES})
@@ -252,7 +315,7 @@ def check_frames(
 
     Raises:
         InputError: a sensor frame with no transform chain to the base frame (what to do is
-            said: record ``/tf_static``, describe it, or declare it identity).
+            said: describe it, give it with ``--static-tf``, or declare it identity).
     """
     tree = TransformTree(transforms)
     base = normalise_frame(base_frame)
@@ -264,8 +327,9 @@ def check_frames(
         if tree.lookup(base, frame) is None:
             raise InputError(
                 f"the {role} frame '{frame}' (of {plan.topic(role)}) has no transform to "
-                f"'{base}': add it to the robot description's static_transforms, or list it "
-                "in identity_frames if it is the base frame",
+                f"'{base}': give it with --static-tf {base} {frame} X Y Z YAW PITCH ROLL "
+                "(metres, radians) or in the robot description's static_transforms, or list it "
+                "in the description's identity_frames if it is the base frame",
                 path=plan.recording,
                 field="static_transforms",
             )

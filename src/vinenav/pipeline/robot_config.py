@@ -16,7 +16,10 @@ A role left out (or ``null``) is detected from the recording's message types
 (:mod:`vinenav.pipeline.recording_plan`). The transforms use the words of ``--static-tf``
 (``static_transform_publisher``'s ``x y z yaw pitch roll``, frames first) and override the
 recording's ``/tf_static``. Frame ids are normalised: a leading ``/`` (common in ROS 1 bags) is
-dropped, as tf2 does. Relative paths are relative to the YAML file; unknown keys are errors.
+dropped, as tf2 does. Relative paths are relative to the YAML file; a bare name with no suffix
+(``navsat_global``, ``ekf_local``) that is no file there names a shipped configuration
+(``configs/NAME.yaml``), so a copy of a shipped description works from any folder. Every file
+the description names is checked when it is loaded; unknown keys are errors.
 """
 
 from __future__ import annotations
@@ -29,12 +32,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from vinenav.errors import InputError, validated
-from vinenav.io.yaml_files import load_yaml, resolve_relative
+from vinenav.io.yaml_files import load_yaml
 from vinenav.pipeline.static_tf import TransformWords, transform_from_words
 from vinenav.recording import FRAMES, normalise_frame
 from vinenav.types import StaticTransform
 
-ROBOTS_DIR = Path(str(resources.files("vinenav") / "configs" / "robots"))
+CONFIGS_DIR = Path(str(resources.files("vinenav") / "configs"))
+"""The shipped configurations (package data; ``configs/`` in a checkout links here)."""
+ROBOTS_DIR = CONFIGS_DIR / "robots"
 """The shipped robot descriptions (package data)."""
 ROLES = ("wheel_odom", "joint_states", "imu", "gnss", "rgb", "depth", "camera_info", "scan",
          "ground_truth")  # fmt: skip
@@ -144,22 +149,56 @@ class RobotDescription(BaseModel):
         return out
 
 
-def robot_from_dict(data: dict[str, Any], source: Path | None = None) -> RobotDescription:
-    """Validate ``data``; relative paths are resolved against ``source``'s folder.
+def shipped_configs() -> list[str]:
+    """The names of the shipped configurations a description may name bare (``navsat_global``)."""
+    return sorted(p.stem for p in CONFIGS_DIR.glob("*.yaml"))
+
+
+def _resolve_file(base: Path, path: Path, field: str, source: Path | None) -> Path:
+    """``path`` as the description at ``source`` (in folder ``base``) names it: absolute,
+    relative to ``base``, or a shipped configuration by its bare name (no folder, no suffix).
 
     Raises:
-        InputError: one line naming the first bad field and what was expected.
+        InputError: the file does not exist (the description, the field and the path named).
+    """
+    resolved = path if path.is_absolute() else (base / path).resolve()
+    if resolved.is_file():
+        return resolved
+    bare = path.parent == Path() and path.suffix == ""
+    if bare and (CONFIGS_DIR / f"{path.name}.yaml").is_file():
+        return CONFIGS_DIR / f"{path.name}.yaml"
+    hint = ""
+    if not path.is_absolute():
+        hint = (f" ({path} is relative to {base}; a shipped configuration is named bare: "
+                f"{', '.join(shipped_configs())})")  # fmt: skip
+    raise InputError(f"no such file {resolved}{hint}", path=source, field=field)
+
+
+def robot_from_dict(data: dict[str, Any], source: Path | None = None) -> RobotDescription:
+    """Validate ``data``; relative paths are resolved against ``source``'s folder, bare names
+    (no suffix) that are no file there name shipped configurations; every named file must exist.
+
+    Raises:
+        InputError: one line naming the first bad field and what was expected (a missing file:
+            the description, the field and the path).
     """
     robot = validated(RobotDescription, data, source)
     base = source.parent if source is not None else Path.cwd()
+
+    def resolve(path: Path | None, field: str) -> Path | None:
+        return None if path is None else _resolve_file(base, path, field, source)
+
     return robot.model_copy(
         update={
-            "wheel_params": resolve_relative(base, robot.wheel_params),
-            "landmarks": resolve_relative(base, robot.landmarks),
+            "wheel_params": resolve(robot.wheel_params, "wheel_params"),
+            "landmarks": resolve(robot.landmarks, "landmarks"),
             "gnss": robot.gnss.model_copy(
-                update={"params": resolve_relative(base, robot.gnss.params)}
+                update={"params": resolve(robot.gnss.params, "gnss.params")}
             ),
-            "filters": {name: resolve_relative(base, path) for name, path in robot.filters.items()},
+            "filters": {
+                name: _resolve_file(base, path, f"filters.{name}", source)
+                for name, path in robot.filters.items()
+            },
         }
     )
 

@@ -1,7 +1,7 @@
 # robot_localization's regression configuration for test2.bag (its test/ folder), the Jackal's
 # local filter: wheel velocities (x, y, z, yaw rate) and the IMU (orientation, rates, linear
 # acceleration, gravity removed). Topics are the simulator's names, remapped by the experiment
-# to the Jackal's (configs/robots/jackal_test2.yaml).
+# to the Jackal's (configs/robots/jackal_test2.yaml names it: `ekf_local: jackal_ekf_local`).
 ekf_local:
     ros__parameters:
         filter_type: ekf
