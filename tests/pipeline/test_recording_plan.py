@@ -336,6 +336,12 @@ def test_cli_inputs_that_cannot_apply_exit_2_before_any_stage(tmp_path: Path):
     assert line.endswith(f"{far}: field 'reference': its stamps 1000.000–1001.000 s do not "
                          "overlap the recording's 1.000–2.000 s "
                          f"({bag}): a reference must share the recording's clock")  # fmt: skip
+    # One on its clock is accepted and named after its file.
+    near = tmp_path / "mocap_run.tum"
+    near.write_text("1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n", encoding="utf-8")
+    done = _experiment(bag, out, "--reference", str(near))
+    assert done.returncode == 0, done.stderr
+    assert "reference: file (mocap_run)" in done.stdout
 
 
 def test_cli_no_usable_topic_exit_2(tmp_path: Path):

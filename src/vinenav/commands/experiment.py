@@ -155,7 +155,10 @@ def register_experiment(app: typer.Typer) -> None:
         ] = None,
         reference: Annotated[
             Path | None,
-            typer.Option(help="TUM trajectory to score against when the recording has no truth."),
+            typer.Option(
+                help="TUM trajectory to score against when the recording has no truth (on the "
+                "recording's clock: it must overlap it in time)."
+            ),
         ] = None,
         overwrite: Overwrite = False,
     ) -> None:
@@ -227,7 +230,9 @@ def print_summary(outcome: ExperimentOutcome) -> None:
     if not references:
         console.print("nothing was scored: no reference and no filter ran", highlight=False)
         return
-    title = f"ATE RMSE (m), {result.primary_alignment} alignment, reference: {result.reference}"
+    named = outcome.plan.reference_name if outcome.plan is not None else ""
+    kind = f"{result.reference} ({named})" if named else result.reference
+    title = f"ATE RMSE (m), {result.primary_alignment} alignment, reference: {kind}"
     if result.reference == "none":
         title = (f"no ground truth: difference (m, RMSE after {result.primary_alignment} "
                  f"alignment) from {references[0]}, not an error")  # fmt: skip
