@@ -113,24 +113,3 @@ def test_readout_estimated_on_a_global_shutter_stays_near_zero(corridor):
     assert results[-1].readout < 0.1
     trans, _rot = _errors(results, truth)
     assert trans[-1] < 0.01
-
-
-def test_motion_prior_carries_the_velocity_uncertainty(corridor):
-    """The first velocity after an initialisation is registered without a prior: the next
-    frame's prior is as loose as that registration (plus a·dt²), and each frame with a prior
-    leaves a step variance below both its registration's and its prior's."""
-    frames, _ = corridor
-    tracker = FrameToMapTracker(CAMERA)
-    results = [tracker.track(f) for f in frames[:2]]
-    dt = frames[2].stamp_s - frames[1].stamp_s
-    accel_part = (tracker.options.motion_prior_accel_m_s2 * dt * dt) ** 2
-    first_step = np.trace(results[1].motion_covariance[:3, :3]) / 3.0
-    np.testing.assert_allclose(tracker._prior_variance_m2(dt), accel_part + first_step, rtol=1e-9)
-    assert first_step > accel_part  # the velocity's own uncertainty is the larger part
-    for frame in frames[2:8]:
-        prior_var = tracker._prior_variance_m2(frame.stamp_s - tracker._stamp_s)
-        result = tracker.track(frame)
-        registration = np.trace(result.motion_covariance[:3, :3]) / 3.0
-        assert tracker._velocity_var_m2 < min(prior_var, registration)
-        expected = 1.0 / (1.0 / prior_var + 1.0 / registration)
-        np.testing.assert_allclose(tracker._velocity_var_m2, expected, rtol=1e-9)

@@ -75,18 +75,9 @@ class VoOptions:
             each frame's pose gets a Gaussian prior about the prediction with deviations
             ``a · dt²`` (metres, radians) that weigh as much as one-sigma reprojection residuals
             (the frame's own robust pixel noise), 0: no prior on that part. The translational
-            deviation adds the uncertainty of the velocity it predicts with (a constant-velocity
-            Kalman prediction, ``FrameToMapTracker._motion_prior``), so the velocity of the
-            first frame after an initialisation, registered without a prior, is not held as if
-            known. The translational 0.2 m/s² was tuned on TUM fr1_rpy dev frames 0-149 only
-            (mean over runs starting at frames 0, 15, ..., 105; 0.1 / 0.15 / 0.2 / 0.25 / 0.35
-            tried: ATE 24.3 / 21.4 / 21.0 / 21.5 / 21.4 mm, RPE(1 frame) 2.6 / 2.7 / 2.9 / 3.1
-            / 3.3 mm, length / true 1.19 / 1.29 / 1.39 / 1.44 / 1.54; the prior without the
-            velocity's uncertainty at its 0.35: 23.7 mm, 3.0 mm, 1.30; runs differ by a few mm
-            with any small change, so 0.15-0.35 tie on ATE). 0.15 is too stiff for a vehicle:
-            on the rendered corridor drive of the tests (a 0.4 m/s² bounce) the end error grew
-            from 5 to 13 mm, against 7 mm at 0.2. The rotation stays free, as the images fix it
-            well (an angular prior changed nothing there).
+            0.35 m/s² was tuned on TUM fr1_rpy dev frames 0-149 (0.15-1.5 tried; RPE(1 frame)
+            8.4 mm without the prior, 3.9-4.2 mm for 0.15-0.7, 5.4 mm at 1.5); the rotation
+            stays free, as the images fix it well (an angular prior changed nothing there).
         max_jump_m, max_jump_rad: largest distance of the registered pose from the predicted
             one; a farther registration is rejected (the frame is lost, never a silent jump).
         lost_variance: variance (m², rad²) put on every axis of a lost frame's covariance.
@@ -119,7 +110,7 @@ class VoOptions:
     ba_fix_past: bool = True
     ba_huber_px: float = 2.0
     ba_baseline_m: float = 0.5
-    motion_prior_accel_m_s2: float = 0.2  # tuned on TUM fr1_rpy dev frames 0-149
+    motion_prior_accel_m_s2: float = 0.35  # tuned on TUM fr1_rpy dev frames 0-149
     motion_prior_angular_accel_rad_s2: float = 0.0
     max_jump_m: float = 0.5
     max_jump_rad: float = 0.5

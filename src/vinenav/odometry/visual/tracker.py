@@ -12,11 +12,10 @@ Per frame ``k`` with camera pose ``T_odom_cam[k]`` (odometry frame = the first c
    threshold taken as an inlier, ``solvePnPRefineLM`` again and a motion-only refinement that
    adds the current depth as disparity residuals and a Gaussian prior about the
    constant-velocity prediction (:func:`.bundle_adjustment.refine_pose`; the prior's deviations,
-   ``a · dt²`` plus the uncertainty of the velocity predicted with, are scaled by the frame's
-   robust pixel noise so that they keep their weight against the reprojection residuals). The
-   map is then matched again in a narrow window (``rematch_window_px``) around its projections
-   with that pose, and the refinement repeated on the inliers of this search when they are
-   more.
+   ``a · dt²``, are scaled by the frame's robust pixel noise so that they keep their weight
+   against the reprojection residuals). The map is then matched again in a narrow window
+   (``rematch_window_px``) around its projections with that pose, and the refinement repeated
+   on the inliers of this search when they are more.
    With a rolling shutter
    (``rolling_shutter_readout``) the keypoints are first moved to the middle row's time with the
    predicted rotation, then again with the estimated one, and the pose refined once more; with
@@ -146,7 +145,6 @@ class FrameToMapTracker:
         self._velocity = np.eye(4)
         self._velocity_known = False
         self._velocity_dt_s = 0.0
-        self._velocity_var_m2 = 0.0
         self._stamp_s = 0.0
         self._prior: MotionPrior | None = None
         self._index = -1
@@ -244,7 +242,6 @@ class FrameToMapTracker:
         if opts.estimate_readout:
             self._add_readout_evidence(T_new, data, R_step, feat_rows, map_rows, readout)
         motion_cov = self._motion_covariance(T_new, data, feat_rows, map_rows)
-        step_var_m2 = self._step_variance(motion_cov, frame.stamp_s - self._stamp_s)
         # 5. Keyframe: new points and local bundle adjustment.
         start = time.perf_counter()
         keyframe = n_inl < opts.keyframe_ratio * max(n_feat, 1)
@@ -266,7 +263,6 @@ class FrameToMapTracker:
         self._velocity = inverse_poses(self._pose) @ T_new
         self._velocity_known = True
         self._velocity_dt_s = frame.stamp_s - self._stamp_s
-        self._velocity_var_m2 = step_var_m2
         self._pose = T_new
         self._stamp_s = frame.stamp_s
         timings["total"] = _lap(clock)
@@ -401,40 +397,15 @@ class FrameToMapTracker:
         the velocity is unknown, right after an initialisation). Its deviations are divided by
         the frame's pixel noise ``pixel_sigma``: the residuals it is weighed against are in
         pixels, so the prior keeps its meaning (a deviation of ``a · dt²`` weighs as much as a
-        one-sigma reprojection residual) on sharp and on blurred images alike.
-
-        The translational deviation also carries the uncertainty of the velocity it predicts
-        with (a constant-velocity Kalman prediction): ``σ² = (a·dt²)² + s²·P``, ``P`` the
-        variance of the last step's translation (:meth:`_step_variance`) and ``s`` the ratio of
-        the intervals (:meth:`_prior_variance_m2`). A velocity measured without a prior (the
-        first frame after an initialisation) thus constrains the next frame only as much as it
-        was itself constrained, instead of being held as if it were known to ``a·dt²``."""
+        one-sigma reprojection residual) on sharp and on blurred images alike."""
         opts = self.options
         accel, angular = opts.motion_prior_accel_m_s2, opts.motion_prior_angular_accel_rad_s2
         if not self._velocity_known or dt_s <= 0.0 or (accel <= 0.0 and angular <= 0.0):
             return None
         loose = 1e6  # a part without a prior: a deviation that weighs nothing
-        sigma_m = float(np.sqrt(self._prior_variance_m2(dt_s))) if accel > 0.0 else loose
+        sigma_m = accel * dt_s * dt_s if accel > 0.0 else loose
         sigma_rad = angular * dt_s * dt_s if angular > 0.0 else loose
         return MotionPrior(T_cam_odom_pred, sigma_rad / pixel_sigma, sigma_m / pixel_sigma)
-
-    def _prior_variance_m2(self, dt_s: float) -> float:
-        """Variance (m², per axis) of the constant-velocity prediction of the translation over
-        ``dt_s`` seconds: the unmodelled acceleration's ``(a·dt²)²`` plus the last step's
-        variance scaled from its interval to ``dt_s``."""
-        accel = self.options.motion_prior_accel_m_s2
-        scale = dt_s / self._velocity_dt_s if self._velocity_dt_s > 0.0 else 1.0
-        return (accel * dt_s * dt_s) ** 2 + scale * scale * self._velocity_var_m2
-
-    def _step_variance(self, motion_cov: Array, dt_s: float) -> float:
-        """Variance (m², per axis) of this frame's translation step, ``dt_s`` seconds long, for
-        the next frame's prior: the registration's own (the mean of the diagonal of
-        ``motion_cov``'s translation block) combined by information with the motion prior's
-        when the frame had one (the Kalman update of a constant-velocity model, isotropic)."""
-        registration = float(np.trace(motion_cov[:3, :3])) / 3.0
-        if self._prior is None or self.options.motion_prior_accel_m_s2 <= 0.0:
-            return registration
-        return 1.0 / (1.0 / registration + 1.0 / self._prior_variance_m2(dt_s))
 
     def _motion_covariance(
         self, T_odom_cam: Array, data: FramePoints, feat_rows: IntArray, map_rows: IntArray
