@@ -183,3 +183,20 @@ def test_evaluate_imports_only_what_it_needs(tmp_path: Path):
         "vinenav.sim",
     }
     assert not heavy & loaded, f"vinenav evaluate imports {sorted(heavy & loaded)}"
+
+
+def test_a_reader_that_stops_early_costs_no_output(tmp_path: Path):
+    """``vinenav ... | head -1``: the pipe closes after one line; the command still finishes
+    its work and its files, exits 0, and prints no error about the pipe."""
+    data = Path(__file__).parent / "data" / "robot_localization"
+    tum = tmp_path / "fused.tum"
+    params = data / "test_ekf_localization_node_bag2.yaml"
+    command = [str(Path(sys.executable).parent / "vinenav"), "fuse", str(data / "test2.bag"),
+               "--params", str(params), "--tum", str(tum)]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stdout.readline()
+    proc.stdout.close()  # as `head -1` does
+    _, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+    assert "Broken pipe" not in stderr and "Traceback" not in stderr
+    assert len(tum.read_text().splitlines()) > 3000  # every state of test2.bag (3049)

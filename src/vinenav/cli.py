@@ -20,6 +20,7 @@ from vinenav.commands.common import (
     StrictParams,
     console,
     exit_interrupted,
+    progress_bar,
     reports_errors,
 )
 from vinenav.errors import VinenavError
@@ -282,7 +283,6 @@ def fuse_command(
     and dropped (the columns are explained below). Ctrl-C or SIGTERM stops the run and writes
     the states filtered until then.
     """
-    from rich.progress import Progress
     from rich.table import Table
 
     from vinenav.pipeline.fuse import FuseRequest, run_fuse
@@ -301,7 +301,7 @@ def fuse_command(
         strict=strict,
         overwrite=overwrite,
     )
-    with Progress(console=console, transient=True) as progress:
+    with progress_bar() as progress:
         task = progress.add_task("fusing (bag seconds)", total=None)
         outcome = run_fuse(
             request,

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import functools
+import io
+import os
 import sys
 from collections.abc import Callable
-from typing import Annotated, Any, TypeVar
+from typing import IO, TYPE_CHECKING, Annotated, Any, TypeVar, cast
 
 import typer
 from rich.console import Console
@@ -13,8 +15,58 @@ from rich.console import Console
 from vinenav import interrupts
 from vinenav.errors import VinenavError
 
+if TYPE_CHECKING:
+    from rich.progress import Progress
+
+
+class _Stdout(io.TextIOBase):
+    """Standard output that outlives its reader: once the pipe closes (``vinenav ... | head``)
+    the rest of the text goes nowhere and the command finishes its work and its files."""
+
+    def __init__(self) -> None:
+        self._closed_pipe = False
+
+    def write(self, text: str) -> int:
+        if not self._closed_pipe:
+            try:
+                sys.stdout.write(text)
+                return len(text)
+            except BrokenPipeError:
+                self._to_devnull()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._closed_pipe:
+            try:
+                sys.stdout.flush()
+            except BrokenPipeError:
+                self._to_devnull()
+
+    def _to_devnull(self) -> None:
+        self._closed_pipe = True
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # the interpreter's own last flush is harmless
+        os.close(devnull)
+
+    def isatty(self) -> bool:
+        return sys.stdout.isatty()
+
+    def fileno(self) -> int:
+        return sys.stdout.fileno()
+
+
 # Piped output (logs, CI) gets a fixed width wide enough for the statistics tables.
-console = Console(width=None if sys.stdout.isatty() else 120)
+console = Console(file=cast(IO[str], _Stdout()), width=None if sys.stdout.isatty() else 120)
+
+
+def progress_bar(*columns: Any) -> Progress:
+    """The live progress line of a long command: on a terminal only (a log or a pipe gets the
+    command's own lines, not a bar's leftovers), gone when the work ends."""
+    from rich.progress import Progress  # (rich.progress is slow to import: only when needed)
+
+    return Progress(*columns, console=console, transient=True, disable=not console.is_terminal)
+
+
 EXIT_BAD_INPUT = 2
 F = TypeVar("F", bound=Callable[..., Any])
 

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from vinenav.commands.common import Overwrite, console, reports_errors
+from vinenav.commands.common import Overwrite, console, progress_bar, reports_errors
 from vinenav.errors import InputError
 
 if TYPE_CHECKING:
@@ -181,8 +181,6 @@ def register_experiment(app: typer.Typer) -> None:
         (default 20; ``inf``: no limit) by removing the results used longest ago (never one
         used in the last hour), and says so.
         """
-        from rich.progress import Progress
-
         from vinenav.pipeline.experiment import ExperimentRequest, run_experiment
 
         experiment, transforms = _experiment_words(words or [])
@@ -191,7 +189,7 @@ def register_experiment(app: typer.Typer) -> None:
             config = config.model_copy(
                 update={"static_transforms": [*config.static_transforms, *transforms]}
             )
-        with Progress(*_columns(), console=console, transient=True) as progress:
+        with progress_bar(*_columns()) as progress:
             task = progress.add_task("experiment", total=None)
 
             def on_stage(stage: str, status: str, seconds: float) -> None:
@@ -272,7 +270,6 @@ def register_sweep(app: typer.Typer) -> None:
         overwrite: Overwrite = False,
     ) -> None:
         """Run an experiment over many seeds on Dask and aggregate ATE with 95 % intervals."""
-        from rich.progress import Progress
         from rich.table import Table
 
         from vinenav.pipeline.sweep import SweepRequest, run_sweep
@@ -287,7 +284,7 @@ def register_sweep(app: typer.Typer) -> None:
             overwrite=overwrite,
             inputs=(experiment,),
         )
-        with Progress(*_columns(), console=console, transient=True) as progress:
+        with progress_bar(*_columns()) as progress:
             task = progress.add_task("sweep", total=len(request.seeds))
             outcome = run_sweep(
                 request, on_done=lambda done, total: progress.update(task, completed=done)

@@ -9,7 +9,13 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.commands.common import (
+    Overwrite,
+    console,
+    exit_interrupted,
+    progress_bar,
+    reports_errors,
+)
 from vinenav.recording import FILTERED_TOPIC, GNSS_ODOM_TOPIC, SIM_TOPICS, WHEEL_ODOM_TOPIC
 
 if TYPE_CHECKING:
@@ -50,13 +56,12 @@ def register(app: typer.Typer) -> None:
         overwrite: Overwrite = False,
     ) -> None:
         """Wheel odometry (exact arc integration, skid-steer track) from joint states."""
-        from rich.progress import Progress
         from rich.table import Table
 
         from vinenav.pipeline.frontends import WheelOdomRequest, run_wheel_odometry
 
         request = WheelOdomRequest(bag, out_bag, tum, config, joint_topic, out_topic, overwrite)
-        with Progress(console=console, transient=True) as progress:
+        with progress_bar() as progress:
             task = progress.add_task("wheel odometry (bag seconds)", total=None)
             outcome = run_wheel_odometry(
                 request, lambda done, total: progress.update(task, completed=done, total=total)
@@ -128,7 +133,6 @@ def register(app: typer.Typer) -> None:
         ] = FILTERED_TOPIC,
     ) -> None:
         """GNSS fixes to world-frame odometry with robot_localization navsat_transform semantics."""
-        from rich.progress import Progress
         from rich.table import Table
 
         from vinenav.pipeline.frontends import GnssRequest, run_gnss
@@ -151,7 +155,7 @@ def register(app: typer.Typer) -> None:
             filtered_bag=filtered,
             filtered_topic=filtered_topic,
         )
-        with Progress(console=console, transient=True) as progress:
+        with progress_bar() as progress:
             task = progress.add_task("gnss (seconds)", total=None)
             outcome = run_gnss(
                 request, lambda done, total: progress.update(task, completed=done, total=total)

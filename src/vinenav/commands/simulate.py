@@ -8,7 +8,13 @@ from typing import Annotated
 
 import typer
 
-from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.commands.common import (
+    Overwrite,
+    console,
+    exit_interrupted,
+    progress_bar,
+    reports_errors,
+)
 from vinenav.errors import InputError
 from vinenav.recording import TF_STATIC_TOPIC
 
@@ -76,7 +82,7 @@ def register(app: typer.Typer) -> None:
         same messages are published on ROS 1 (node vinenav_sim) as the bag is written, with
         /clock for nodes under /use_sim_time and /tf_static latched.
         """
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
         from rich.table import Table
 
         from vinenav.pipeline.simulate import SimulateRequest, run_simulate
@@ -101,7 +107,7 @@ def register(app: typer.Typer) -> None:
         columns = (TextColumn("simulating"), BarColumn(),
                    TextColumn("{task.completed:.1f} s simulated"),
                    TextColumn("RTF {task.fields[rtf]:.2f}"), TimeElapsedColumn())  # fmt: skip
-        with Progress(*columns, console=console, transient=True) as progress:
+        with progress_bar(*columns) as progress:
             task = progress.add_task("sim", total=None, rtf=0.0)
 
             def on_progress(done_s: float, total_s: float) -> None:

@@ -9,7 +9,13 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from vinenav.commands.common import Overwrite, console, exit_interrupted, reports_errors
+from vinenav.commands.common import (
+    Overwrite,
+    console,
+    exit_interrupted,
+    progress_bar,
+    reports_errors,
+)
 from vinenav.recording import SIM_TOPICS, VO_ODOM_TOPIC
 
 if TYPE_CHECKING:
@@ -102,7 +108,7 @@ def register(app: typer.Typer) -> None:
         percentiles, inlier counts and the input frames rejected (missing depth, size
         mismatch, duplicate stamps).
         """
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn
 
         from vinenav.errors import InputError
         from vinenav.odometry.visual.options import FeatureType, VoOptions
@@ -151,7 +157,7 @@ def register(app: typer.Typer) -> None:
             MofNCompleteColumn(),
             TextColumn("{task.fields[fps]} fps"),
         )
-        with Progress(*columns, console=console, transient=True) as progress:
+        with progress_bar(*columns) as progress:
             task = progress.add_task("vo", total=None, fps="-")
             clock = _Clock()
 
