@@ -10,7 +10,7 @@ set -euo pipefail
 
 PACKAGES=(ros-core python3-rospy python3-rosbag python3-rostopic python3-rosgraph python3-roslib
           python3-tf2-ros python3-tf2-msgs python3-nav-msgs python3-sensor-msgs python3-geometry-msgs
-          python3-std-msgs python3-rosgraph-msgs python3-diagnostic-msgs)
+          python3-std-msgs python3-rosgraph-msgs python3-diagnostic-msgs python3-std-srvs)
 
 if dpkg -s "${PACKAGES[@]}" >/dev/null 2>&1; then
     echo "install_ros1: already installed: ROS 1 (rospy $(dpkg-query -W -f='${Version}' python3-rospy))"

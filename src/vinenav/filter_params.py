@@ -138,6 +138,9 @@ class FilterParams:
         predict_to_current_time: predict to the cycle time at every cycle.
         permit_corrected_publication: publish again a stamp already published after a rewind.
         publish_tf: broadcast the world → base_link (or map → odom) transform.
+        disabled_at_startup: a live node (``vinenav node``) publishes nothing until its
+            ``enable`` service is called (the measurements received before are fused); the
+            offline tools, which have no services, ignore it.
         dynamic_process_noise_covariance: scale ``Q``'s pose block by the squared twist norm.
         process_noise_covariance: (15, 15) ``Q`` per second (``None``:
             :data:`DEFAULT_PROCESS_NOISE_DIAGONAL`).
@@ -178,6 +181,7 @@ class FilterParams:
     predict_to_current_time: bool = False
     permit_corrected_publication: bool = False
     publish_tf: bool = True
+    disabled_at_startup: bool = False
     dynamic_process_noise_covariance: bool = False
     process_noise_covariance: Array | None = None
     initial_estimate_covariance: Array | None = None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -79,11 +80,15 @@ def register(app: typer.Typer) -> None:
         """Run the filter live as a ROS 1 node, like robot_localization's ekf_localization_node.
 
         Subscribes to the YAML's odomN/imuN/poseN/twistN topics and set_pose; publishes
-        odometry/filtered, the transform (publish_tf) and /diagnostics. Stops on Ctrl-C, SIGTERM
-        or SIGHUP through rospy's shutdown, with exit code 0. With --wheel-params,
-        --navsat-params and --vo-params it also runs the wheel, GNSS and visual odometry the
-        filters read (the dual-EKF pattern with navsat_transform, in one process; the visual
-        odometry's tracker in a worker process).
+        odometry/filtered, the transform (publish_tf) and /diagnostics. Offers robot_localization's
+        services: set_pose (robot_localization/SetPose), ~toggle
+        (robot_localization/ToggleFilterProcessing: while off, measurements are ignored and the
+        state holds, the output goes on) and ~enable (std_srvs/Empty, for disabled_at_startup).
+        Stops on Ctrl-C, SIGTERM or SIGHUP through rospy's shutdown: exit code 0 once started,
+        128 + signal (as any interrupted command) when the signal comes during start-up. With
+        --wheel-params, --navsat-params and --vo-params it also runs the wheel, GNSS and visual
+        odometry the filters read (the dual-EKF pattern with navsat_transform, in one process;
+        the visual odometry's tracker in a worker process).
         """
         from vinenav.pipeline.node import NodeRequest, prepare_node
         from vinenav.pipeline.static_tf import static_transforms_from_words
@@ -114,5 +119,9 @@ def register(app: typer.Typer) -> None:
         ensure_ros_python()
         from vinenav.ros1.node import run_node
 
-        reason = run_node(setup, [sys.argv[0], *remaps])
-        console.print(f"vinenav node: stopped ({reason})", highlight=False)
+        end = run_node(setup, [sys.argv[0], *remaps])
+        if end.signum is not None and not end.started:
+            name = signal.Signals(end.signum).name
+            typer.echo(f"vinenav: interrupted by {name} before the node started", err=True)
+            raise typer.Exit(128 + end.signum)
+        console.print(f"vinenav node: stopped ({end.reason})", highlight=False)

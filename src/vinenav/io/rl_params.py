@@ -58,7 +58,7 @@ _IGNORED = frozenset(
     {
         "use_sim_time", "clear_params", "print_diagnostics", "debug", "debug_out_file",
         "publish_acceleration", "transform_time_offset", "transform_timeout",
-        "reset_on_time_jump", "disabled_at_startup", "tf_prefix", "stamped_control",
+        "reset_on_time_jump", "tf_prefix", "stamped_control",
         "diagnostic_updater", "qos_overrides",
     }
 )  # fmt: skip
@@ -78,6 +78,7 @@ _FLOATS = (
 _BOOLS = (
     "two_d_mode", "smooth_lagged_data", "dynamic_process_noise_covariance", "use_control",
     "predict_to_current_time", "permit_corrected_publication", "publish_tf",
+    "disabled_at_startup",
 )  # fmt: skip
 _STRINGS = ("filter_type", "map_frame", "odom_frame", "base_link_frame", "base_link_frame_output")
 _MATRICES = ("process_noise_covariance", "initial_estimate_covariance")

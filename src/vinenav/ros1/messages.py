@@ -218,12 +218,13 @@ def tf_message(tf: StampedTransform) -> TFMessage:
 def diagnostics_message(
     node_name: str,
     stamp_s: float,
-    filters: Sequence[tuple[str, Sequence[SensorDiagnostics], int]],
+    filters: Sequence[tuple[str, Sequence[SensorDiagnostics], int, dict[str, int]]],
     stages: Sequence[tuple[str, str, dict[str, int | float]]] = (),
 ) -> DiagnosticArray:
-    """``diagnostic_msgs/DiagnosticArray``: per filter (label, its sensors, states published) one
-    status for the filter and one per sensor (its counts as key-values); per front-end (label,
-    output topic, counts with ``published``) one status."""
+    """``diagnostic_msgs/DiagnosticArray``: per filter (label, its sensors, states published,
+    its switches' counts: ``enabled``, ``processing``, ``ignored_while_off``, ``set_pose_calls``)
+    one status for the filter and one per sensor (its counts as key-values); per front-end
+    (label, output topic, counts with ``published``) one status."""
     msg = DiagnosticArray()
     msg.header.stamp = stamp_from_seconds(stamp_s)
     for label, topic, counts in stages:
@@ -238,15 +239,21 @@ def diagnostics_message(
             )
         )
     prefix = len(filters) > 1
-    for label, sensors, published in filters:
+    for label, sensors, published, switches in filters:
         name = f"{node_name}: {label}: " if prefix else f"{node_name}: "
+        state = "publishing" if published else "waiting for a first measurement"
+        if not switches.get("enabled", 1):
+            state = "disabled at startup: waiting for its enable service"
+        elif not switches.get("processing", 1):
+            state += "; measurement processing toggled off (the state holds)"
         msg.status.append(
             DiagnosticStatus(
                 level=DiagnosticStatus.OK,
                 name=name + "filter",
-                message="publishing" if published else "waiting for a first measurement",
+                message=state,
                 hardware_id="none",
-                values=[KeyValue("published_states", str(published))],
+                values=[KeyValue("published_states", str(published))]
+                + [KeyValue(k, str(v)) for k, v in switches.items()],
             )
         )
         for s in sensors:

@@ -15,8 +15,16 @@ which the filters read like any other topic, as from a separate navsat_transform
 subscriptions; its callbacks only hand frames over, and a thread of its own publishes the
 results as its worker process returns them.
 
-Callbacks run on rospy's threads; one lock serialises every call into the core. SIGINT and
-SIGTERM go to rospy's own shutdown (SIGHUP too); the node then returns and the process exits.
+Each filter also offers robot_localization's services, with its names and types (a client
+written for robot_localization works unchanged): ``set_pose`` (``robot_localization/SetPose``,
+as the topic), ``~toggle`` (``robot_localization/ToggleFilterProcessing``: while off, messages
+are ignored and the state holds while the output goes on) and ``~enable`` (``std_srvs/Empty``,
+for a filter ``disabled_at_startup``); see :mod:`vinenav.stream.switch`. Each call is logged,
+and the filter's status on ``/diagnostics`` counts them.
+
+Callbacks run on rospy's threads; one lock serialises every call into the core. SIGINT, SIGTERM
+and SIGHUP, at any moment including start-up, become rospy's shutdown from a thread of the node
+(:class:`_SignalShutdown`); the node then stops what it started and returns.
 """
 
 from __future__ import annotations
@@ -24,26 +32,30 @@ from __future__ import annotations
 import signal
 import threading
 from collections.abc import Sequence
+from dataclasses import dataclass
+from queue import SimpleQueue
+from types import FrameType
 from typing import Any
 
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
+from std_srvs.srv import Empty, EmptyResponse
 from tf2_msgs.msg import TFMessage
 
 from vinenav.errors import VinenavError
 from vinenav.filter_params import FilterParams
 from vinenav.recording import TF_STATIC_TOPIC, TF_TOPIC
-from vinenav.ros1 import messages
+from vinenav.ros1 import messages, services
 from vinenav.stream.core import (
     CoreOutput,
     Frontend,
     NodeSetup,
     StampedTransform,
-    StreamCore,
     WorkerFrontend,
 )
+from vinenav.stream.switch import SwitchableCore
 from vinenav.types import CameraInfoSample, ImageSample, JointStateSample, NavSatFixSample
 
 OUTPUT_TOPIC = "odometry/filtered"
@@ -61,17 +73,21 @@ WORKER_START_S = 60.0
 """How long the node waits for a front-end's worker process to start."""
 WORKER_POLL_S = 0.2
 """How long a worker front-end's thread waits for results before checking for shutdown."""
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals that end the node (through rospy's shutdown)."""
 
 
 class _Filter:
-    """One filter's core, output topic and ``set_pose`` topic (names relative to the node's
-    namespace; with several filters each is prefixed by the filter's name in the YAML)."""
+    """One filter's core, output topic, ``set_pose`` topic and services, named as
+    robot_localization's: ``odometry/filtered``, ``set_pose`` (topic and service) relative to the
+    node's namespace, ``~toggle`` and ``~enable`` private; with several filters each name is
+    prefixed by the filter's name in the YAML (``ekf_local/set_pose``, ``~ekf_local/toggle``)."""
 
     def __init__(self, node: _Node, params: FilterParams, prefix: str) -> None:
         self.label = params.node.rsplit("/", 1)[-1] or "filter"
         self.config = params
         self.odometry_pub = rospy.Publisher(prefix + OUTPUT_TOPIC, Odometry, queue_size=QUEUE_SIZE)
-        self.core = StreamCore(
+        self.core = SwitchableCore(
             params,
             node.transforms,
             publish_tf=params.publish_tf,
@@ -81,6 +97,14 @@ class _Filter:
         self.set_pose_sub = rospy.Subscriber(
             prefix + "set_pose", PoseWithCovarianceStamped, node.on_set_pose, callback_args=self
         )
+        set_pose_type, toggle_type = node.service_types
+        self.services = [
+            rospy.Service(
+                prefix + "set_pose", set_pose_type, lambda req: node.on_set_pose_call(req, self)
+            ),
+            rospy.Service("~" + prefix + "toggle", toggle_type, lambda r: node.on_toggle(r, self)),
+            rospy.Service("~" + prefix + "enable", Empty, lambda _req: node.on_enable(self)),
+        ]
 
 
 class _Stage:
@@ -114,6 +138,10 @@ class _Node:
         self.transforms = tuple(setup.transforms)
         self.tf_pub = rospy.Publisher(TF_TOPIC, TFMessage, queue_size=QUEUE_SIZE)
         self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        self.service_types = (
+            services.service_class(services.SET_POSE),
+            services.service_class(services.TOGGLE),
+        )
         several = len(setup.filters) > 1
         self.filters = [
             _Filter(self, f, f"{f.node.rsplit('/', 1)[-1]}/" if several else "")
@@ -190,11 +218,52 @@ class _Node:
                 for f in self.tick_order:  # (a feed may run due cycles too: local filters first)
                     f.core.feed(topic, sample, arrival_s)
 
-    def on_set_pose(self, msg: PoseWithCovarianceStamped, target: _Filter) -> None:
+    def on_set_pose(
+        self, msg: PoseWithCovarianceStamped, target: _Filter, how: str = "topic"
+    ) -> None:
         pose = messages.pose_from_message(msg)
-        rospy.loginfo(f"{target.label}: set_pose, restarting at {pose.position_xyz.tolist()}")
+        rospy.loginfo(
+            f"{target.label}: set_pose ({how}), restarting at {pose.position_xyz.tolist()} in "
+            f"{pose.frame_id or target.config.world_frame}, stamp {pose.stamp_s:.9f} s"
+        )
         with self.lock:
             target.core.set_pose(pose, rospy.get_time())
+
+    # --- services (rospy's service threads) ----------------------------------------------------
+    def on_set_pose_call(self, request: Any, target: _Filter) -> Any:
+        """robot_localization/SetPose: as a message on the ``set_pose`` topic; empty response."""
+        self.on_set_pose(request.pose, target, "service")
+        return self.service_types[0]._response_class()
+
+    def on_toggle(self, request: Any, target: _Filter) -> Any:
+        """robot_localization/ToggleFilterProcessing: ``status`` true when the state changed."""
+        on = bool(request.on)
+        with self.lock:
+            changed = target.core.toggle(on)
+        if changed:
+            rospy.loginfo(
+                f"{target.label}: toggle: measurement processing "
+                + ("on again" if on else "off (the state holds, the output goes on)")
+            )
+        else:
+            rospy.logwarn(
+                f"{target.label}: toggle: processing is already {'on' if on else 'off'}; "
+                "nothing changed (status false)"
+            )
+        return self.service_types[1]._response_class(status=changed)
+
+    def on_enable(self, target: _Filter) -> EmptyResponse:
+        """std_srvs/Empty ``enable``: start a filter that was ``disabled_at_startup``."""
+        with self.lock:
+            changed = target.core.enable()
+        if changed:
+            rospy.loginfo(f"{target.label}: enable: the filter publishes from now on")
+        else:
+            rospy.logwarn(
+                f"{target.label}: enable: already enabled (only disabled_at_startup starts a "
+                "filter disabled); nothing changed"
+            )
+        return EmptyResponse()
 
     def on_tf_static(self, msg: TFMessage) -> None:
         with self.lock:
@@ -234,9 +303,10 @@ class _Node:
     def on_diagnostics(self, _event: Any) -> None:
         with self.lock:
             report = [
-                (f.label, f.core.diagnostics(), f.core.localizer.outputs_published)
+                (f.label, f.core.diagnostics(), f.core.localizer.outputs_published,
+                 f.core.counts())
                 for f in self.filters
-            ]
+            ]  # fmt: skip
             stages = [(s.frontend.label, s.pub.resolved_name, s.frontend.counts())
                       for s in self.stages]  # fmt: skip
         self.diagnostics_pub.publish(
@@ -261,6 +331,9 @@ class _Node:
             timer.shutdown()
         for sub in [*self.subscribers, *(f.set_pose_sub for f in self.filters)]:
             sub.unregister()
+        for f in self.filters:
+            for service in f.services:
+                service.shutdown()
         self.stopping.set()
         for stage in self.stages:
             if stage.thread is not None:
@@ -269,8 +342,63 @@ class _Node:
                 stage.frontend.close()
 
 
-def run_node(setup: NodeSetup, argv: Sequence[str]) -> str:
+class _SignalShutdown:
+    """SIGINT, SIGTERM and SIGHUP as rospy's shutdown, whenever they arrive (also mid start-up).
+
+    rospy's own handlers run its whole shutdown (master calls, closing connections, joining
+    threads) inside the Python signal handler, i.e. on the main thread between two of its
+    bytecodes. A signal that lands while the main thread holds one of rospy's non-reentrant
+    locks (while it registers a subscriber with the master, logs to /rosout…) then waits for that
+    lock forever: the node hangs. Here the handler only queues the signal's number
+    (``SimpleQueue.put`` is reentrant) and a thread of its own calls ``rospy.signal_shutdown``, as
+    rospy's XML-RPC thread does for ``rosnode kill``: the main thread's locks are released as
+    usual and every start-up step that waits (for the master, …) sees the shutdown. A signal
+    ignored when the node started (``nohup``) stays ignored.
+    """
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self._queue: SimpleQueue[int] = SimpleQueue()
+        for sig in STOP_SIGNALS:
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                signal.signal(sig, self._on_signal)
+        threading.Thread(target=self._shut_down, name="vinenav-signals", daemon=True).start()
+
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        self._queue.put(signum)
+
+    def _shut_down(self) -> None:
+        signum = self._queue.get()
+        self.received.append(signum)
+        rospy.signal_shutdown(f"signal-{signum}")
+
+    @property
+    def stopping(self) -> bool:
+        """A signal arrived (the shutdown may still be running)."""
+        return bool(self.received) or rospy.core.is_shutdown_requested()
+
+
+@dataclass(frozen=True)
+class NodeEnd:
+    """How the node ended.
+
+    Attributes:
+        reason: rospy's shutdown reason (``signal-N`` for a signal).
+        signum: the signal that ended it (``None``: another shutdown, e.g. ``rosnode kill``).
+        started: whether it had started (subscribed, advertised, said so in its log) first.
+    """
+
+    reason: str
+    signum: int | None
+    started: bool
+
+
+def run_node(setup: NodeSetup, argv: Sequence[str]) -> NodeEnd:
     """Run the node until ROS shuts it down (Ctrl-C, SIGTERM, SIGHUP, ``rosnode kill``).
+
+    A signal at any moment from here on, start-up included, ends the node through rospy's
+    shutdown (see :class:`_SignalShutdown`): what was started is stopped, and how it ended is
+    returned. (A front-end's worker process that is starting is waited for first.)
 
     Args:
         setup: the filter and its inputs.
@@ -278,18 +406,38 @@ def run_node(setup: NodeSetup, argv: Sequence[str]) -> str:
             ``odometry/filtered:=…``, ``_param:=…``), as rospy reads them from ``sys.argv``.
 
     Returns:
-        Why the node stopped (rospy's shutdown reason).
+        Why and when the node stopped.
+
+    Raises:
+        rospy.ROSException: a start-up failure that no shutdown caused.
     """
-    # rospy chains to the handlers it replaces: leave it none, so that a signal is its shutdown.
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_DFL)
-    rospy.init_node(setup.name, argv=list(argv))
-    signal.signal(signal.SIGHUP, lambda signum, _frame: rospy.signal_shutdown("signal-1"))
+    signals = _SignalShutdown()
     reasons: list[str] = []
-    rospy.core.add_preshutdown_hook(reasons.append)
-    for warning in setup.warnings:
-        rospy.logwarn(warning)
-    node = _Node(setup)
+    node: _Node | None = None
+    started = False
+    try:
+        rospy.init_node(setup.name, argv=list(argv), disable_signals=True)
+        rospy.core.add_preshutdown_hook(reasons.append)
+        for warning in setup.warnings:
+            rospy.logwarn(warning)
+        node = _Node(setup)
+        started = not signals.stopping
+        _log_start(node)
+        rospy.spin()
+    except Exception:
+        if not signals.stopping:  # (a step interrupted by the shutdown raises: that is the end)
+            raise
+    finally:
+        if node is not None:
+            node.stop()
+        rospy.signal_shutdown("node stopped")
+    if signals.received:
+        return NodeEnd(f"signal-{signals.received[0]}", signals.received[0], started)
+    return NodeEnd((reasons or ["shutdown"])[0], None, started)
+
+
+def _log_start(node: _Node) -> None:
+    """Say what the node reads and publishes."""
     for stage in node.stages:
         inputs = ", ".join(stage.frontend.inputs)
         rospy.loginfo(f"{node.name}: {stage.frontend.label} from {inputs}; publishing "
@@ -299,6 +447,8 @@ def run_node(setup: NodeSetup, argv: Sequence[str]) -> str:
             f"{node.name}: {f.label}: {f.config.filter_type} at {f.config.frequency:g} Hz on "
             f"{', '.join(f.core.topics)}; publishing {topic}"
         )
-    rospy.spin()
-    node.stop()
-    return reasons[0] if reasons else "shutdown"
+        if not f.core.enabled:
+            rospy.loginfo(
+                f"{node.name}: {f.label}: disabled at startup: nothing is published until "
+                f"{f.services[2].resolved_name} is called"
+            )
