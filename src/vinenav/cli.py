@@ -344,8 +344,22 @@ for _module in COMMAND_MODULES:
     importlib.import_module(f"vinenav.commands.{_module}").register(app)
 
 
+TYPER_INTERRUPTED = 130
+"""The exit code typer gives any interrupt that reaches it (outside a command's own handling)."""
+
+
 def main(argv: Sequence[str] | None = None) -> None:
-    """Console-script entry point (SIGTERM and SIGHUP are handled like Ctrl-C)."""
+    """Console-script entry point (SIGTERM and SIGHUP are handled like Ctrl-C).
+
+    A signal that arrives before a command has started (while the arguments are parsed) ends
+    the program with ``128 + signal`` too: typer would say 130 whatever the signal."""
     interrupts.install()
-    args = expand_multi_value(sys.argv[1:] if argv is None else argv)
-    app(args=args, prog_name="vinenav")
+    try:
+        args = expand_multi_value(sys.argv[1:] if argv is None else argv)
+        app(args=args, prog_name="vinenav")
+    except KeyboardInterrupt:
+        raise SystemExit(interrupts.exit_code()) from None
+    except SystemExit as exc:
+        if exc.code == TYPER_INTERRUPTED and interrupts.interrupted():
+            raise SystemExit(interrupts.exit_code()) from None
+        raise

@@ -39,6 +39,11 @@ def install() -> None:
             signal.signal(sig, _raise_interrupt)
 
 
+def interrupted() -> bool:
+    """Whether one of :data:`HANDLED` has arrived since :func:`install`."""
+    return bool(_received)
+
+
 def last_signal() -> signal.Signals:
     """The signal that interrupted the run (SIGINT when none was recorded: a plain Ctrl-C)."""
     return signal.Signals(_received[-1]) if _received else signal.SIGINT

@@ -105,6 +105,20 @@ class RosSystem:
             time.sleep(0.1)
         raise RuntimeError(f"nobody published {topic}")
 
+    def wait_for_log(self, name: str, text: str, timeout_s: float = 60.0) -> None:
+        """Until ``text`` appears in the output of process ``name``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if text in self.log(name):
+                return
+            time.sleep(0.05)
+        raise RuntimeError(f"{name} never said {text!r}:\n{self.log(name)}")
+
+    def registrations_of(self, node: str) -> list[str]:
+        """The topics and services ``node`` is still registered with at the master."""
+        _, _, state = self.master.getSystemState("/test")
+        return [name for kind in state for name, nodes in kind if node in nodes]
+
     @staticmethod
     def stop(
         proc: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout_s: float = 20.0

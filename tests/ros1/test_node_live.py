@@ -1,12 +1,16 @@
 """``vinenav node`` against live peers: bad input is logged once per kind, counted in
-/diagnostics and never stops the output; SIGINT and SIGTERM end the node cleanly (exit 0)."""
+/diagnostics and never stops the output; SIGINT, SIGTERM and SIGHUP end the node cleanly at any
+moment (exit 0 once it has started, 128 + signal during start-up)."""
 
 from __future__ import annotations
 
 import json
 import signal
 import subprocess
+import sys
+import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -52,18 +56,77 @@ def test_bad_input_is_logged_once_counted_and_the_output_goes_on(ros1, tmp_path)
         assert len(lines) == 1, (kind, log)
 
 
+STARTED = "publishing /odometry/filtered"
+"""What the node logs once it has started (subscribed and advertised)."""
+WINDOW_PEER = __file__.replace("test_node_live.py", "signal_window_peer.py")
+
+
+def assert_ended_cleanly(ros, name: str, proc: subprocess.Popen[bytes], node: str) -> None:
+    """Nothing of the process's session left running, nothing registered at the master, no
+    traceback in its output."""
+    left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True)
+    assert left.stdout == ""
+    assert ros.registrations_of(node) == []
+    assert "Traceback" not in ros.log(name), ros.log(name)
+
+
 @pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_signals_stop_the_node_through_rospy_with_exit_0(ros1, tmp_path, stop_signal):
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump(PARAMS))
     with ros_system(tmp_path) as ros:
         node = ros.start("vinenav", vinenav_node_args("--params", str(params)))
-        ros.wait_for_subscriber("/imu", "/vinenav_node")
+        ros.wait_for_log("vinenav", STARTED)
         assert ros.stop(node, stop_signal) == 0, ros.log("vinenav")
         assert f"stopped (signal-{int(stop_signal)})" in ros.log("vinenav")
-        # nothing of the node's session is left running
-        left = subprocess.run(["pgrep", "-s", str(node.pid)], capture_output=True, text=True)
-        assert left.stdout == ""
+        assert_ended_cleanly(ros, "vinenav", node, "/vinenav_node")
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_inside_rospys_master_lock_ends_the_start_up(ros1, tmp_path, stop_signal):
+    # The window where the node once hung: rospy's own handler ran the whole shutdown inside the
+    # signal handler, which then waited forever for the master proxy's lock its main thread held.
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(PARAMS))
+    with ros_system(tmp_path) as ros:
+        args = [sys.executable, WINDOW_PEER, str(int(stop_signal)), "--params", str(params)]
+        node = ros.start("vinenav", args)
+        assert node.wait(30) == 128 + stop_signal, ros.log("vinenav")
+        log = ros.log("vinenav")
+        assert f"vinenav: interrupted by {stop_signal.name} before the node started" in log, log
+        assert_ended_cleanly(ros, "vinenav", node, "/vinenav_node")
+
+
+def test_a_signal_at_any_moment_of_start_up_ends_the_node_cleanly(ros1, tmp_path):
+    """Signals sent from 0 s to past the start (measured first) after the process starts: each
+    run ends promptly (a hang fails) and cleanly, with 128 + signal before the node has started,
+    0 after."""
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(PARAMS))
+    with ros_system(tmp_path) as ros:
+        t0 = time.monotonic()
+        first = ros.start("first", vinenav_node_args("--params", str(params)))
+        ros.wait_for_log("first", STARTED)
+        start_s = time.monotonic() - t0
+        assert ros.stop(first, signal.SIGINT) == 0, ros.log("first")
+        outcomes = []
+        for i, delay_s in enumerate(np.linspace(0.05, 1.3 * start_s, 12)):
+            sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
+            name = f"run{i}"
+            node = ros.start(name, vinenav_node_args("--params", str(params)))
+            time.sleep(delay_s)
+            node.send_signal(sig)
+            code = node.wait(30)  # (a hang fails here)
+            log = ros.log(name)
+            if code == 0:
+                assert f"stopped (signal-{int(sig)})" in log, log
+            elif code != -signal.SIGINT:  # (see below)
+                assert code == 128 + sig, log  # (said on stderr, unless typer was parsing)
+            # -SIGINT: the interpreter ended by SIGINT, as CPython does when it saw an interrupt
+            # it counts as unhandled (seen while typer parses the command line), still cleanly
+            assert_ended_cleanly(ros, name, node, "/vinenav_node")
+            outcomes.append(code == 0)
+    assert not outcomes[0] and outcomes[-1]  # the sweep spans the start-up
 
 
 def kind_text(kind: str) -> str:
