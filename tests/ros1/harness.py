@@ -167,6 +167,33 @@ def rl_node_args(build_dir: Path, executable: str, *args: str) -> list[str]:
     return ["bash", "-c", f"source '{setup}' && exec '{binary}' {quoted}"]
 
 
+RL_SERVICES = ("SetPose", "ToggleFilterProcessing")
+"""robot_localization's services that ``vinenav node`` offers too (with std_srvs/Empty)."""
+
+
+def rl_service_classes(build_dir: Path, out_dir: Path) -> Path:
+    """robot_localization's Python service classes, made from its own ``.srv`` files in the
+    oracle build by the generator and arguments its catkin build uses (Debian's genpy; the
+    oracle build makes only the C++ nodes). Returns the folder to put on ``PYTHONPATH``."""
+    srv_dir = out_dir / "robot_localization" / "srv"
+    gensrv = ["/usr/bin/python3", "/usr/lib/genpy/gensrv_py.py"]
+    includes = [
+        "-Igeometry_msgs:/usr/share/geometry_msgs/msg",
+        "-Istd_msgs:/usr/share/std_msgs/msg",
+    ]
+    for name in RL_SERVICES:
+        srv = build_dir / "src" / "robot_localization" / "srv" / f"{name}.srv"
+        subprocess.run(
+            [*gensrv, str(srv), *includes, "-p", "robot_localization", "-o", str(srv_dir)],
+            check=True,
+        )
+    subprocess.run(
+        [*gensrv, "--initpy", "-p", "robot_localization", "-o", str(srv_dir)], check=True
+    )
+    (out_dir / "robot_localization" / "__init__.py").touch()
+    return out_dir
+
+
 def static_tf_args() -> list[str]:
     return ["/usr/lib/tf2_ros/static_transform_publisher", *STATIC_TF[2:], *STATIC_TF[:2]]
 
