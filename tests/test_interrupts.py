@@ -146,3 +146,32 @@ def test_deferred_holds_a_signal_until_the_block_is_done(installed_handlers: Non
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(1.0)  # the handler raises here at the latest
     assert interrupts.exit_code() == 143
+
+
+EXEC_PEER = """
+import sys
+from vinenav.__main__ import _forget_caught_interrupts
+try:
+    exec("raise KeyboardInterrupt")  # (caught: the program handles it, then exits 143)
+except KeyboardInterrupt:
+    pass
+if sys.argv[1] == "forget":
+    _forget_caught_interrupts()
+raise SystemExit(143)
+"""
+
+
+@pytest.mark.parametrize(("how", "expected"), [("keep", -signal.SIGINT), ("forget", 143)])
+def test_python_m_keeps_the_exit_code_after_an_interrupt_caught_inside_exec(
+    tmp_path: Path, how: str, expected: int
+):
+    # CPython 3.11 under ``python -m`` ends by SIGINT once an interrupt went through exec() of a
+    # string, whatever the exit code; vinenav's __main__ clears that mark on the way out.
+    if how == "keep" and sys.version_info[:2] != (3, 11):
+        pytest.skip("the exit by SIGINT is CPython 3.11's")
+    (tmp_path / "exec_peer.py").write_text(EXEC_PEER)
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "exec_peer", how], env=env, timeout=60, check=False
+    )
+    assert proc.returncode == expected
