@@ -48,8 +48,11 @@ def test_a_signal_ends_a_paced_live_run_with_a_valid_bag(ros1, tmp_path, sig):
         args = ["simulate", "--live", "--rate", "2", "--no-camera", "--duration", "60"]
         sim = ros.start("sim", [sys.executable, "-m", "vinenav", *args, "--out", str(out)])
         ros.wait_for_publisher("/clock", timeout_s=60)
-        advertised = time.monotonic()
-        time.sleep(3.0)
+        advertised = time.monotonic()  # (before the first sample: the pacing's upper bound)
+        # The world is built after /clock is advertised (seconds, under load): wait for the run.
+        first = ros.start("clock", ["rostopic", "echo", "-n", "1", "/clock"])
+        assert first.wait(120) == 0, ros.log("clock")
+        time.sleep(2.0)
         code = ros.stop(sim, sig)
         wall_s = time.monotonic() - advertised
         assert code == 128 + sig, ros.log("sim")
@@ -58,5 +61,6 @@ def test_a_signal_ends_a_paced_live_run_with_a_valid_bag(ros1, tmp_path, sig):
     assert f"interrupted by {sig.name}" in ros.log("sim")
     assert "/imu/data" in list_topics(out)
     start_s, end_s = bag_time_range(out)
-    # paced at 2x: never more simulated time than twice the wall time since the topics appeared
+    # paced at 2x: never more simulated time than twice the wall time since /clock appeared,
+    # and 2 s of wall time after the first sample hold more than 1 s of it
     assert 1.0 < end_s - start_s <= 2.0 * wall_s
