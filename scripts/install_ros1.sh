@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Install Debian's ROS 1 runtime (Noetic-era) for `vinenav node` and its tests: roscore, rospy,
 # rosbag, rostopic, tf2, the message packages the node speaks and std_srvs (its enable service).
-# Idempotent: when every package is already installed it only says so and exits at once. apt-get waits up to 5 min for the dpkg lock
-# (other installs on a shared machine).
+# Idempotent: when every package is already installed it only says so and exits at once. apt-get
+# waits up to 5 min for the dpkg lock (other installs on a shared machine).
 #
 # The project's venv does not see Debian's /usr/lib/python3/dist-packages; `vinenav node` appends it
 # to its own sys.path (after the venv's packages, so the venv's numpy etc. win) and nothing else does.
