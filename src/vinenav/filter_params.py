@@ -132,15 +132,15 @@ class FilterParams:
         frequency: output (and integration) rate, Hz.
         sensor_timeout: seconds without measurements after which the state is predicted to the
             current time at each cycle (``None``: ``1 / frequency``, see :attr:`timeout_s`).
+        disabled_at_startup: a live node (``vinenav node``) publishes nothing until its
+            ``enable`` service is called (the measurements received before are fused); the
+            offline tools, which have no services, ignore it.
         two_d_mode: force z, roll, pitch and their rates (and az) to 0 in every measurement.
         smooth_lagged_data, history_length: keep ``history_length`` seconds of states and
             measurements and, when an older measurement arrives, rewind and replay.
         predict_to_current_time: predict to the cycle time at every cycle.
         permit_corrected_publication: publish again a stamp already published after a rewind.
         publish_tf: broadcast the world → base_link (or map → odom) transform.
-        disabled_at_startup: a live node (``vinenav node``) publishes nothing until its
-            ``enable`` service is called (the measurements received before are fused); the
-            offline tools, which have no services, ignore it.
         dynamic_process_noise_covariance: scale ``Q``'s pose block by the squared twist norm.
         process_noise_covariance: (15, 15) ``Q`` per second (``None``:
             :data:`DEFAULT_PROCESS_NOISE_DIAGONAL`).
@@ -175,13 +175,13 @@ class FilterParams:
     filter_type: str = "ekf"
     frequency: float = 30.0
     sensor_timeout: float | None = None
+    disabled_at_startup: bool = False
     two_d_mode: bool = False
     smooth_lagged_data: bool = False
     history_length: float = 0.0
     predict_to_current_time: bool = False
     permit_corrected_publication: bool = False
     publish_tf: bool = True
-    disabled_at_startup: bool = False
     dynamic_process_noise_covariance: bool = False
     process_noise_covariance: Array | None = None
     initial_estimate_covariance: Array | None = None

@@ -9,7 +9,6 @@ from typing import Annotated
 
 import typer
 
-from vinenav import interrupts
 from vinenav.commands.common import (
     RlDifferentialCovariance,
     RlUkfCorrection,
@@ -91,37 +90,34 @@ def register(app: typer.Typer) -> None:
         odometry the filters read (the dual-EKF pattern with navsat_transform, in one process;
         the visual odometry's tracker in a worker process).
         """
-        # (a signal waits until the node's own handlers are in place: one raised inside an
-        # import, rospy's among others, would make the interpreter exit by SIGINT)
-        with interrupts.deferred():
-            from vinenav.pipeline.node import NodeRequest, prepare_node
-            from vinenav.pipeline.static_tf import static_transforms_from_words
+        from vinenav.pipeline.node import NodeRequest, prepare_node
+        from vinenav.pipeline.static_tf import static_transforms_from_words
 
-            rest, transforms = static_transforms_from_words(words or [])
-            remaps = [str(w) for w in rest]
-            for word in remaps:
-                if REMAP not in word:
-                    raise InputError(
-                        f"unexpected argument {word!r}: only ROS arguments (NAME:=VALUE) and "
-                        "--static-tf groups are accepted"
-                    )
-            setup = prepare_node(
-                NodeRequest(
-                    params_path=params,
-                    nodes=tuple(node or ()),
-                    static_transforms=transforms,
-                    rl_differential_covariance=rl_differential_covariance,
-                    rl_ukf_correction=rl_ukf_correction,
-                    strict=strict,
-                    wheel_params=wheel_params,
-                    navsat_params=navsat_params,
-                    vo_params=vo_params,
+        rest, transforms = static_transforms_from_words(words or [])
+        remaps = [str(w) for w in rest]
+        for word in remaps:
+            if REMAP not in word:
+                raise InputError(
+                    f"unexpected argument {word!r}: only ROS arguments (NAME:=VALUE) and "
+                    "--static-tf groups are accepted"
                 )
+        setup = prepare_node(
+            NodeRequest(
+                params_path=params,
+                nodes=tuple(node or ()),
+                static_transforms=transforms,
+                rl_differential_covariance=rl_differential_covariance,
+                rl_ukf_correction=rl_ukf_correction,
+                strict=strict,
+                wheel_params=wheel_params,
+                navsat_params=navsat_params,
+                vo_params=vo_params,
             )
-            from vinenav.ros1 import ensure_ros_python
+        )
+        from vinenav.ros1 import ensure_ros_python
 
-            ensure_ros_python()
-            from vinenav.ros1.node import run_node
+        ensure_ros_python()
+        from vinenav.ros1.node import run_node
 
         end = run_node(setup, [sys.argv[0], *remaps])
         if end.signum is not None and not end.started:

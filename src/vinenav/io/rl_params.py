@@ -76,9 +76,9 @@ _FLOATS = (
     "gravitational_acceleration", "alpha", "kappa", "beta",
 )  # fmt: skip
 _BOOLS = (
-    "two_d_mode", "smooth_lagged_data", "dynamic_process_noise_covariance", "use_control",
+    "disabled_at_startup", "two_d_mode", "smooth_lagged_data", "dynamic_process_noise_covariance",
+    "use_control",
     "predict_to_current_time", "permit_corrected_publication", "publish_tf",
-    "disabled_at_startup",
 )  # fmt: skip
 _STRINGS = ("filter_type", "map_frame", "odom_frame", "base_link_frame", "base_link_frame_output")
 _MATRICES = ("process_noise_covariance", "initial_estimate_covariance")

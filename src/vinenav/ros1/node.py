@@ -29,6 +29,7 @@ and SIGHUP, at any moment including start-up, become rospy's shutdown from a thr
 
 from __future__ import annotations
 
+import functools
 import signal
 import threading
 from collections.abc import Sequence
@@ -77,6 +78,12 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 """The signals that end the node (through rospy's shutdown)."""
 
 
+@functools.cache
+def _service_types() -> tuple[Any, Any]:
+    """robot_localization's ``SetPose`` and ``ToggleFilterProcessing`` (made once)."""
+    return services.service_class(services.SET_POSE), services.service_class(services.TOGGLE)
+
+
 class _Filter:
     """One filter's core, output topic, ``set_pose`` topic and services, named as
     robot_localization's: ``odometry/filtered``, ``set_pose`` (topic and service) relative to the
@@ -97,7 +104,7 @@ class _Filter:
         self.set_pose_sub = rospy.Subscriber(
             prefix + "set_pose", PoseWithCovarianceStamped, node.on_set_pose, callback_args=self
         )
-        set_pose_type, toggle_type = node.service_types
+        set_pose_type, toggle_type = _service_types()
         self.services = [
             rospy.Service(
                 prefix + "set_pose", set_pose_type, lambda req: node.on_set_pose_call(req, self)
@@ -138,10 +145,6 @@ class _Node:
         self.transforms = tuple(setup.transforms)
         self.tf_pub = rospy.Publisher(TF_TOPIC, TFMessage, queue_size=QUEUE_SIZE)
         self.diagnostics_pub = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
-        self.service_types = (
-            services.service_class(services.SET_POSE),
-            services.service_class(services.TOGGLE),
-        )
         several = len(setup.filters) > 1
         self.filters = [
             _Filter(self, f, f"{f.node.rsplit('/', 1)[-1]}/" if several else "")
@@ -233,7 +236,7 @@ class _Node:
     def on_set_pose_call(self, request: Any, target: _Filter) -> Any:
         """robot_localization/SetPose: as a message on the ``set_pose`` topic; empty response."""
         self.on_set_pose(request.pose, target, "service")
-        return self.service_types[0]._response_class()
+        return _service_types()[0]._response_class()
 
     def on_toggle(self, request: Any, target: _Filter) -> Any:
         """robot_localization/ToggleFilterProcessing: ``status`` true when the state changed."""
@@ -250,7 +253,7 @@ class _Node:
                 f"{target.label}: toggle: processing is already {'on' if on else 'off'}; "
                 "nothing changed (status false)"
             )
-        return self.service_types[1]._response_class(status=changed)
+        return _service_types()[1]._response_class(status=changed)
 
     def on_enable(self, target: _Filter) -> EmptyResponse:
         """std_srvs/Empty ``enable``: start a filter that was ``disabled_at_startup``."""
