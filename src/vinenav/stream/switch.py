@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Iterable
+from typing import Any
 
 from vinenav.filter_params import FilterParams
 from vinenav.fusion.prepare import Sample
@@ -28,7 +29,8 @@ from vinenav.types import PoseSample, StaticTransform
 class SwitchableCore(StreamCore):
     """A :class:`StreamCore` with robot_localization's ``toggle`` and ``enable`` switches.
 
-    Same arguments as :class:`StreamCore`; it starts disabled when ``config.disabled_at_startup``.
+    Same arguments as :class:`StreamCore` (the keyword options are handed on as they are); it
+    starts disabled when ``config.disabled_at_startup``.
     """
 
     def __init__(
@@ -36,10 +38,8 @@ class SwitchableCore(StreamCore):
         config: FilterParams,
         transforms: Iterable[StaticTransform] = (),
         *,
-        publish_tf: bool = False,
         on_output: Callable[[CoreOutput], None] | None = None,
-        warn: Callable[[str], None] | None = None,
-        silence_s: float = 1.0,
+        **options: Any,
     ) -> None:
         self.enabled = not config.disabled_at_startup
         """False until :meth:`enable` when the filter is disabled at startup: no output."""
@@ -49,14 +49,7 @@ class SwitchableCore(StreamCore):
         """Messages not fused because processing was toggled off."""
         self.set_pose_calls = 0
         self._forward = on_output
-        super().__init__(
-            config,
-            transforms,
-            publish_tf=publish_tf,
-            on_output=self._emit,
-            warn=warn,
-            silence_s=silence_s,
-        )
+        super().__init__(config, transforms, on_output=self._emit, **options)
 
     # --- switches ------------------------------------------------------------------------------
     def toggle(self, on: bool) -> bool:
@@ -107,11 +100,11 @@ class SwitchableCore(StreamCore):
         self._hold(now_s)
         super().tick(now_s)
 
-    def on_timer(self, now_s: float, timer_period_s: float) -> None:
-        """:meth:`StreamCore.on_timer`; while processing is off the state holds (module
-        docstring)."""
+    def on_timer(self, now_s: float, *args: Any, **kwargs: Any) -> None:
+        """:meth:`StreamCore.on_timer` (its other arguments handed on); while processing is off
+        the state holds (module docstring)."""
         self._hold(now_s)
-        super().on_timer(now_s, timer_period_s)
+        super().on_timer(now_s, *args, **kwargs)
 
     def _hold(self, now_s: float) -> None:
         """While processing is off, move the filter time to ``now_s`` without predicting."""
