@@ -18,13 +18,12 @@ RATE_HZ = 50.0
 
 
 def live(core: SwitchableCore, start_s: float, end_s: float, vx: float = 1.0) -> None:
-    """Odometry at ``vx`` m/s from ``start_s`` to ``end_s``, the node's 10 Hz timer between."""
+    """Odometry at ``vx`` m/s from ``start_s`` to ``end_s``, the clock ticking between."""
     n = round((end_s - start_s) * RATE_HZ)
     for i in range(n):
         t = start_s + i / RATE_HZ
         core.feed("/odom", odom(t, vx), t)
-        if i % 5 == 4:
-            core.on_timer(t + 0.5 / RATE_HZ, 0.1)
+        core.tick(t + 0.5 / RATE_HZ)
 
 
 def recorder() -> tuple[list[CoreOutput], SwitchableCore]:
