@@ -98,7 +98,7 @@ def test_simulate_with_render_workers_survives_sigterm_to_its_group(tmp_path: Pa
     os.killpg(proc.pid, signal.SIGTERM)  # as `kill -TERM -PGID` or a stopping service does
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM, stderr
-    assert "interrupted by SIGTERM" in stdout
+    assert "interrupted by SIGTERM" in stdout, stderr
     topics = {m.topic for m in read_samples(out)}  # a valid bag (frames may not have come)
     assert {"/scan", "/imu/data", "/wheel/joint_states"} <= topics
     assert group_is_gone(proc.pid), "a render worker outlived the command"
