@@ -98,7 +98,7 @@ def test_simulate_with_render_workers_survives_sigterm_to_its_group(tmp_path: Pa
     os.killpg(proc.pid, signal.SIGTERM)  # as `kill -TERM -PGID` or a stopping service does
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM, stderr
-    assert "interrupted by SIGTERM" in stdout
+    assert "interrupted by SIGTERM" in stdout, stderr
     topics = {m.topic for m in read_samples(out)}  # a valid bag (frames may not have come)
     assert {"/scan", "/imu/data", "/wheel/joint_states"} <= topics
     assert group_is_gone(proc.pid), "a render worker outlived the command"
@@ -186,3 +186,32 @@ def test_ctrl_c_on_tune_is_one_line_and_stops_its_dask_workers(
     ], stderr
     assert not out.exists() and hidden(tmp_path) == []
     assert group_is_gone(proc.pid), "a Dask worker outlived the command"
+
+
+EXEC_PEER = """
+import sys
+from vinenav.__main__ import _forget_caught_interrupts
+try:
+    exec("raise KeyboardInterrupt")  # (caught: the program handles it, then exits 143)
+except KeyboardInterrupt:
+    pass
+if sys.argv[1] == "forget":
+    _forget_caught_interrupts()
+raise SystemExit(143)
+"""
+
+
+@pytest.mark.parametrize(("how", "expected"), [("keep", -signal.SIGINT), ("forget", 143)])
+def test_python_m_keeps_the_exit_code_after_an_interrupt_caught_inside_exec(
+    tmp_path: Path, how: str, expected: int
+):
+    # CPython 3.11 under ``python -m`` ends by SIGINT once an interrupt went through exec() of a
+    # string, whatever the exit code; vinenav's __main__ clears that mark on the way out.
+    if how == "keep" and sys.version_info[:2] != (3, 11):
+        pytest.skip("the exit by SIGINT is CPython 3.11's")
+    (tmp_path / "exec_peer.py").write_text(EXEC_PEER)
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "exec_peer", how], env=env, timeout=60, check=False
+    )
+    assert proc.returncode == expected

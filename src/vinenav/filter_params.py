@@ -132,6 +132,9 @@ class FilterParams:
         frequency: output (and integration) rate, Hz.
         sensor_timeout: seconds without measurements after which the state is predicted to the
             current time at each cycle (``None``: ``1 / frequency``, see :attr:`timeout_s`).
+        disabled_at_startup: a live node (``vinenav node``) publishes nothing until its
+            ``enable`` service is called (the measurements received before are fused); the
+            offline tools, which have no services, ignore it.
         two_d_mode: force z, roll, pitch and their rates (and az) to 0 in every measurement.
         smooth_lagged_data, history_length: keep ``history_length`` seconds of states and
             measurements and, when an older measurement arrives, rewind and replay.
@@ -175,6 +178,7 @@ class FilterParams:
     filter_type: str = "ekf"
     frequency: float = 30.0
     sensor_timeout: float | None = None
+    disabled_at_startup: bool = False
     two_d_mode: bool = False
     smooth_lagged_data: bool = False
     history_length: float = 0.0

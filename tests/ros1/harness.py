@@ -105,6 +105,20 @@ class RosSystem:
             time.sleep(0.1)
         raise RuntimeError(f"nobody published {topic}")
 
+    def wait_for_log(self, name: str, text: str, timeout_s: float = 60.0) -> None:
+        """Until ``text`` appears in the output of process ``name``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if text in self.log(name):
+                return
+            time.sleep(0.05)
+        raise RuntimeError(f"{name} never said {text!r}:\n{self.log(name)}")
+
+    def registrations_of(self, node: str) -> list[str]:
+        """The topics and services ``node`` is still registered with at the master."""
+        _, _, state = self.master.getSystemState("/test")
+        return [name for kind in state for name, nodes in kind if node in nodes]
+
     @staticmethod
     def stop(
         proc: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout_s: float = 20.0
@@ -151,6 +165,33 @@ def rl_node_args(build_dir: Path, executable: str, *args: str) -> list[str]:
     binary = build_dir / "devel" / "lib" / "robot_localization" / executable
     quoted = " ".join(f"'{a}'" for a in args)
     return ["bash", "-c", f"source '{setup}' && exec '{binary}' {quoted}"]
+
+
+RL_SERVICES = ("SetPose", "ToggleFilterProcessing")
+"""robot_localization's services that ``vinenav node`` offers too (with std_srvs/Empty)."""
+
+
+def rl_service_classes(build_dir: Path, out_dir: Path) -> Path:
+    """robot_localization's Python service classes, made from its own ``.srv`` files in the
+    oracle build by the generator and arguments its catkin build uses (Debian's genpy; the
+    oracle build makes only the C++ nodes). Returns the folder to put on ``PYTHONPATH``."""
+    srv_dir = out_dir / "robot_localization" / "srv"
+    gensrv = ["/usr/bin/python3", "/usr/lib/genpy/gensrv_py.py"]
+    includes = [
+        "-Igeometry_msgs:/usr/share/geometry_msgs/msg",
+        "-Istd_msgs:/usr/share/std_msgs/msg",
+    ]
+    for name in RL_SERVICES:
+        srv = build_dir / "src" / "robot_localization" / "srv" / f"{name}.srv"
+        subprocess.run(
+            [*gensrv, str(srv), *includes, "-p", "robot_localization", "-o", str(srv_dir)],
+            check=True,
+        )
+    subprocess.run(
+        [*gensrv, "--initpy", "-p", "robot_localization", "-o", str(srv_dir)], check=True
+    )
+    (out_dir / "robot_localization" / "__init__.py").touch()
+    return out_dir
 
 
 def static_tf_args() -> list[str]:
