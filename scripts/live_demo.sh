@@ -3,25 +3,32 @@
 #
 #   bash scripts/live_demo.sh [--overwrite] OUT [DURATION_S]
 #
-# Starts a roscore on a free port (/use_sim_time true), `vinenav node` (the thesis' GPS filter with
-# its wheel and GNSS odometry in the same process), `rosbag record` of the sensors and of what the
-# node publishes, and `vinenav simulate --live` (preset $LIVE_PRESET, default thesis_straight;
-# camera off: it renders at about a quarter of real time here, and the GPS filter does not read
-# odometry/vo; tests/ros1/test_node_vo.py runs the node's visual odometry). When the simulation ends
-# every process is stopped by its PID. Then the reports: `vinenav experiment` on the simulator's own
-# bag OUT/sim (the messages it published, with the datum and landmark map ROS 1 topics do not carry:
-# the offline pipeline, OUT/report), with the node's live /odometry/filtered from OUT/live.bag
-# scored beside the offline filters as the estimate `vinenav_node`; from the recording
-# OUT/live.bag, `vinenav fuse` of the node's own inputs (OUT/offline_fuse.tum: what the node should
-# have computed) and `vinenav evaluate` of the node's live /odometry/filtered ("live") and of that
-# offline replay ("offline_fuse") against
-# /ground_truth/odom (OUT/node_report, OUT/node.json).
+# Starts a roscore on a free port (/use_sim_time true), one `vinenav node` running the thesis'
+# GPS filter, its VO filter and the fused filter (OUT/node_params.yaml: configs/thesis_ekf_gps,
+# thesis_ekf_vo and fused in one YAML, the GPS filter alone publishing the transform; each filter
+# publishes FILTER/odometry/filtered) with the wheel, GNSS and visual odometry in the same process
+# (the tracker in its worker), `rosbag record` of the sensors (not the camera's images) and of
+# what the node publishes, and `vinenav simulate --live` (preset $LIVE_PRESET, default
+# thesis_straight) with the camera. The camera renders at a fraction of real time on 2 cores and
+# in bursts (what follows a frame waits for it), so the simulator runs with `--rate auto`
+# ($LIVE_RATE): it renders ahead and publishes on a /clock that advances evenly at the pace it
+# measures itself delivering (at most real time); a fixed rate it cannot keep would make /clock
+# jump, and the node's timers, under /use_sim_time, tick once per jump instead of once per
+# period. When the simulation ends every process is stopped by its PID. Then the reports:
+# `vinenav experiment` on the simulator's own bag OUT/sim (the messages it published, with the
+# datum and landmark map ROS 1 topics do not carry: the offline pipeline, OUT/report), with each
+# filter's live output from OUT/live.bag scored beside the offline filters as the estimates
+# live_ekf_gps, live_ekf_vo and live_ekf_fused; and per filter FILTER, from the recording
+# OUT/live.bag, `vinenav fuse` of the node's own recorded inputs (OUT/node/FILTER/offline_fuse.tum:
+# what the node should have computed) and `vinenav evaluate` of the node's live
+# FILTER/odometry/filtered ("live") and of that offline replay ("offline_fuse") against
+# /ground_truth/odom (OUT/node/FILTER/report, OUT/node/FILTER/scores.json).
 # DURATION_S (simulated; default the preset's) of 6 s at least: the simulated receiver reaches its
 # first RTK fix at 5 s, and `vinenav fuse` refuses a recording without /odometry/gps.
 # An OUT that exists is refused, unless --overwrite is given and an earlier live demo wrote it; it is
 # then replaced once the new one is complete. A run that fails or is interrupted leaves no OUT (the
 # tails of its logs go to stderr). Environment: PYTHON (default .venv/bin/python), LIVE_PRESET,
-# LIVE_RATE.
+# LIVE_RATE (auto, or simulated seconds per wall second).
 set -euo pipefail
 
 OVERWRITE=0
@@ -31,7 +38,10 @@ DURATION=${2:-}
 MARKER=live_demo.txt
 PY=${PYTHON:-.venv/bin/python}
 PRESET=${LIVE_PRESET:-thesis_straight}
-RATE=${LIVE_RATE:-1}
+RATE=${LIVE_RATE:-auto}
+FILTERS=(thesis_ekf_gps thesis_ekf_vo fused_ekf)  # (the filter nodes of the three YAMLs)
+OUTPUTS=("${FILTERS[@]/%//odometry/filtered}")
+LABELS=(live_ekf_gps live_ekf_vo live_ekf_fused)  # (their names in the experiment report)
 CONFIGS=$("$PY" -c 'import vinenav, pathlib; print(pathlib.Path(vinenav.__file__).parent / "configs")')
 
 OLD=""
@@ -85,9 +95,24 @@ PIDS+=($!)
 for _ in $(seq 300); do rosparam set /use_sim_time true 2>/dev/null && break; sleep 0.1; done
 rosparam get /use_sim_time >/dev/null
 
-"$PY" -m vinenav node --params "$CONFIGS/thesis_ekf_gps.yaml" \
+# The three filters in one YAML; one transform odom -> base_link, the GPS filter's.
+"$PY" - "$OUT/node_params.yaml" "$CONFIGS"/{thesis_ekf_gps,thesis_ekf_vo,fused}.yaml <<'EOF'
+import sys, yaml
+merged = {}
+for i, path in enumerate(sys.argv[2:]):
+    with open(path) as f:
+        nodes = yaml.safe_load(f)
+    for name, node in nodes.items():
+        assert name not in merged, name
+        if i > 0:
+            node["ros__parameters"]["publish_tf"] = False
+        merged[name] = node
+with open(sys.argv[1], "w") as f:
+    yaml.safe_dump(merged, f, sort_keys=False)
+EOF
+"$PY" -m vinenav node --params "$OUT/node_params.yaml" \
     --wheel-params "$CONFIGS/husky_wheel.yaml" --navsat-params "$CONFIGS/navsat_rtk.yaml" \
-    >"$OUT/logs/node.log" 2>&1 &
+    --vo-params "$CONFIGS/husky_vo.yaml" >"$OUT/logs/node.log" 2>&1 &
 PIDS+=($!)
 # (Debian's recorder itself: the `rosbag record` wrapper fails on a SIGINT that bash's background
 # jobs start with ignored, after forwarding it)
@@ -95,7 +120,8 @@ record=(/usr/lib/rosbag/record)
 [ -x "${record[0]}" ] || record=(rosbag record)
 "${record[@]}" -O "$OUT/live.bag" __name:=live_record \
     /wheel/joint_states /imu/data /gps/fix /scan /ground_truth/odom /tf_static /tf \
-    /odometry/wheel /odometry/gps /odometry/filtered /diagnostics \
+    /odometry/wheel /odometry/gps /odometry/vo /diagnostics \
+    "${OUTPUTS[@]/#//}" \
     >"$OUT/logs/record.log" 2>&1 &
 PIDS+=($!)
 running() { local nodes; nodes=$(rosnode list 2>/dev/null) || return 1; grep -qx "$1" <<<"$nodes"; }
@@ -103,22 +129,34 @@ for node in /vinenav_node /live_record; do
     for _ in $(seq 300); do running "$node" && break; sleep 0.2; done
     running "$node" || { echo "live_demo: $node did not start (see $OUT/logs)" >&2; exit 1; }
 done
+# (the node subscribes once its visual odometry's worker has started)
+subscribed() { rostopic info "$1" 2>/dev/null | grep -q "^ \* /vinenav_node "; }
+for _ in $(seq 600); do subscribed /camera/color/image_raw && break; sleep 0.2; done
+subscribed /camera/color/image_raw ||
+    { echo "live_demo: /vinenav_node did not subscribe to the camera (see $OUT/logs)" >&2; exit 1; }
 
-sim=("$PY" -m vinenav simulate --live --rate "$RATE" --preset "$PRESET" --no-camera
+sim=("$PY" -m vinenav simulate --live --rate "$RATE" --preset "$PRESET" --camera
      --out "$OUT/sim")
 [ -n "$DURATION" ] && sim+=(--duration "$DURATION")
 "${sim[@]}" 2>&1 | tee "$OUT/logs/simulate.log"
 sleep 1  # (wall time for the last estimates to reach the recorder)
 stop_all
 
-"$PY" -m vinenav experiment --bag "$OUT/sim" --robot husky_sim --out "$OUT/report" \
-    --set "estimates.vinenav_node.file=$OUT/live.bag" \
-    --set estimates.vinenav_node.topic=/odometry/filtered
-"$PY" -m vinenav fuse "$OUT/live.bag" --params "$CONFIGS/thesis_ekf_gps.yaml" \
-    --tum "$OUT/offline_fuse.tum"
-"$PY" -m vinenav evaluate "$OUT/live.bag" "$OUT/live.bag" "$OUT/offline_fuse.tum" \
-    --ref-topic /ground_truth/odom --topic /odometry/filtered --align posyaw \
-    --out "$OUT/node_report" --json "$OUT/node.json"
+experiment=("$PY" -m vinenav experiment --bag "$OUT/sim" --robot husky_sim --out "$OUT/report")
+for i in "${!FILTERS[@]}"; do
+    experiment+=(--set "estimates.${LABELS[i]}.file=$OUT/live.bag"
+                 --set "estimates.${LABELS[i]}.topic=/${FILTERS[i]}/odometry/filtered")
+done
+"${experiment[@]}"
+for filter in "${FILTERS[@]}"; do
+    mkdir -p "$OUT/node/$filter"
+    "$PY" -m vinenav fuse "$OUT/live.bag" --params "$OUT/node_params.yaml" --node "$filter" \
+        --tum "$OUT/node/$filter/offline_fuse.tum"
+    "$PY" -m vinenav evaluate "$OUT/live.bag" "$OUT/live.bag" "$OUT/node/$filter/offline_fuse.tum" \
+        --ref-topic /ground_truth/odom --topic "/$filter/odometry/filtered" --align posyaw \
+        --out "$OUT/node/$filter/report" --json "$OUT/node/$filter/scores.json"
+done
 echo "written by scripts/live_demo.sh (preset $PRESET, rate $RATE)" >"$OUT/$MARKER"
 DONE=1
-echo "live_demo: report $OUT/report/index.html; the node's live estimate $OUT/node_report/index.html"
+echo "live_demo: report $OUT/report/index.html; each filter's live estimate" \
+     "$OUT/node/FILTER/report/index.html (FILTER: ${FILTERS[*]})"

@@ -12,6 +12,26 @@ from vinenav.commands.common import Overwrite, console, exit_interrupted, report
 from vinenav.errors import InputError
 from vinenav.recording import TF_STATIC_TOPIC
 
+MIN_RATE = 0.01
+
+
+AUTO_RATE = "auto"
+
+
+def _rate_value(text: str) -> float:
+    """``--rate``'s number (simulated seconds per wall second).
+
+    Raises:
+        InputError: not a number of at least 0.01, nor ``auto``.
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value >= MIN_RATE:
+        raise InputError(f"expected a number >= {MIN_RATE:g} or auto, got {text!r}", field="rate")
+    return value
+
 
 def register(app: typer.Typer) -> None:
     """Add ``simulate`` to ``app``."""
@@ -60,9 +80,12 @@ def register(app: typer.Typer) -> None:
             ),
         ] = False,
         rate: Annotated[
-            float | None,
+            str | None,
             typer.Option(
-                help="With --live: simulated seconds per wall second (default 1).", min=0.01
+                help="With --live: simulated seconds per wall second (default 1), or auto: "
+                "render ahead and publish at the pace the run delivers, at most real time, "
+                "with /clock advancing evenly (for the camera, slower than real time here).",
+                metavar="RATE|auto",
             ),
         ] = None,
         overwrite: Overwrite = False,
@@ -87,6 +110,8 @@ def register(app: typer.Typer) -> None:
         )  # fmt: skip
         if rate is not None and not live:
             raise InputError("--rate paces a --live run; add --live", field="rate")
+        smooth = rate == AUTO_RATE
+        pace = 1.0 if rate is None or smooth else _rate_value(rate)
         publisher = None
         if live:
             from vinenav.pipeline.simulate import check_request
@@ -96,7 +121,7 @@ def register(app: typer.Typer) -> None:
             ensure_ros_python()
             from vinenav.ros1.live import LivePublisher
 
-            publisher = LivePublisher(rate=1.0 if rate is None else rate)
+            publisher = LivePublisher(rate=pace, smooth=smooth)
         started = time.perf_counter()
         columns = (TextColumn("simulating"), BarColumn(),
                    TextColumn("{task.completed:.1f} s simulated"),
@@ -112,9 +137,12 @@ def register(app: typer.Typer) -> None:
             try:
                 sinks = [] if publisher is None else [publisher]
                 summary = run_simulate(request, on_progress=on_progress, sinks=sinks)
-            finally:
+            except BaseException:
                 if publisher is not None:
-                    publisher.close()
+                    publisher.close(cancel=True)
+                raise
+            if publisher is not None:
+                publisher.close(cancel=summary.interrupted)
         table = Table(title=f"recorded {summary.bag_path}", title_justify="left")
         table.add_column("topic")
         table.add_column("messages", justify="right")
@@ -130,11 +158,22 @@ def register(app: typer.Typer) -> None:
             f"(real-time factor {summary.real_time_factor:.2f})",
             highlight=False,
         )
-        if publisher is not None:
+        stats = None if publisher is None else publisher.pace
+        if publisher is not None and stats is None:
             console.print(
                 f"published {publisher.published} messages live at {publisher.rate:g}x real "
                 f"time (at most {publisher.lag_s:.3f} s late)",
                 highlight=False,
             )
+        elif publisher is not None and stats is not None:
+            console.print(
+                f"published {publisher.published} messages live at the run's pace: "
+                f"{stats.mean_rate:.3f}x real time on average ({stats.sim_s:.2f} s in "
+                f"{stats.wall_s:.2f} s; rate {stats.min_rate:.3f}-{stats.max_rate:.3f} while "
+                f"simulating, at most {stats.max_wall_gap_s:.3f} s between two messages)",
+                highlight=False,
+            )
         if summary.interrupted:
             exit_interrupted("the bag holds the run until then")
+        if publisher is not None and publisher.cut:
+            exit_interrupted("the bag is complete; the live run stopped before its end")

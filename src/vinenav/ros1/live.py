@@ -10,6 +10,12 @@ sample stamped ``t`` s goes out ``t / rate`` wall seconds after the first one (a
 that, e.g. rendering the camera, is published as soon as it is made; :attr:`LivePublisher.lag_s`
 says how late it got). Simulated time starts at 0 s, as in the bag.
 
+With ``smooth=True`` (``--rate auto``) the run renders ahead instead: its messages go into a
+:class:`~vinenav.sim.pacing.SmoothPacer` and a thread of the publisher sends each one, ``/clock``
+first, when the pacer's clock reaches its stamp. That clock runs at the pace the run delivers (at
+most ``rate``), measured as it goes, so that it advances evenly even when the camera's frames
+come in bursts at a fraction of real time; each camera frame goes out at its own stamp.
+
 The node is started with rospy's signal handlers disabled: Ctrl-C, SIGTERM and SIGHUP stay
 vinenav's (:mod:`vinenav.interrupts`), so the run ends as a recording does, with a valid bag.
 """
@@ -17,6 +23,7 @@ vinenav's (:mod:`vinenav.interrupts`), so the run ends as a recording does, with
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -29,6 +36,7 @@ from tf2_msgs.msg import TFMessage
 from vinenav.errors import InputError
 from vinenav.recording import SIM_TOPICS, TF_STATIC_TOPIC
 from vinenav.ros1 import messages
+from vinenav.sim.pacing import PaceStats, SmoothPacer
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,
@@ -66,13 +74,15 @@ class LivePublisher:
     """Publishes a simulation run on ROS 1, paced at ``rate`` times real time.
 
     Args:
-        rate: simulated seconds per wall second (1: real time).
+        rate: simulated seconds per wall second (1: real time); with ``smooth``, the fastest.
+        smooth: render ahead and publish on a smooth clock at the run's own pace
+            (:class:`~vinenav.sim.pacing.SmoothPacer`).
 
     Raises:
         InputError: ``rate`` not positive, or no ROS master at ``$ROS_MASTER_URI``.
     """
 
-    def __init__(self, rate: float = 1.0) -> None:
+    def __init__(self, rate: float = 1.0, smooth: bool = False) -> None:
         if not rate > 0.0:
             raise InputError(f"the rate must be positive, got {rate!r}", field="rate")
         if not rosgraph.is_master_online():
@@ -87,6 +97,10 @@ class LivePublisher:
         self._publishers: dict[str, Any] = {}
         self._wall_zero: float | None = None
         self._clock_s = -1.0
+        self.pacer: SmoothPacer[tuple[str, object]] | None = SmoothPacer(rate) if smooth else None
+        self.cut = False
+        """The run ended (interrupted) before every buffered message went out."""
+        self._sender: threading.Thread | None = None
         rospy.init_node(NODE_NAME, argv=[sys.argv[0]], disable_signals=True)
         self._clock = rospy.Publisher(CLOCK_TOPIC, Clock, queue_size=QUEUE_SIZE)
         self._static = rospy.Publisher(TF_STATIC_TOPIC, TFMessage, queue_size=1, latch=True)
@@ -108,9 +122,16 @@ class LivePublisher:
             )
         self._static.publish(messages.static_tf_message(transforms, 0.0))
         time.sleep(ADVERTISE_WAIT_S)
+        if self.pacer is not None:
+            self._sender = threading.Thread(target=self._send, args=(self.pacer,), daemon=True)
+            self._sender.start()
 
     def advance(self, stamp_s: float) -> None:
-        """Wait until ``stamp_s`` is due on the wall clock, then publish it on ``/clock``."""
+        """Wait until ``stamp_s`` is due on the wall clock, then publish it on ``/clock`` (with
+        ``smooth``: wait while the run is too far ahead of the clock)."""
+        if self.pacer is not None:
+            self.pacer.hold(stamp_s)
+            return
         now = time.monotonic()
         if self._wall_zero is None:
             self._wall_zero = now - stamp_s / self.rate
@@ -124,13 +145,47 @@ class LivePublisher:
             self._clock.publish(messages.clock_message(stamp_s))
 
     def write(self, topic: str, sample: object) -> None:
-        """Publish one message of ``topic`` (advertised by :meth:`start`)."""
+        """Publish one message of ``topic`` (advertised by :meth:`start`; with ``smooth``,
+        when the clock reaches its stamp)."""
+        if self.pacer is not None:
+            self.pacer.put(float(getattr(sample, "stamp_s")), (topic, sample))  # noqa: B009
+            return
         self._publishers[topic].publish(messages.message_from_sample(sample))
         self.published += 1
 
+    def _send(self, pacer: SmoothPacer[tuple[str, object]]) -> None:
+        """The smooth publisher's thread: each message, ``/clock`` first, when it is due."""
+        while (due := pacer.take()) is not None:
+            stamp_s, (topic, sample) = due
+            if stamp_s > self._clock_s:
+                self._clock_s = stamp_s
+                self._clock.publish(messages.clock_message(stamp_s))
+            self._publishers[topic].publish(messages.message_from_sample(sample))
+            self.published += 1
+
+    @property
+    def pace(self) -> PaceStats | None:
+        """How the smooth publisher's messages went out (``None`` without ``smooth``)."""
+        return None if self.pacer is None else self.pacer.stats()
+
     # --- end -----------------------------------------------------------------------------------
-    def close(self) -> None:
-        """Let the last messages go out, then shut the node down."""
+    def close(self, cancel: bool = False) -> None:
+        """Let the last messages go out (drop them if ``cancel``), then shut the node down.
+
+        With ``smooth`` this waits for the buffered messages' time; a Ctrl-C (SIGTERM, SIGHUP)
+        then drops the rest and sets :attr:`cut`.
+        """
+        if self.pacer is not None and self._sender is not None:
+            if cancel:
+                self.pacer.cancel()
+            self.pacer.finish()
+            try:
+                while self._sender.is_alive():
+                    self._sender.join(0.2)
+            except KeyboardInterrupt:
+                self.pacer.cancel()
+                self.cut = True
+                self._sender.join(1.0)
         if not rospy.is_shutdown():
             time.sleep(FLUSH_WAIT_S)
             rospy.signal_shutdown("simulation ended")
