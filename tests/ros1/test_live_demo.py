@@ -1,11 +1,15 @@
-"""``make live-demo`` end to end (scripts/live_demo.sh): roscore, ``vinenav simulate --live``,
-``vinenav node`` with its wheel and GNSS odometry, ``rosbag record``; then the reports.
+"""``make live-demo`` end to end (scripts/live_demo.sh): roscore, ``vinenav simulate --live
+--rate auto`` with the camera, one ``vinenav node`` running the thesis' GPS filter, its VO filter
+and the fused filter with the wheel, GNSS and visual odometry, ``rosbag record``; then the
+reports.
 
-Eight simulated seconds of thesis_straight, camera off (about 40 s of wall time). The simulator's
-GNSS needs 5 s to reach an RTK fix, so the GNSS odometry starts at 5 s: its datum is the first
-used fix (``vinenav gnss``'s rule without a datum), and the thesis filter (world frame ``odom``)
-jumps there to the GNSS origin. That start-up jump, the same in the live node and offline, is most
-of the ATE asserted below (0.95 m measured, both ways), not a failure of the node.
+Eight simulated seconds of thesis_straight (about 75 s of wall time here: the camera renders at
+about half of real time while the node's visual odometry runs beside it). The simulator's GNSS
+needs 5 s to reach an RTK fix, so the GNSS odometry starts at 5 s: its datum is the first used fix
+(``vinenav gnss``'s rule without a datum), and the filters reading it (world frame ``odom``) jump
+there to the GNSS origin. That start-up jump, the same in the live node and offline, is most of
+the GPS and fused filters' ATE asserted below (0.95 m measured, both ways), not a failure of the
+node.
 """
 
 from __future__ import annotations
@@ -24,16 +28,26 @@ from tests.ros1.harness import positions_by_stamp, rmse_on_common_stamps
 from vinenav.evaluation.result import ExperimentResult
 from vinenav.io.rosbag.read import read_samples
 from vinenav.io.trajectories import read_tum
-from vinenav.recording import SIM_TOPICS
+from vinenav.recording import SIM_TOPICS, VO_ODOM_TOPIC
 
 SCRIPT = REPO_ROOT / "scripts" / "live_demo.sh"
 DURATION_S = 8.0
+FREQUENCY_HZ = 30.0
+"""The three filters' ``frequency``."""
+FILTERS = {"thesis_ekf_gps": ("live_ekf_gps", "ekf_gps"),
+           "thesis_ekf_vo": ("live_ekf_vo", "ekf_vo"),
+           "fused_ekf": ("live_ekf_fused", "ekf_fused")}  # fmt: skip
+"""Filter node: its live and its offline estimate's names in the experiment report."""
 NODE_VS_OFFLINE_M = 0.02
 """Live node vs ``vinenav fuse`` replaying the node's own recorded inputs, on stamps within 11 ms
-of each other with no GNSS fix between them (measured 0.003-0.004 m; the pairs across the 2 m
-jump at the first fix, 10 ms apart, would count that jump)."""
+of each other with no GNSS fix between them (measured 0.003-0.004 m for the GPS filter, 0.007 m
+for the VO filter; the pairs across the 2 m jump at the first fix, 10 ms apart, would count that
+jump). Not asserted for the fused filter: the visual odometry arrives behind its filter (71 of
+120 messages live), and how far behind depends on the wall-clock timing the replay cannot see
+(0.03 m measured)."""
 ATE_MARGIN_M = 0.02
-"""The node's ATE may exceed the offline replay's by this much (measured: 0.950 vs 0.952 m)."""
+"""A filter's live ATE may exceed its offline replay's by this much (measured: GPS 0.950 vs
+0.952 m, VO 0.0235 vs 0.0238 m, fused 0.936 vs 0.933 m)."""
 
 
 def _run_demo(out: object, *options: str) -> subprocess.CompletedProcess[str]:
@@ -57,6 +71,7 @@ def test_live_demo_end_to_end(ros1, tmp_path):
     assert result.returncode == 0, f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}"
     assert (out / "live_demo.txt").is_file()
     live, sim = out / "live.bag", out / "sim"
+    print(next(line for line in result.stdout.splitlines() if "live at the run's pace" in line))
 
     # what went over ROS 1 is what the simulator wrote to its own bag, message for message
     for topic in (SIM_TOPICS.imu, SIM_TOPICS.joint_states, SIM_TOPICS.gnss, SIM_TOPICS.scan,
@@ -71,9 +86,23 @@ def test_live_demo_end_to_end(ros1, tmp_path):
         np.testing.assert_array_equal(a.angular_velocity, b.angular_velocity)
         np.testing.assert_array_equal(a.quat_xyzw, b.quat_xyzw)
 
-    # the node ran its wheel and GNSS odometry and its filter at 30 Hz of simulated time
-    node = positions_by_stamp(live, "/odometry/filtered")
-    assert len(node[0]) >= 0.9 * 30 * DURATION_S
+    # every camera frame reached the visual odometry, which tracked it
+    frames = [m.sample.stamp_s for m in read_samples(sim, [SIM_TOPICS.colour])]
+    vo_stamps = [m.sample.stamp_s for m in read_samples(live, [VO_ODOM_TOPIC])]
+    assert len(frames) >= 15 * DURATION_S
+    assert vo_stamps == frames
+
+    # each filter published its states at its frequency in simulated time, under a /clock that
+    # never stalled the node's timer: within 10 % of 30 per simulated second, over the whole run
+    for name in FILTERS:
+        stamps = positions_by_stamp(live, f"/{name}/odometry/filtered")[0]
+        span = stamps[-1] - stamps[0]
+        per_s = (len(stamps) - 1) / span
+        print(f"{name}: {len(stamps)} states over {span:.2f} s of simulated time: {per_s:.2f}/s")
+        assert span >= DURATION_S - 0.5
+        assert abs(per_s - FREQUENCY_HZ) <= 0.1 * FREQUENCY_HZ
+        steps = np.diff(stamps)
+        assert steps.max() <= 2.5 / FREQUENCY_HZ, (name, steps.max())  # no burst of missed ticks
     assert len(positions_by_stamp(live, "/odometry/wheel")[0]) >= 0.9 * 50 * DURATION_S
     assert len(positions_by_stamp(live, "/odometry/gps")[0]) >= 10  # RTK-fixed fixes from 5 s
 
@@ -85,36 +114,45 @@ def test_live_demo_end_to_end(ros1, tmp_path):
             for status in reader.deserialize(raw, conn.msgtype).status:
                 last[status.name] = {kv.key: kv.value for kv in status.values}
     wheel, gnss = last["/vinenav_node: wheel odometry"], last["/vinenav_node: gnss odometry"]
+    vo = last["/vinenav_node: visual odometry"]
     assert int(wheel["published"]) >= 0.8 * 50 * DURATION_S and wheel["skipped"] == "0"
     assert int(gnss["used"]) == int(gnss["published"]) >= 10
     assert int(gnss["rejected_quality"]) >= 0.8 * 5 * 5  # RTK float in the first 5 s
+    assert vo["dropped"] == "0" and vo["lost"] == "0"
+    for name in ("thesis_ekf_vo", "fused_ekf"):  # the filters used the visual odometry
+        vo_input = "odom1" if name == "thesis_ekf_vo" else "odom2"
+        fused = int(last[f"/vinenav_node: {name}: {vo_input}"]["fused"])
+        assert fused >= 0.8 * 15 * (DURATION_S - 1.0), name
 
-    # the live estimate is what vinenav fuse computes offline from the node's own inputs
-    offline = read_tum(out / "offline_fuse.tum")
-    assert offline.stamps_s is not None
+    # each live estimate is what vinenav fuse computes offline from the node's own inputs, and
+    # scores as well against the truth (posyaw ATE of both, from vinenav evaluate)
     fixes_s = positions_by_stamp(live, "/odometry/gps")[0]
-    rmse, pairs = rmse_on_common_stamps(
-        node, (offline.stamps_s, offline.positions_xyz), breaks_s=fixes_s
-    )
-    print(f"node vs offline fuse: {rmse:.4f} m RMSE over {pairs} stamps")
-    assert pairs >= 0.5 * len(node[0])
-    assert rmse <= NODE_VS_OFFLINE_M
-
-    # and scores as well against the truth (posyaw ATE of both, from vinenav evaluate)
-    scores = json.loads((out / "node.json").read_text())["estimates"]
-    ate_live, ate_offline = scores["live"]["ate"]["rmse"], scores["offline_fuse"]["ate"]["rmse"]
-    print(f"ATE vs truth: live {ate_live:.4f} m, offline {ate_offline:.4f} m")
-    assert ate_live <= ate_offline + ATE_MARGIN_M
-    assert (out / "node_report" / "index.html").is_file()
-    # the experiment's report on the simulator's bag scores the node's live estimate beside the
-    # offline filters, with evaluate's number (its truth is the simulator's, not the recorded)
-    result = ExperimentResult.from_json(json.loads((out / "report" / "summary.json").read_text()))
-    in_report = result.ate_rmse("vinenav_node", "truth")
-    offline_filter = result.ate_rmse("ekf_gps", "truth")
-    print(f"experiment report: vinenav_node {in_report}, ekf_gps {offline_filter}")
-    assert in_report == pytest.approx(ate_live, abs=1e-3)
-    assert offline_filter is not None
-    assert "vinenav_node" in (out / "report" / "index.html").read_text()
+    report = ExperimentResult.from_json(json.loads((out / "report" / "summary.json").read_text()))
+    html = (out / "report" / "index.html").read_text()
+    for name, (label, offline_label) in FILTERS.items():
+        node = positions_by_stamp(live, f"/{name}/odometry/filtered")
+        offline = read_tum(out / "node" / name / "offline_fuse.tum")
+        assert offline.stamps_s is not None
+        rmse, pairs = rmse_on_common_stamps(
+            node, (offline.stamps_s, offline.positions_xyz), breaks_s=fixes_s
+        )
+        scores = json.loads((out / "node" / name / "scores.json").read_text())["estimates"]
+        ate_live, ate_offline = scores["live"]["ate"]["rmse"], scores["offline_fuse"]["ate"]["rmse"]
+        # the experiment's report on the simulator's bag scores the live estimate beside the
+        # offline filters, with evaluate's number (its truth is the simulator's, not the recorded)
+        in_report = report.ate_rmse(label, "truth")
+        offline_filter = report.ate_rmse(offline_label, "truth")
+        print(f"{name}: live vs offline fuse {rmse:.4f} m RMSE over {pairs} stamps; ATE vs truth: "
+              f"live {ate_live:.4f} m, offline replay {ate_offline:.4f} m; report: {label} "
+              f"{in_report}, {offline_label} {offline_filter}")  # fmt: skip
+        assert pairs >= 0.5 * len(node[0])
+        if name != "fused_ekf":
+            assert rmse <= NODE_VS_OFFLINE_M, name
+        assert ate_live <= ate_offline + ATE_MARGIN_M, name
+        assert (out / "node" / name / "report" / "index.html").is_file()
+        assert in_report == pytest.approx(ate_live, abs=1e-3)
+        assert offline_filter is not None
+        assert label in html
 
 
 def test_live_demo_refuses_a_folder_it_did_not_write(tmp_path):
