@@ -149,9 +149,7 @@ def register(app: typer.Typer) -> None:
         table.add_column("rate (Hz)", justify="right")
         for topic, count in sorted(summary.counts.items()):
             hz = (count - 1) / summary.duration_s if summary.duration_s > 0 else 0.0
-            table.add_row(
-                topic, str(count), "latched" if topic == TF_STATIC_TOPIC else f"{hz:.2f}"
-            )
+            table.add_row(topic, str(count), "latched" if topic == TF_STATIC_TOPIC else f"{hz:.2f}")
         console.print(table)
         console.print(
             f"simulated {summary.duration_s:.2f} s in {summary.wall_s:.2f} s "
