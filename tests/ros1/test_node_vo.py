@@ -3,8 +3,8 @@
 A roscore on its own port under ``/use_sim_time``; the node runs the thesis' VO filter
 (``configs/thesis_ekf_vo.yaml``: wheel odometry, ``/odometry/vo``, the IMU) with its wheel and
 visual odometry in the same process; ``rosbag record`` keeps what it publishes. The RGB-D frames
-come from ``vinenav simulate --live`` (the camera renders at about a quarter of real time on 2
-cores) and, at real time (15 fps), from a replay of a simulated recording by the same publisher
+come from ``vinenav simulate --live --rate auto`` (the camera renders at a fraction of real time
+on 2 cores: the run publishes at the pace it keeps, /clock advancing evenly) and, at real time (15 fps), from a replay of a simulated recording by the same publisher
 (``replay_peer.py``). The odometry the node publishes is compared with ``vinenav vo`` on the
 simulator's own bag: the same frames, so the same numbers.
 """
@@ -89,9 +89,9 @@ def compare_with_offline(live: Path, sim: Path) -> tuple[int, float]:
     return len(received), worst
 
 
-def check_filter_and_counts(live: Path, frames: int, cycles: float = 0.8) -> dict[str, str]:
+def check_filter_and_counts(live: Path, frames: int) -> dict[str, str]:
     filtered = list(read_samples(live, ["/odometry/filtered"]))
-    assert len(filtered) >= cycles * 30 * DURATION_S  # the filter at 30 Hz of simulated time
+    assert len(filtered) >= 0.8 * 30 * DURATION_S  # the filter at 30 Hz of simulated time
     last = last_diagnostics(live)
     vo, vo_sensor = last["/vinenav_node: visual odometry"], last["/vinenav_node: odom1"]
     assert int(vo_sensor["fused"]) >= 0.8 * 15 * (DURATION_S - 1.0)  # the filter used odometry/vo
@@ -112,18 +112,18 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_simulate_live_with_the_camera_feeds_the_nodes_visual_odometry(ros1, tmp_path):
     sim = tmp_path / "sim"
-    simulate = [sys.executable, "-m", "vinenav", "simulate", "--live", "--preset",
-                "thesis_straight", "--duration", str(DURATION_S), "--out", str(sim)]  # fmt: skip
+    simulate = [sys.executable, "-m", "vinenav", "simulate", "--live", "--rate", "auto",
+                "--preset", "thesis_straight", "--duration", str(DURATION_S),
+                "--out", str(sim)]  # fmt: skip
     with ros_system(tmp_path) as ros:
         live, log = run_live(ros, tmp_path, simulate)
     frames = len(list(read_samples(sim, [SIM_TOPICS.colour])))
     count, worst = compare_with_offline(live, sim)
     assert count == frames >= 15 * DURATION_S - 1  # every frame tracked (none dropped)
     assert worst <= LIVE_VS_OFFLINE
-    # The renderer makes the simulated clock advance in bursts (the samples after a frame in
-    # flight wait for it), and rospy's timer ticks once per burst: about 8 states a second
-    # here, not 30 (the filter's own cycle; 30 a second from the real-time replay below).
-    check_filter_and_counts(live, frames, cycles=0.2)
+    # (at a fixed rate the renderer would make the clock advance in bursts, and rospy's timer
+    # tick once per burst: about 8 states a simulated second, not 30; --rate auto keeps it even)
+    check_filter_and_counts(live, frames)
     assert "said once" not in log, log
 
 
