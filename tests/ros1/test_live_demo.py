@@ -86,12 +86,6 @@ def test_live_demo_end_to_end(ros1, tmp_path):
         np.testing.assert_array_equal(a.angular_velocity, b.angular_velocity)
         np.testing.assert_array_equal(a.quat_xyzw, b.quat_xyzw)
 
-    # every camera frame reached the visual odometry, which tracked it
-    frames = [m.sample.stamp_s for m in read_samples(sim, [SIM_TOPICS.colour])]
-    vo_stamps = [m.sample.stamp_s for m in read_samples(live, [VO_ODOM_TOPIC])]
-    assert len(frames) >= 15 * DURATION_S
-    assert vo_stamps == frames
-
     # each filter published its states at its frequency in simulated time, under a /clock that
     # never stalled the node's timer: within 10 % of 30 per simulated second, over the whole run
     for name in FILTERS:
@@ -118,6 +112,13 @@ def test_live_demo_end_to_end(ros1, tmp_path):
     assert int(wheel["published"]) >= 0.8 * 50 * DURATION_S and wheel["skipped"] == "0"
     assert int(gnss["used"]) == int(gnss["published"]) >= 10
     assert int(gnss["rejected_quality"]) >= 0.8 * 5 * 5  # RTK float in the first 5 s
+    # every camera frame reached the visual odometry, which tracked it (the first may come
+    # before the first CameraInfo: topics do not keep order between them; it is counted)
+    frames = [m.sample.stamp_s for m in read_samples(sim, [SIM_TOPICS.colour])]
+    vo_stamps = [m.sample.stamp_s for m in read_samples(live, [VO_ODOM_TOPIC])]
+    early = int(vo["before_camera_info"])
+    assert len(frames) >= 15 * DURATION_S and early <= 1
+    assert vo_stamps == frames[early:]
     assert vo["dropped"] == "0" and vo["lost"] == "0"
     for name in ("thesis_ekf_vo", "fused_ekf"):  # the filters used the visual odometry
         vo_input = "odom1" if name == "thesis_ekf_vo" else "odom2"

@@ -4,9 +4,10 @@ A roscore on its own port under ``/use_sim_time``; the node runs the thesis' VO 
 (``configs/thesis_ekf_vo.yaml``: wheel odometry, ``/odometry/vo``, the IMU) with its wheel and
 visual odometry in the same process; ``rosbag record`` keeps what it publishes. The RGB-D frames
 come from ``vinenav simulate --live --rate auto`` (the camera renders at a fraction of real time
-on 2 cores: the run publishes at the pace it keeps, /clock advancing evenly) and, at real time (15 fps), from a replay of a simulated recording by the same publisher
-(``replay_peer.py``). The odometry the node publishes is compared with ``vinenav vo`` on the
-simulator's own bag: the same frames, so the same numbers.
+on 2 cores: the run publishes at the pace it keeps, /clock advancing evenly) and, at real time
+(15 fps), from a replay of a simulated recording by the same publisher (``replay_peer.py``).
+The odometry the node publishes is compared with ``vinenav vo`` on the simulator's own bag: the
+same frames, so the same numbers.
 """
 
 from __future__ import annotations
