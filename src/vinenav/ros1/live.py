@@ -11,7 +11,7 @@ that, e.g. rendering the camera, is published as soon as it is made; :attr:`Live
 says how late it got). Simulated time starts at 0 s, as in the bag.
 
 With ``smooth=True`` (``--rate auto``) the run renders ahead instead: its messages go into a
-:class:`~vinenav.sim.pacing.SmoothPacer` and a thread of the publisher sends each one, ``/clock``
+:class:`~vinenav.stream.pacing.SmoothPacer` and a thread of the publisher sends each one, ``/clock``
 first, when the pacer's clock reaches its stamp. That clock runs at the pace the run delivers (at
 most ``rate``), measured as it goes, so that it advances evenly even when the camera's frames
 come in bursts at a fraction of real time; each camera frame goes out at its own stamp.
@@ -36,7 +36,7 @@ from tf2_msgs.msg import TFMessage
 from vinenav.errors import InputError
 from vinenav.recording import SIM_TOPICS, TF_STATIC_TOPIC
 from vinenav.ros1 import messages
-from vinenav.sim.pacing import PaceStats, SmoothPacer
+from vinenav.stream.pacing import PaceStats, SmoothPacer
 from vinenav.types import (
     CameraInfoSample,
     ImageSample,
@@ -76,7 +76,7 @@ class LivePublisher:
     Args:
         rate: simulated seconds per wall second (1: real time); with ``smooth``, the fastest.
         smooth: render ahead and publish on a smooth clock at the run's own pace
-            (:class:`~vinenav.sim.pacing.SmoothPacer`).
+            (:class:`~vinenav.stream.pacing.SmoothPacer`).
 
     Raises:
         InputError: ``rate`` not positive, or no ROS master at ``$ROS_MASTER_URI``.

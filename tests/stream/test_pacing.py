@@ -8,7 +8,7 @@ import threading
 import numpy as np
 import pytest
 
-from vinenav.sim.pacing import PaceClock, SmoothPacer
+from vinenav.stream.pacing import PaceClock, SmoothPacer
 
 STAMP_STEP_S = 0.01
 """The run's messages: one every 10 ms of simulated time (the IMU's rate)."""
