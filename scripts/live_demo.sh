@@ -130,9 +130,13 @@ for node in /vinenav_node /live_record; do
     running "$node" || { echo "live_demo: $node did not start (see $OUT/logs)" >&2; exit 1; }
 done
 # (the node subscribes once its visual odometry's worker has started)
-subscribed() { rostopic info "$1" 2>/dev/null | grep -q "^ \* /vinenav_node "; }
-for _ in $(seq 600); do subscribed /camera/color/image_raw && break; sleep 0.2; done
-subscribed /camera/color/image_raw ||
+subscribed() {  # (grep -q on a pipe could end rostopic early: SIGPIPE, under pipefail)
+    local info; info=$(rostopic info "$1" 2>/dev/null) || return 1
+    grep -q "^ \* /vinenav_node " <<<"$info"
+}
+ready=0
+for _ in $(seq 600); do subscribed /camera/color/image_raw && { ready=1; break; }; sleep 0.2; done
+[ "$ready" = 1 ] ||
     { echo "live_demo: /vinenav_node did not subscribe to the camera (see $OUT/logs)" >&2; exit 1; }
 
 sim=("$PY" -m vinenav simulate --live --rate "$RATE" --preset "$PRESET" --camera
