@@ -42,6 +42,7 @@ RATE=${LIVE_RATE:-auto}
 FILTERS=(thesis_ekf_gps thesis_ekf_vo fused_ekf)  # (the filter nodes of the three YAMLs)
 OUTPUTS=("${FILTERS[@]/%//odometry/filtered}")
 LABELS=(live_ekf_gps live_ekf_vo live_ekf_fused)  # (their names in the experiment report)
+VO_HISTORY_S=1.0  # (seconds of history the filters reading odometry/vo keep: see below)
 CONFIGS=$("$PY" -c 'import vinenav, pathlib; print(pathlib.Path(vinenav.__file__).parent / "configs")')
 
 OLD=""
@@ -95,17 +96,22 @@ PIDS+=($!)
 for _ in $(seq 300); do rosparam set /use_sim_time true 2>/dev/null && break; sleep 0.1; done
 rosparam get /use_sim_time >/dev/null
 
-# The three filters in one YAML; one transform odom -> base_link, the GPS filter's.
-"$PY" - "$OUT/node_params.yaml" "$CONFIGS"/{thesis_ekf_gps,thesis_ekf_vo,fused}.yaml <<'EOF'
+# The three filters in one YAML; one transform odom -> base_link, the GPS filter's. Live, the
+# visual odometry reaches its filters late by its tracking time (the worker's 4 pending frames,
+# 0.27 s, and up to 0.45 s of tracking seen on this loaded machine): the filters reading it keep
+# $VO_HISTORY_S s of history and rewind for a late message (robot_localization's
+# smooth_lagged_data) instead of fusing it into a newer state.
+"$PY" - "$OUT/node_params.yaml" "$VO_HISTORY_S" "$CONFIGS"/{thesis_ekf_gps,thesis_ekf_vo,fused}.yaml <<'EOF'
 import sys, yaml
 merged = {}
-for i, path in enumerate(sys.argv[2:]):
+for i, path in enumerate(sys.argv[3:]):
     with open(path) as f:
         nodes = yaml.safe_load(f)
     for name, node in nodes.items():
         assert name not in merged, name
         if i > 0:
-            node["ros__parameters"]["publish_tf"] = False
+            node["ros__parameters"].update(publish_tf=False, smooth_lagged_data=True,
+                                           history_length=float(sys.argv[2]))
         merged[name] = node
 with open(sys.argv[1], "w") as f:
     yaml.safe_dump(merged, f, sort_keys=False)

@@ -45,6 +45,9 @@ for the VO filter; the pairs across the 2 m jump at the first fix, 10 ms apart, 
 jump). Not asserted for the fused filter: the visual odometry arrives behind its filter (71 of
 120 messages live), and how far behind depends on the wall-clock timing the replay cannot see
 (0.03 m measured)."""
+JUMP_CYCLES = 3
+"""Filter cycles after the first GNSS fix left out of the live-vs-replay comparison (measured: the
+jump landed one cycle apart in 2 of 8 runs, 2 m on one pair, 0.13 m RMSE)."""
 ATE_MARGIN_M = 0.02
 """A filter's live ATE may exceed its offline replay's by this much (measured: GPS 0.950 vs
 0.952 m, VO 0.0235 vs 0.0238 m, fused 0.936 vs 0.933 m)."""
@@ -131,7 +134,11 @@ def test_live_demo_end_to_end(ros1, tmp_path):
     report = ExperimentResult.from_json(json.loads((out / "report" / "summary.json").read_text()))
     html = (out / "report" / "index.html").read_text()
     for name, (label, offline_label) in FILTERS.items():
-        node = positions_by_stamp(live, f"/{name}/odometry/filtered")
+        stamps, positions = positions_by_stamp(live, f"/{name}/odometry/filtered")
+        # (live, the first fix may land a cycle later than in the replay: the 2 m jump to the
+        # GNSS origin is then on different stamps, which is arrival timing, not the filter)
+        settled = (stamps < fixes_s[0]) | (stamps >= fixes_s[0] + JUMP_CYCLES / FREQUENCY_HZ)
+        node = (stamps[settled], positions[settled])
         offline = read_tum(out / "node" / name / "offline_fuse.tum")
         assert offline.stamps_s is not None
         rmse, pairs = rmse_on_common_stamps(
@@ -146,7 +153,7 @@ def test_live_demo_end_to_end(ros1, tmp_path):
         print(f"{name}: live vs offline fuse {rmse:.4f} m RMSE over {pairs} stamps; ATE vs truth: "
               f"live {ate_live:.4f} m, offline replay {ate_offline:.4f} m; report: {label} "
               f"{in_report}, {offline_label} {offline_filter}")  # fmt: skip
-        assert pairs >= 0.5 * len(node[0])
+        assert pairs >= 0.5 * len(stamps)
         if name != "fused_ekf":
             assert rmse <= NODE_VS_OFFLINE_M, name
         assert ate_live <= ate_offline + ATE_MARGIN_M, name
