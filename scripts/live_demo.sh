@@ -5,8 +5,9 @@
 #
 # Starts a roscore on a free port (/use_sim_time true), one `vinenav node` running the thesis'
 # GPS filter, its VO filter and the fused filter (OUT/node_params.yaml: configs/thesis_ekf_gps,
-# thesis_ekf_vo and fused in one YAML, the GPS filter alone publishing the transform; each filter
-# publishes FILTER/odometry/filtered) with the wheel, GNSS and visual odometry in the same process
+# thesis_ekf_vo and fused in one YAML, the GPS filter alone publishing the transform, the two
+# reading the late visual odometry rewinding for it; each filter publishes
+# FILTER/odometry/filtered) with the wheel, GNSS and visual odometry in the same process
 # (the tracker in its worker), `rosbag record` of the sensors (not the camera's images) and of
 # what the node publishes, and `vinenav simulate --live` (preset $LIVE_PRESET, default
 # thesis_straight) with the camera. The camera renders at a fraction of real time on 2 cores and

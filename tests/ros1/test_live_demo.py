@@ -71,7 +71,9 @@ def _run_demo(out: object, *options: str) -> subprocess.CompletedProcess[str]:
 def test_live_demo_end_to_end(ros1, tmp_path):
     out = tmp_path / "live"
     result = _run_demo(out)
-    assert result.returncode == 0, f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}"
+    # (stderr: a command's error line, then the tails of the logs)
+    failure = f"{result.stdout[-3000:]}\n{result.stderr[:3000]}\n[...]\n{result.stderr[-3000:]}"
+    assert result.returncode == 0, failure
     assert (out / "live_demo.txt").is_file()
     live, sim = out / "live.bag", out / "sim"
     print(next(line for line in result.stdout.splitlines() if "live at the run's pace" in line))
