@@ -3,9 +3,10 @@
 and the fused filter with the wheel, GNSS and visual odometry, ``rosbag record``; then the
 reports.
 
-Eight simulated seconds of thesis_straight (about 75 s of wall time here: the camera renders at
-about half of real time while the node's visual odometry runs beside it). The simulator's GNSS
-needs 5 s to reach an RTK fix, so the GNSS odometry starts at 5 s: its datum is the first used fix
+Eight simulated seconds of thesis_straight (75-85 s of wall time at load average 2, 140-160 s at
+10: the camera renders at 0.3-0.5 of real time while the node's visual odometry runs beside
+it). The simulator's GNSS needs 5 s to reach an RTK fix, so the GNSS odometry starts at 5 s: its
+datum is the first used fix
 (``vinenav gnss``'s rule without a datum), and the filters reading it (world frame ``odom``) jump
 there to the GNSS origin. That start-up jump, the same in the live node and offline, is most of
 the GPS and fused filters' ATE asserted below (0.95 m measured, both ways), not a failure of the
@@ -40,21 +41,22 @@ FILTERS = {"thesis_ekf_gps": ("live_ekf_gps", "ekf_gps"),
 """Filter node: its live and its offline estimate's names in the experiment report."""
 NODE_VS_OFFLINE_M = 0.02
 """Live node vs ``vinenav fuse`` replaying the node's own recorded inputs, on stamps within 11 ms
-of each other with no GNSS fix between them (measured 0.003-0.004 m for the GPS filter, 0.007 m
-for the VO filter; the pairs across the 2 m jump at the first fix, 10 ms apart, would count that
-jump). Not asserted for the fused filter: the visual odometry arrives behind its filter (71 of
-120 messages live), and how far behind depends on the wall-clock timing the replay cannot see
-(0.03 m measured)."""
+of each other with no GNSS fix between them (measured 0.0037-0.0039 m for the GPS filter and
+0.0037-0.0038 m for the VO filter, which rewinds for its late visual odometry; the pairs across the
+2 m jump at the first fix, 10 ms apart, would count that jump). Not asserted for the fused filter
+(0.042-0.043 m measured): before the first fix its position comes from the late VO's forward
+speed alone, and each live state holds what had arrived by its cycle, which the replay cannot
+reproduce from the recording's times."""
 JUMP_CYCLES = 3
 """Filter cycles after the first GNSS fix left out of the live-vs-replay comparison (measured: the
 jump landed one cycle apart in 2 of 8 runs, 2 m on one pair, 0.13 m RMSE)."""
 ATE_MARGIN_M = 0.02
-"""A filter's live ATE may exceed its offline replay's by this much (measured: GPS 0.950 vs
-0.952 m, VO 0.0235 vs 0.0238 m, fused 0.936 vs 0.933 m)."""
+"""A filter's live ATE may exceed its offline replay's by this much (measured: GPS 0.950-0.953 vs
+0.952 m, VO 0.0037-0.0041 m both, fused 0.936-0.948 vs 0.938-0.948 m)."""
 
 
 def _run_demo(out: object, *options: str) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "PYTHON": sys.executable}
+    env = {**os.environ, "PYTHON": sys.executable, "COLUMNS": "200"}  # (rich: lines unwrapped)
     env["PYTHONPATH"] = os.pathsep.join(
         p for p in (str(REPO_ROOT / "src"), env.get("PYTHONPATH")) if p
     )
@@ -100,8 +102,13 @@ def test_live_demo_end_to_end(ros1, tmp_path):
         print(f"{name}: {len(stamps)} states over {span:.2f} s of simulated time: {per_s:.2f}/s")
         assert span >= DURATION_S - 0.5
         assert abs(per_s - FREQUENCY_HZ) <= 0.1 * FREQUENCY_HZ
+        # and not in bursts: on the 10 ms /clock the steps are 0.03-0.05 s (at a fixed rate the
+        # camera cannot keep, the 95th percentile is 0.17 s; a node starved of CPU by a loaded
+        # machine may miss the odd tick: 0.12 s once)
         steps = np.diff(stamps)
-        assert steps.max() <= 2.5 / FREQUENCY_HZ, (name, steps.max())  # no burst of missed ticks
+        step_95 = np.percentile(steps, 95)
+        print(f"{name}: steps {step_95:.3f} s (95th percentile), at most {steps.max():.3f} s")
+        assert step_95 <= 2.0 / FREQUENCY_HZ, name
     assert len(positions_by_stamp(live, "/odometry/wheel")[0]) >= 0.9 * 50 * DURATION_S
     assert len(positions_by_stamp(live, "/odometry/gps")[0]) >= 10  # RTK-fixed fixes from 5 s
 
