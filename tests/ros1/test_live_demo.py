@@ -6,11 +6,10 @@ reports.
 Eight simulated seconds of thesis_straight (75-85 s of wall time at load average 2, 140-160 s at
 10: the camera renders at 0.3-0.5 of real time while the node's visual odometry runs beside
 it). The simulator's GNSS needs 5 s to reach an RTK fix, so the GNSS odometry starts at 5 s: its
-datum is the first used fix
-(``vinenav gnss``'s rule without a datum), and the filters reading it (world frame ``odom``) jump
-there to the GNSS origin. That start-up jump, the same in the live node and offline, is most of
-the GPS and fused filters' ATE asserted below (0.95 m measured, both ways), not a failure of the
-node.
+datum is the first used fix (``vinenav gnss``'s rule without a datum), and the filters reading it
+(world frame ``odom``) jump there to the GNSS origin. That start-up jump, the same in the live node
+and offline, is most of the GPS and fused filters' ATE asserted below (0.95 m measured, both
+ways), not a failure of the node.
 """
 
 from __future__ import annotations
