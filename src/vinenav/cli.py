@@ -79,6 +79,14 @@ def _is_number(word: str) -> bool:
     return True
 
 
+def _positive_values(values: list[float] | None) -> list[float] | None:
+    """Refuse a delta or length that is not a positive number (a usage error, exit 2)."""
+    for value in values or []:
+        if not value > 0.0 or value == float("inf"):
+            raise typer.BadParameter(f"expected positive numbers, got {value:g}")
+    return values
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"vinenav {__version__}")
@@ -117,7 +125,13 @@ def evaluate_command(
         int | None, typer.Option(help="Align on the first N associated poses only.", min=1)
     ] = None,
     t_max_diff: Annotated[
-        float, typer.Option(help="Max stamp difference for association, seconds.", min=0.0)
+        float,
+        typer.Option(
+            help="Max stamp difference for association, seconds (evo's default 0.01; "
+            "`vinenav experiment` uses its t_max_diff_s, 0.02 s by default). The number of "
+            "pairs is the n of every score.",
+            min=0.0,
+        ),
     ] = 0.01,
     t_offset: Annotated[
         float, typer.Option(help="Added to the estimates' stamps before association, seconds.")
@@ -128,7 +142,10 @@ def evaluate_command(
     ] = False,
     delta: Annotated[
         list[float] | None,
-        typer.Option(help="RPE deltas (several allowed: --delta 0.5 1 1.5). Default: 1 frame."),
+        typer.Option(
+            help="RPE deltas, > 0 (several allowed: --delta 0.5 1 1.5). Default: 1 frame.",
+            callback=_positive_values,
+        ),
     ] = None,
     delta_unit: Annotated[
         DeltaUnit, typer.Option(help="Unit of the RPE deltas: f (frames), m, rad, deg.")
@@ -139,7 +156,8 @@ def evaluate_command(
     re_lengths: Annotated[
         list[float] | None,
         typer.Option(
-            help="RE sub-trajectory lengths in metres (default: the thesis' 0.5 1.0 1.5)."
+            help="RE sub-trajectory lengths in metres, > 0 (default: the thesis' 0.5 1.0 1.5).",
+            callback=_positive_values,
         ),
     ] = None,
     no_re: Annotated[bool, typer.Option("--no-re", help="Skip the sub-trajectory RE.")] = False,

@@ -90,8 +90,16 @@ class TrajectoryError(VinenavError, ValueError):
     """A trajectory whose arrays are malformed (shape, finiteness, stamp order)."""
 
 
-class RepeatedStampsWarning(UserWarning):
+class TrajectoryFileWarning(UserWarning):
+    """Something a trajectory file holds that is read anyway, said once per file."""
+
+
+class RepeatedStampsWarning(TrajectoryFileWarning):
     """A trajectory file repeats a stamp: read as is (evo does too), said once per file."""
+
+
+class NonUnitQuaternionWarning(TrajectoryFileWarning):
+    """A trajectory file holds quaternions far from unit norm: normalised, said once per file."""
 
 
 class EvaluationError(VinenavError, ValueError):

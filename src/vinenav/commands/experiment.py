@@ -81,6 +81,8 @@ def _experiment_config(
         extra |= {"bag": str(bag.resolve()), "scenario": None}
         if experiment is None:  # the default experiment's robot is the simulator's
             extra["robot"] = None
+            extra.setdefault("name", bag.stem or bag.resolve().name)  # not 'thesis_replica'
+
     if robot is not None:
         extra["robot"] = str(robot if is_shipped_name(robot) else robot.resolve())
     if reference is not None:
@@ -176,6 +178,11 @@ def register_experiment(app: typer.Typer) -> None:
         estimates.NAME.topic=/odometry/filtered`` (a pose topic of the recording), ``--set
         estimates.NAME.file=FILE`` (TUM, KITTI, EuRoC; with ``.topic``, a pose topic of a bag).
 
+        Poses are paired by nearest stamp within ``t_max_diff_s`` (0.02 s unless ``--set
+        t_max_diff_s=...``; `vinenav evaluate` defaults to evo's 0.01 s, so the same files may
+        give slightly different scores there); the report and ``summary.json`` give the window
+        and every score's number of pairs n.
+
         Stage results are cached in ``$VINENAV_CACHE`` (default ``~/.cache/vinenav``), so a
         re-run redoes only what changed; the cache keeps within ``$VINENAV_CACHE_MAX_GB``
         (default 20; ``inf``: no limit) by removing the results used longest ago (never one
@@ -234,14 +241,16 @@ def print_summary(outcome: ExperimentOutcome) -> None:
     if result.reference == "none":
         title = (f"no ground truth: difference (m, RMSE after {result.primary_alignment} "
                  f"alignment) from {references[0]}, not an error")  # fmt: skip
+    if result.t_max_diff_s is not None:
+        title += f"; n = poses paired within t_max_diff_s = {result.t_max_diff_s:g} s"
     console.print(title, highlight=False)  # (a table title would wrap at the table's width)
     table = Table()
     table.add_column("estimate")
     for reference in references:
         table.add_column(result.key_of(reference), justify="right")
     for name in result.estimates:
-        values = [result.ate_rmse(name, reference) for reference in references]
-        cells = ["–" if v is None else f"{v:.4f}" for v in values]
+        scores = [result.primary(name, reference) for reference in references]
+        cells = ["–" if s is None else f"{s.ate['rmse']:.4f} (n={s.n})" for s in scores]
         table.add_row(name, *cells)
     console.print(table)
 

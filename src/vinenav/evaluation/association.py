@@ -115,7 +115,7 @@ def associate(
     if ref.stamps_s is None or est.stamps_s is None:
         if len(ref) != len(est):
             raise EvaluationError(
-                f"'{ref.name}' and '{est.name}' have no stamps and different lengths "
+                f"{_stampless(ref, est)} and the two have different lengths "
                 f"({len(ref)} vs {len(est)} poses): they can only be paired pose by pose"
             )
         idx = np.arange(len(ref), dtype=np.intp)
@@ -131,8 +131,41 @@ def associate(
     else:
         est_idx, ref_idx = nearest_indices(est.stamps_s, ref.stamps_s - t_offset_s, t_max_diff)
     if ref_idx.size == 0:
+        where = f"'{est.name}' (time offset {t_offset_s} s) and '{ref.name}'"
         raise EvaluationError(
-            f"no stamps of '{est.name}' lie within {t_max_diff} s of '{ref.name}' "
-            f"(time offset {t_offset_s} s): the trajectories do not overlap in time"
+            _no_pairs_message(ref.stamps_s, est.stamps_s + t_offset_s, t_max_diff, where)
         )
     return Association(ref_idx, est_idx)
+
+
+def _stampless(ref: Trajectory, est: Trajectory) -> str:
+    """Which of the two trajectories has no stamps, in words."""
+    if ref.stamps_s is None and est.stamps_s is None:
+        return f"'{ref.name}' and '{est.name}' have no stamps"
+    without, other = (ref, est) if ref.stamps_s is None else (est, ref)
+    return f"'{without.name}' has no stamps (unlike '{other.name}')"
+
+
+def nearest_gap_s(stamps_a: NDArray[np.float64], stamps_b: NDArray[np.float64]) -> float:
+    """The smallest ``|a - b|`` over all stamps of ``a`` and ``b`` (seconds; both sorted)."""
+    upper = np.minimum(np.searchsorted(stamps_b, stamps_a), stamps_b.size - 1)
+    lower = np.maximum(upper - 1, 0)
+    gaps = np.minimum(np.abs(stamps_b[upper] - stamps_a), np.abs(stamps_a - stamps_b[lower]))
+    return float(np.min(gaps))
+
+
+def _no_pairs_message(
+    ref_stamps_s: NDArray[np.float64],
+    est_stamps_s: NDArray[np.float64],
+    t_max_diff: float,
+    where: str,
+) -> str:
+    """Why no pose was paired (estimate stamps already shifted by the offset, seconds): the spans
+    do not overlap, or they do but no two stamps are within ``t_max_diff``."""
+    gap = nearest_gap_s(ref_stamps_s, est_stamps_s)
+    if est_stamps_s[0] > ref_stamps_s[-1] or est_stamps_s[-1] < ref_stamps_s[0]:
+        return f"{where} do not overlap in time: the nearest stamps are {gap:.6g} s apart"
+    return (
+        f"no stamp pairs of {where} within t_max_diff {t_max_diff} s, though their spans "
+        f"overlap: the nearest stamps are {gap:.6g} s apart"
+    )

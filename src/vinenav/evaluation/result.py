@@ -108,6 +108,9 @@ class ExperimentResult:
             ``file`` (a TUM file), ``rtk_gnss`` (RTK-fixed GNSS), ``gnss`` (every fix, a weak
             reference) or ``none`` (no ground truth); the LiDAR references come on top.
         plan: the run's plan (roles, topics, frames, stages) as plain data.
+        t_max_diff_s: the association window of every score (s): a pose of an estimate is
+            paired with the reference's nearest one when their stamps differ by at most this;
+            each score's ``n`` is the number of pairs. ``None`` when not recorded.
     """
 
     experiment: str
@@ -117,6 +120,7 @@ class ExperimentResult:
     gnss_degraded: GnssDegraded | None = None
     reference: str = STAGES.truth
     plan: dict[str, Any] = field(default_factory=dict)
+    t_max_diff_s: float | None = None
 
     def primary(self, estimate: str, reference: str) -> Score | None:
         """The score of ``estimate`` against ``reference`` with the primary alignment."""
@@ -161,6 +165,7 @@ class ExperimentResult:
             "experiment": self.experiment,
             "primary_alignment": self.primary_alignment,
             "reference": self.reference,
+            "t_max_diff_s": self.t_max_diff_s,
             "plan": self.plan,
             "estimates": estimates,
             "notes": list(self.notes),
@@ -202,6 +207,8 @@ class ExperimentResult:
                 notes=[str(n) for n in data.get("notes", [])],
                 reference=str(data["reference"]),
                 plan=dict(data["plan"]),
+                t_max_diff_s=None if data.get("t_max_diff_s") is None
+                else float(data["t_max_diff_s"]),
                 gnss_degraded=None if degraded is None else GnssDegraded(
                     [list(map(float, pair)) for pair in degraded["intervals_s"]],
                     float(degraded["seconds"]),

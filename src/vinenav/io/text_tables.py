@@ -24,7 +24,7 @@ from typing import TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from vinenav.errors import InputError, RepeatedStampsWarning
+from vinenav.errors import InputError, NonUnitQuaternionWarning, RepeatedStampsWarning
 
 Array = NDArray[np.float64]
 
@@ -206,8 +206,12 @@ def _parse_row(
     if len(fields) < width or (len(fields) > width and not layout.csv):
         expected = f"at least {width}" if layout.csv else str(width)
         noun = "field" if width == 1 else "fields"
+        separated, names = (
+            ("comma-separated ", ",".join(columns)) if layout.csv else ("", " ".join(columns))
+        )
         raise InputError(
-            f"expected {expected} {noun} ({' '.join(columns)}), got {len(fields)}",
+            f"expected {expected} {separated}{noun} ({names}), "
+            f"got {len(fields)}{_blank_hint(fields, layout)}",
             path=path,
             line=number,
             field=columns[len(fields)] if len(fields) < width else None,
@@ -218,6 +222,32 @@ def _parse_row(
         bad = next(i for i, token in enumerate(fields[:width]) if not _is_number(token, parse))
     got = repr(fields[bad]) if fields[bad] else "an empty field"
     raise InputError(f"expected a number, got {got}", path=path, line=number, field=columns[bad])
+
+
+def _blank_hint(fields: list[str], layout: Layout) -> str:
+    """For a CSV layout whose line holds blank-separated numbers: a word on what it looks like."""
+    if layout.csv and len(fields) == 1 and len(fields[0].split()) > 1:
+        return f" ({len(fields[0].split())} blank-separated values: a TUM or KITTI file?)"
+    return ""
+
+
+def check_unit_quaternions(table: Table, quats_xyzw: Array, tolerance: float = 1e-3) -> None:
+    """Warn once (a :class:`~vinenav.errors.NonUnitQuaternionWarning`) when some quaternion's norm
+    differs from 1 by more than ``tolerance``: how many lines, the worst norm and its line. Such
+    quaternions are normalised on reading, which changes the rotation the file meant only if
+    its writer meant something else than a rotation."""
+    norms = np.linalg.norm(quats_xyzw, axis=1)
+    off = np.flatnonzero(np.abs(norms - 1.0) > tolerance)
+    if off.size:
+        worst = int(off[np.argmax(np.abs(norms[off] - 1.0))])
+        warnings.warn(
+            NonUnitQuaternionWarning(
+                f"{table.path}: {off.size} line(s) hold a quaternion whose norm is off 1 by more "
+                f"than {tolerance:g}, the worst {norms[worst]:.6g} at line {table.line(worst)}; "
+                "each is normalised to unit length"
+            ),
+            stacklevel=3,
+        )
 
 
 def _is_number(token: str, parse: Callable[[str], float]) -> bool:

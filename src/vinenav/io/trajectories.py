@@ -34,6 +34,7 @@ from vinenav.io.text_tables import (
     Table,
     check_increasing,
     check_quaternions,
+    check_unit_quaternions,
     load_table,
 )
 from vinenav.output_files import write_text
@@ -79,7 +80,8 @@ def read_tum(path: PathLike, name: str | None = None) -> Trajectory:
 
     Args:
         path: the file; stamps in seconds, positions in metres, quaternions xyzw (normalised on
-            reading).
+            reading; a :class:`~vinenav.errors.NonUnitQuaternionWarning` when a norm is off 1
+            by more than 1e-3).
         name: the trajectory's label; default the file's stem.
 
     Raises:
@@ -90,6 +92,7 @@ def read_tum(path: PathLike, name: str | None = None) -> Trajectory:
     path = Path(path)
     table = load_table(path, _TUM)
     quats = check_quaternions(table, [4, 5, 6, 7])
+    check_unit_quaternions(table, quats)
     stamps = table.values[:, 0]
     check_increasing(table, stamps, 0)
     return _trajectory(path, name, stamps, table.values[:, 1:4], quats)
@@ -185,6 +188,7 @@ def read_euroc(path: PathLike, name: str | None = None) -> Trajectory:
     table = load_table(path, _EUROC)
     _check_integral(table, 0)
     quats = check_quaternions(table, [5, 6, 7, 4])
+    check_unit_quaternions(table, quats)
     stamps = table.values[:, 0] / 1e9
     check_increasing(table, stamps, 0)
     return _trajectory(path, name, stamps, table.values[:, 1:4], quats)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vinenav.errors import InputError, RepeatedStampsWarning
+from vinenav.errors import InputError, TrajectoryFileWarning
 from vinenav.evaluation.evaluate import EstimateEvaluation, EvaluationOptions, evaluate
 from vinenav.io.trajectories import read_trajectory
 from vinenav.names import unique_names
@@ -111,7 +111,7 @@ def run_evaluate(
         request.outputs(), [request.ref_path, *request.est_paths], overwrite=request.overwrite
     )
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", RepeatedStampsWarning)
+        warnings.simplefilter("always", TrajectoryFileWarning)
         step(f"reading {request.ref_path}")
         ref_topic = request.ref_topic or request.topic
         ref = read_trajectory(request.ref_path, request.fmt, topic=ref_topic)
@@ -120,9 +120,9 @@ def run_evaluate(
         for path, name in zip(request.est_paths, names, strict=True):
             step(f"reading {path}")
             estimates.append(read_trajectory(path, request.fmt, topic=request.topic, name=name))
-    notes = [str(w.message) for w in caught if issubclass(w.category, RepeatedStampsWarning)]
+    notes = [str(w.message) for w in caught if issubclass(w.category, TrajectoryFileWarning)]
     for other in caught:
-        if not issubclass(other.category, RepeatedStampsWarning):
+        if not issubclass(other.category, TrajectoryFileWarning):
             warnings.warn_explicit(other.message, other.category, other.filename, other.lineno)
     evaluations = []
     for est in estimates:

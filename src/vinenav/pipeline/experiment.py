@@ -240,9 +240,10 @@ def result_of(
     notes: list[str],
     gnss_degraded: GnssDegraded | None,
     plan: RecordingPlan,
+    t_max_diff_s: float | None = None,
 ) -> ExperimentResult:
     """The typed result of ``evaluations[reference][alignment][estimate]`` (the first
-    alignment is the primary one)."""
+    alignment is the primary one; ``t_max_diff_s`` the association window, seconds)."""
     estimates: dict[str, EstimateScores] = {}
     for ref_name, by_align in evaluations.items():
         for align, by_est in by_align.items():
@@ -250,7 +251,8 @@ def result_of(
                 scores = estimates.setdefault(est_name, EstimateScores())
                 scores.by_alignment.setdefault(align, {})[ref_name] = Score.of(evaluation)
     return ExperimentResult(name, alignments[0].value, estimates, list(notes), gnss_degraded,
-                            reference=plan.reference, plan=plan.to_json())  # fmt: skip
+                            reference=plan.reference, plan=plan.to_json(),
+                            t_max_diff_s=t_max_diff_s)  # fmt: skip
 
 
 def degraded_gnss_errors(
@@ -325,7 +327,8 @@ def run_experiment(
         references, estimates = _trajectories(run, bag, plan, folders, list(filters))
         evaluations = _score(run, references, estimates)
         degraded = degraded_gnss_errors(bag, plan, evaluations.get(STAGES.truth, {}))
-        result = result_of(config.name, evaluations, config.alignments, run.notes, degraded, plan)
+        result = result_of(config.name, evaluations, config.alignments, run.notes, degraded, plan,
+                           config.t_max_diff_s)  # fmt: skip
     kind = report_kind("experiment")
     staged = staged_folder(request.out_dir, kind=kind, replace=request.overwrite)
     with _timed(run, "report"), staged as out_dir:

@@ -10,11 +10,13 @@ import numpy as np
 
 from vinenav.evaluation.evaluate import EstimateEvaluation
 from vinenav.io.landmarks import read_landmarks
+from vinenav.io.trajectories import read_tum
 from vinenav.pipeline.experiment_config import ExperimentConfig
 from vinenav.pipeline.experiment_setup import fix_qualities
+from vinenav.pipeline.experiment_stages import FRONT_END_FILES
 from vinenav.pipeline.recording_plan import RecordingPlan
 from vinenav.pipeline.stage_files import FILTER_COUNTS, VO_FRAMES
-from vinenav.recording import LANDMARKS_FILE
+from vinenav.recording import GNSS_ODOM_TOPIC, LANDMARKS_FILE, STAGES
 from vinenav.report.experiment_data import ExperimentReportData, Series
 from vinenav.types import Trajectory
 
@@ -67,8 +69,41 @@ def filter_counts(folders: dict[str, Path], names: list[str]) -> dict[str, Any]:
     return out
 
 
+def gnss_filters(plan: RecordingPlan, filters: list[str]) -> tuple[str, ...]:
+    """The filters of the run that fuse the GNSS stage's odometry."""
+    return tuple(
+        s.name for s in plan.stages if s.name in filters and s.runs and GNSS_ODOM_TOPIC in s.inputs
+    )
+
+
+def gnss_first_fix_s(folders: dict[str, Path], quality: Series | None) -> float | None:
+    """Stamp (s) of the first GNSS odometry the filters could fuse (the GNSS stage's TUM), else
+    of the first valid fix of the recording; ``None`` without GNSS."""
+    folder = folders.get(STAGES.gnss)
+    path = None if folder is None else folder / FRONT_END_FILES[STAGES.gnss]
+    if path is not None and path.is_file():
+        stamps = read_tum(path).stamps_s
+        if stamps is not None and stamps.size:
+            return float(stamps[0])
+    if quality is not None and np.any(quality.values > 0.0):
+        return float(quality.stamps_s[quality.values > 0.0][0])
+    return None
+
+
+def _filter_words(name: str, plan: RecordingPlan | None) -> str:
+    """A filter's name, with why it did not run when the plan skipped it."""
+    planned = None if plan is None else plan.planned(name)
+    if planned is None or planned.runs:
+        return name
+    return f"{name} (skipped: {planned.reason})" if planned.reason else f"{name} (skipped)"
+
+
 def describe(
-    config: ExperimentConfig, bag: Path, references: dict[str, Trajectory], filters: list[str]
+    config: ExperimentConfig,
+    bag: Path,
+    references: dict[str, Trajectory],
+    filters: list[str],
+    plan: RecordingPlan | None = None,
 ) -> str:
     """One paragraph on what was run."""
     if config.bag is not None:
@@ -84,7 +119,7 @@ def describe(
             f", {truth.stamps_s[-1] - truth.stamps_s[0]:.1f} s and {truth.length_m:.2f} m "
             "of true path"
         )
-    names = ", ".join(filters) or "no filter"
+    names = ", ".join(_filter_words(name, plan) for name in filters) or "no filter"
     return (
         f"Experiment '{config.name}' on {source}{span}. Filters: {names}. Alignments: "
         f"{', '.join(a.value for a in config.alignments)} (the first is used in the tables)."
@@ -105,15 +140,16 @@ def report_data(
 ) -> ExperimentReportData:
     """The :class:`ExperimentReportData` of a finished run."""
     inliers, lost = vo_frames(folders.get("vo"))
+    quality = gnss_quality(bag, plan.topic("gnss"))
     return ExperimentReportData(
         title=f"vinenav experiment: {config.name}",
-        description=describe(config, bag, references, filters),
+        description=describe(config, bag, references, filters, plan),
         landmarks_xy=landmarks_xy(bag) if bag.is_dir() else np.zeros((0, 2)),
         references=references,
         estimates=estimates,
         evaluations=evaluations,
         primary_alignment=config.alignments[0].value,
-        gnss_fix_quality=gnss_quality(bag, plan.topic("gnss")),
+        gnss_fix_quality=quality,
         vo_inliers=inliers,
         vo_lost_stamps_s=lost,
         filter_counts=filter_counts(folders, filters),
@@ -122,4 +158,8 @@ def report_data(
         stage_seconds=stage_seconds,
         notes=notes,
         thesis_tables=config.scenario is not None and config.scenario.preset == "thesis_straight",
+        gnss_filters=gnss_filters(plan, filters),
+        gnss_first_fix_s=gnss_first_fix_s(folders, quality),
+        t_max_diff_s=config.t_max_diff_s,
+        reference_file=config.reference if plan.reference == "file" else None,
     )

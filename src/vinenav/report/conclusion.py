@@ -3,11 +3,13 @@
 Each sentence states one comparison read from the evaluations of the primary alignment:
 
 1. which filter (``ekf_*``) has the lowest ATE RMSE against the true pose (or, without one, the
-   first LiDAR reference), and by how much it beats the next one;
-2. whether the GPS filter meets the RTK-level bound (:data:`RTK_LEVEL_BOUND_M` ATE RMSE);
+   run's reference: a file, the RTK fixes, else the first LiDAR reference), and by how much it
+   beats the next one;
+2. whether the filters that fuse GNSS meet the RTK-level bound (:data:`RTK_LEVEL_BOUND_M` ATE
+   RMSE);
 3. how the visual odometry drifts: the mean RE translation error in % of the sub-trajectory
    length, at each RE length;
-4. how the LiDAR references themselves compare with the true pose;
+4. how the LiDAR references themselves compare with that reference (when the run has them);
 5. how the GPS and VO filters compare with the thesis' metre-level errors (thesis replica only).
 
 When a part is absent the sentence says so. Errors are translation errors in metres.
@@ -57,10 +59,12 @@ def _primary(data: ExperimentReportData) -> dict[str, Evaluations]:
     return found
 
 
-def _main_reference(primary: Mapping[str, Evaluations]) -> str | None:
-    """The truth when evaluated against, else the first reference in page order."""
-    if STAGES.truth in primary:
-        return STAGES.truth
+def _main_reference(primary: Mapping[str, Evaluations], planned: str) -> str | None:
+    """The truth when evaluated against, else the run's own reference (``planned``: a file,
+    the RTK fixes…), else the first reference in page order."""
+    for name in (STAGES.truth, planned):
+        if name in primary:
+            return name
     return next(iter(primary), None)
 
 
@@ -109,18 +113,26 @@ def _best_filter_sentence(evs: Evaluations, reference: str) -> str:
     )
 
 
-def _rtk_sentence(evs: Evaluations, reference: str) -> str:
+def _rtk_sentence(evs: Evaluations, reference: str, gnss_filters: tuple[str, ...]) -> str:
     bound = _m(RTK_LEVEL_BOUND_M)
-    if "ekf_gps" not in evs:
+    names = [name for name in ordered_estimates(evs) if name in gnss_filters]
+    if not names:
+        fusing = "was evaluated" if gnss_filters else "ran"
         return (
-            f"There is no GPS filter (ekf_gps) in this run, so the RTK-level bound of {bound} "
+            f"No filter that fuses GNSS {fusing} in this run, so the RTK-level bound of {bound} "
             "is not checked."
         )
-    rmse = _rmse(evs["ekf_gps"])
-    verdict = "meets" if rmse <= RTK_LEVEL_BOUND_M else "does not meet"
+    rmses = [_rmse(evs[name]) for name in names]
+    verdicts = ["meets" if r <= RTK_LEVEL_BOUND_M else "does not meet" for r in rmses]
+    if len(names) == 1:
+        return (
+            f"The filter that fuses GNSS, {names[0]}, {verdicts[0]} the RTK-level bound of "
+            f"{bound} ATE RMSE {_versus(reference)}: {_m(rmses[0])}."
+        )
+    parts = [f"{n} {v} it ({_m(r)})" for n, v, r in zip(names, verdicts, rmses, strict=True)]
     return (
-        f"The GPS filter (ekf_gps) {verdict} the RTK-level bound of {bound} ATE RMSE "
-        f"{_versus(reference)}: {_m(rmse)}."
+        f"Of the filters that fuse GNSS, against the RTK-level bound of {bound} ATE RMSE "
+        f"{_versus(reference)}: {'; '.join(parts)}."
     )
 
 
@@ -145,20 +157,24 @@ def _drift_sentence(evs: Evaluations, reference: str) -> str:
     )
 
 
-def _lidar_sentence(primary: Mapping[str, Evaluations]) -> str:
-    lidar = [
-        n
-        for n in (STAGES.lidar("lsq"), STAGES.lidar("thesis"))
-        if STAGES.truth in primary and n in primary[STAGES.truth]
-    ]
-    if STAGES.truth not in primary:
+def _lidar_sentence(primary: Mapping[str, Evaluations], reference: str) -> str | None:
+    """How the LiDAR references compare with ``reference`` (the truth, a file, the RTK fixes);
+    ``None`` when the run has no LiDAR reference at all."""
+    names = (STAGES.lidar("lsq"), STAGES.lidar("thesis"))
+    present = {n for evs in primary.values() for n in evs} | set(primary)
+    if not present.intersection(names):
+        return None
+    if STAGES.is_lidar(reference):
         return "Without a true pose, the accuracy of the LiDAR reference itself is not measured."
+    evs = primary[reference]
+    lidar = [n for n in names if n in evs]
+    against = reference_description(reference)
     if not lidar:
-        return "No LiDAR reference was compared with the true pose."
-    values = " and ".join(f"{_m(_rmse(primary['truth'][n]))} ({n})" for n in lidar)
-    sentence = f"Against the true pose, the LiDAR reference itself has an ATE RMSE of {values}"
+        return f"No LiDAR reference was compared with {against}."
+    values = " and ".join(f"{_m(_rmse(evs[n]))} ({n})" for n in lidar)
+    sentence = f"Against {against}, the LiDAR reference itself has an ATE RMSE of {values}"
     if len(lidar) == 2:
-        lsq, thesis = (_rmse(primary[STAGES.truth][n]) for n in lidar)
+        lsq, thesis = (_rmse(evs[n]) for n in lidar)
         closer = STAGES.lidar("lsq") if lsq <= thesis else STAGES.lidar("thesis")
         sentence += f", {closer} being the closer of the two by {_m(abs(thesis - lsq))}"
     return sentence + "."
@@ -220,7 +236,7 @@ def conclusion_sentences(data: ExperimentReportData) -> list[str]:
     ``data.thesis_tables`` is set.
     """
     primary = _primary(data)
-    reference = _main_reference(primary)
+    reference = _main_reference(primary, data.reference)
     if data.reference == "none":
         return _no_truth_sentences(primary)
     if reference is None:
@@ -231,10 +247,12 @@ def conclusion_sentences(data: ExperimentReportData) -> list[str]:
     evs = primary[reference]
     sentences = [
         _best_filter_sentence(evs, reference),
-        _rtk_sentence(evs, reference),
+        _rtk_sentence(evs, reference, data.gnss_filters),
         _drift_sentence(evs, reference),
-        _lidar_sentence(primary),
     ]
+    lidar = _lidar_sentence(primary, reference)
+    if lidar is not None:
+        sentences.append(lidar)
     thesis = _thesis_sentence(primary) if data.thesis_tables else None
     if thesis is not None:
         sentences.append(thesis)

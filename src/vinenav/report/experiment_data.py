@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +50,12 @@ class ExperimentReportData:
         reference: what the estimates were scored against: ``truth``, ``file``, ``rtk_gnss``,
             ``gnss`` (weak: the fixes some filters fuse) or ``none`` (no ground truth).
         plan_lines: the run's plan (roles, topics, stages), as printed.
+        gnss_filters: the filters that fuse the GNSS odometry (from the plan).
+        gnss_first_fix_s: stamp (s) of the first GNSS measurement the filters could fuse, or
+            ``None`` without GNSS.
+        t_max_diff_s: the association window of every score (s): poses are paired when their
+            stamps differ by at most this; ``None`` when not known.
+        reference_file: the trajectory file given as the reference (``reference == "file"``).
     """
 
     title: str
@@ -67,3 +74,7 @@ class ExperimentReportData:
     thesis_tables: bool = True
     reference: str = STAGES.truth
     plan_lines: list[str] = field(default_factory=list)
+    gnss_filters: tuple[str, ...] = ()
+    gnss_first_fix_s: float | None = None
+    t_max_diff_s: float | None = None
+    reference_file: Path | None = None

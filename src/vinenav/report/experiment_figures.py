@@ -319,12 +319,29 @@ def _reference_trajectory(
     return max((ev.ref for ev in evaluations), key=len)
 
 
+def _raw_caption(data: ExperimentReportData) -> str:
+    """The caption of the raw trajectories: only what the run has (references, landmarks)."""
+    kinds = []
+    if STAGES.truth in data.references:
+        kinds.append("the true pose in black")
+    others = [name for name in data.references if name != STAGES.truth]
+    if others:
+        kinds.append(f"{', '.join(others)} dashed")
+    references = (
+        f"References (wide lines; {', '.join(kinds)})" if kinds else "References (wide lines)"
+    )
+    what = f"{references} and estimates" if data.references else "Estimates"
+    over = ", over the reflective landmarks (circles, map frame)" if data.landmarks_xy.size else ""
+    return f"{what}, each in its own frame before alignment{over}; x-y top view, metres."
+
+
 def write_thesis_figures(
     out_dir: Path, data: ExperimentReportData, colours: Mapping[str, str]
 ) -> list[FigureInfo]:
     """Replicas of the thesis' Figs. 57–62 for every reference of the primary alignment:
     raw trajectories, aligned trajectories, ATE/RE box and violin plots, ATE over time."""
     align = data.primary_alignment
+    landmarks = data.landmarks_xy.size > 0
     figures: list[FigureInfo] = []
     if data.references or data.estimates:
         plot_raw_trajectories(data, colours, out_dir / "exp_trajectories_raw.png")
@@ -332,9 +349,7 @@ def write_thesis_figures(
             FigureInfo(
                 "exp_trajectories_raw.png",
                 "Trajectories as produced",
-                "References (wide lines; the true pose in black, LiDAR references dashed) and "
-                "estimates, each in its own frame before alignment, over the reflective "
-                "landmarks (circles, map frame); x-y top view, metres.",
+                _raw_caption(data),
             )
         )
     per_reference: dict[str, list[EstimateEvaluation]] = {}
@@ -355,8 +370,9 @@ def write_thesis_figures(
             FigureInfo(
                 aligned,
                 f"Aligned trajectories, {label}",
-                f"Estimates aligned ({align}) to {against} in its frame, over the landmarks "
-                "(large circles, map frame); small open circles mark the first poses; metres.",
+                f"Estimates aligned ({align}) to {against} in its frame"
+                + (", over the landmarks (large circles, map frame)" if landmarks else "")
+                + "; small open circles mark the first poses; metres.",
             )
         )
         stats = f"exp_statistics_{stem}.png"

@@ -36,6 +36,7 @@ from vinenav.report.experiment_figures import (
     write_thesis_figures,
 )
 from vinenav.report.figures import FigureInfo
+from vinenav.report.gnss_start import gnss_start_notes
 from vinenav.report.html import template_environment
 from vinenav.report.tables import sorted_labels
 from vinenav.report.thesis_tables import (
@@ -229,8 +230,8 @@ def _data_files(out_dir: Path) -> list[str]:
 REFERENCE_BANNERS = {
     "none": "No ground truth. This recording has no true pose, no GNSS and no reference file, "
     "so nothing on this page measures accuracy: the tables give the differences between the "
-    "estimates and one filter (not errors), the figures the trajectories, the GNSS fix "
-    "quality and each sensor's innovation consistency (NIS).",
+    "estimates and one filter (not errors), the figures the trajectories and each sensor's "
+    "innovation consistency (NIS).",
     "gnss": "Weak reference: every GNSS fix of the recording (no true pose, no RTK fixed "
     "solution). Its own error (metres for a single fix) is in every number, and the filters "
     "that fuse GNSS are scored against their own input.",
@@ -239,6 +240,45 @@ REFERENCE_BANNERS = {
     "file": "Reference: the trajectory file given with --reference.",
 }
 """What the page says about its reference, by kind (nothing for the simulator's truth)."""
+
+
+def association_words(t_max_diff_s: float | None) -> str:
+    """How poses were paired, for the tables' captions."""
+    if t_max_diff_s is None:
+        return "paired by nearest stamp"
+    return f"paired by nearest stamp within t_max_diff_s = {t_max_diff_s:g} s"
+
+
+def _reference_words(data: ExperimentReportData, reference: str) -> str:
+    """A reference in words, with the path of a reference file."""
+    words = reference_description(reference)
+    if reference == "file" and data.reference_file is not None:
+        return f"{words} {data.reference_file}"
+    return words
+
+
+def _banner(data: ExperimentReportData) -> str:
+    """What the page says first about its reference (nothing for the simulator's truth)."""
+    banner = REFERENCE_BANNERS.get(data.reference, "")
+    if data.reference == "file" and data.reference_file is not None:
+        return f"{banner[:-1]}: {data.reference_file}."
+    return banner
+
+
+def no_truth_note(data: ExperimentReportData, evaluated: list[str]) -> str:
+    """What the estimates are compared with when the run has no true pose: every reference
+    evaluated, in words (a filter's output, when there is no ground truth at all)."""
+    if not evaluated:
+        return "This run has no true pose (truth), and no estimate was compared with anything."
+    if data.reference == "none":
+        base = ", ".join(evaluated)
+        return (
+            f"This run has no ground truth: the estimates are compared with {base}, another "
+            "estimate (differences, not errors)."
+        )
+    words = [_reference_words(data, r) for r in evaluated]
+    listed = words[0] if len(words) == 1 else f"{', '.join(words[:-1])} and {words[-1]}"
+    return f"This run has no true pose (truth): the estimates are compared with {listed}."
 
 
 def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
@@ -270,6 +310,9 @@ def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
         "primary_alignment": data.primary_alignment,
         "group_descriptions": {reference_key(r): reference_description(r) for r in evaluated},
         "has_truth": STAGES.truth in evaluated,
+        "no_truth_note": no_truth_note(data, evaluated),
+        "association": association_words(data.t_max_diff_s),
+        "start_notes": gnss_start_notes(data),
         "table2": table2,
         "table3": table3,
         "stat_columns": STAT_COLUMNS,
@@ -282,7 +325,7 @@ def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
         "alignments": _alignment_table(data),
         "conclusion": conclusion_sentences(data),
         "reference": data.reference,
-        "reference_banner": REFERENCE_BANNERS.get(data.reference, ""),
+        "reference_banner": _banner(data),
         "plan_lines": list(data.plan_lines),
         "data_files": _data_files(out_dir),
     }

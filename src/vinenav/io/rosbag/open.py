@@ -57,8 +57,20 @@ def bag_paths(paths: BagPaths) -> list[Path]:
     return bags
 
 
+def reindex_hint(path: Path) -> str:
+    """What the user can try on a bag that does not open: rebuild its index (cut-short
+    recordings and truncated copies lose it)."""
+    tool = "rosbag reindex" if path.suffix == ".bag" else "ros2 bag reindex"
+    return (
+        f"; if the recording was cut short or copied incompletely, `{tool} {path}` may "
+        "rebuild its index"
+    )
+
+
 @contextmanager
-def reading(path: Path, topic: str | None = None, index: int | None = None) -> Iterator[None]:
+def reading(
+    path: Path, topic: str | None = None, index: int | None = None, hint: str = ""
+) -> Iterator[None]:
     """Turn any failure of rosbags inside the block into an :class:`InputError` on ``path``.
 
     rosbags reports damaged files with its own errors but also with builtin ones (a truncated
@@ -70,6 +82,7 @@ def reading(path: Path, topic: str | None = None, index: int | None = None) -> I
         path: the bag.
         topic: the topic being read, if known (the error's ``field``).
         index: the 0-based index, within ``topic``, of the message being read, if known.
+        hint: appended to the message (what the user can do).
     """
     try:
         yield
@@ -78,7 +91,9 @@ def reading(path: Path, topic: str | None = None, index: int | None = None) -> I
     except Exception as exc:
         where = "" if index is None else f" at message {index} (0-based) of the topic"
         raise InputError(
-            f"not a readable ROS bag{where} ({type(exc).__name__}: {exc})", path=path, field=topic
+            f"not a readable ROS bag{where} ({type(exc).__name__}: {exc}){hint}",
+            path=path,
+            field=topic,
         ) from exc
 
 
@@ -167,7 +182,7 @@ def _opened(bags: list[Path]) -> BagSet:
             for bag in bags:
                 with open_bags(bag):
                     pass
-        with reading(bags[0]):
+        with reading(bags[0], hint=reindex_hint(bags[0])):
             raise
     return BagSet(bags, readers)
 
