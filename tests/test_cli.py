@@ -200,3 +200,72 @@ def test_a_reader_that_stops_early_costs_no_output(tmp_path: Path):
     assert proc.returncode == 0, stderr
     assert "Broken pipe" not in stderr and "Traceback" not in stderr
     assert len(tum.read_text().splitlines()) > 3000  # every state of test2.bag (3049)
+
+
+@pytest.mark.parametrize(
+    "words", [["--delta", "0"], ["--delta", "-1"], ["--delta", "0.5", "0"], ["--re-lengths", "0"]]
+)
+def test_a_delta_or_length_that_is_not_positive_is_a_usage_error(words: list[str]):
+    proc = vinenav("evaluate", GT, EST, *words)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "Invalid value" in line]
+    assert len(errors) == 1, proc.stderr
+    assert f"Invalid value for '{words[0]}': expected positive numbers, got" in errors[0]
+    assert proc.stdout == ""  # nothing was evaluated
+
+
+def test_only_the_file_without_stamps_is_said_to_have_none(tmp_path: Path):
+    kitti = tmp_path / "kitti.txt"
+    kitti.write_text("1 0 0 0 0 1 0 0 0 0 1 0\n" * 5)
+    proc = vinenav("evaluate", kitti, EST, "--no-re")
+    assert proc.returncode == 2
+    line = proc.stderr.strip()
+    assert len(line.splitlines()) == 1
+    assert "'kitti' has no stamps (unlike 'freiburg1_xyz-rgbdslam')" in line
+    assert "(5 vs 788 poses)" in line
+
+
+def test_a_window_with_no_pairs_names_the_nearest_gap():
+    proc = vinenav("evaluate", GT, EST, "--t-max-diff", "0")
+    assert proc.returncode == 2
+    line = proc.stderr.strip()
+    assert len(line.splitlines()) == 1
+    assert "do not overlap" not in line
+    gt = np.loadtxt(GT, usecols=0)
+    est = np.loadtxt(EST, usecols=0)
+    gap = np.min(np.abs(gt[:, None] - est[None, :]))
+    assert (
+        "no stamp pairs of 'freiburg1_xyz-rgbdslam'" in line and "within t_max_diff 0.0 s" in line
+    )
+    assert f"the nearest stamps are {gap:.6g} s apart" in line
+
+
+def test_a_tum_file_read_as_euroc_names_the_comma_layout(tmp_path: Path):
+    proc = vinenav("evaluate", GT, EST, "--format", "euroc")
+    assert proc.returncode == 2
+    line = proc.stderr.strip()
+    assert "expected at least 8 comma-separated fields (timestamp,p_RS_R_x," in line
+    assert "got 1 (8 blank-separated values: a TUM or KITTI file?)" in line
+
+
+def test_non_unit_quaternions_are_said_once_per_file(tmp_path: Path):
+    rows = np.loadtxt(EST)
+    rows[10:13, 4:8] *= np.array([[1.01], [0.5], [1.0005]])  # lines 11-13: 2 off by > 1e-3
+    path = tmp_path / "scaled.txt"
+    np.savetxt(path, rows, fmt="%.9f")
+    proc = vinenav("evaluate", GT, path, "--no-re")
+    assert proc.returncode == 0, proc.stderr
+    text = " ".join(proc.stdout.split())  # rich wraps long lines
+    assert text.count("whose norm") == 1, proc.stdout
+    assert "warning: " in text and "scaled.txt: 2 line(s) hold a quaternion whose norm" in text
+    assert "is off 1 by more than 0.001, the worst 0.5 at line 12" in text
+    clean = vinenav("evaluate", GT, EST, "--no-re")
+    assert "whose norm" not in clean.stdout
+
+
+def test_both_commands_help_names_the_association_windows():
+    evaluate = " ".join(vinenav("evaluate", "--help").stdout.split())
+    experiment = " ".join(vinenav("experiment", "--help").stdout.split())
+    assert "default 0.01" in evaluate and "0.02 s" in evaluate
+    assert "t_max_diff_s (0.02 s" in experiment and "evo's 0.01 s" in experiment

@@ -184,6 +184,7 @@ def synthetic_experiment(
         stage_seconds={"simulate": 41.25, "odometry": 3.5, "fusion": 2.0, "evaluate": 0.25},
         notes=["lidar_thesis: 2 scans without any landmark were skipped"],
         thesis_tables=thesis_tables,
+        gnss_filters=("ekf_gps", "ekf_fused") if gnss else (),
     )
 
 
@@ -428,8 +429,13 @@ def test_conclusion_checks_the_rtk_bound(sigma: float, meets: bool) -> None:
     rmse = _ate(data.evaluations["truth"]["posyaw"]["ekf_gps"]).rmse
     assert (rmse <= RTK_LEVEL_BOUND_M) is meets
     verdict = "meets" if meets else "does not meet"
-    assert f"The GPS filter (ekf_gps) {verdict} the RTK-level bound of 0.05 m" in sentences[1]
-    assert f"{rmse:.3g} m" in sentences[1]
+    assert sentences[1].startswith("Of the filters that fuse GNSS, against the RTK-level bound")
+    assert f"ekf_gps {verdict} it ({rmse:.3g} m)" in sentences[1]
+    fused = _ate(data.evaluations["truth"]["posyaw"]["ekf_fused"]).rmse
+    assert (
+        f"ekf_fused {'meets' if fused <= RTK_LEVEL_BOUND_M else 'does not meet'} it"
+        in (sentences[1])
+    )
 
 
 def test_conclusion_reports_the_vo_drift_in_percent() -> None:
@@ -458,7 +464,7 @@ def test_missing_parts_render_and_say_they_are_absent(tmp_path: Path) -> None:
     text = " ".join(page.conclusion.split())
     assert "ekf_fused is the only filter evaluated" in text
     assert "this run has no true pose" in text
-    assert "There is no GPS filter (ekf_gps) in this run" in text
+    assert "No filter that fuses GNSS ran in this run" in text
     assert "There is no visual odometry" in text
     assert "Without a true pose, the accuracy of the LiDAR reference itself is not measured" in text
     assert "thesis" not in text
@@ -529,3 +535,102 @@ def test_page_order_of_estimates_is_fixed() -> None:
         "lidar_thesis",
         "zeta",
     ]
+
+
+def _jump_to_first_fix(traj: Trajectory, fix_s: float, name: str) -> Trajectory:
+    """``traj`` held at (0, 0) until ``fix_s`` (a GNSS filter before its first fix), then
+    pulled onto it over 0.5 s."""
+    s = traj.stamps_s - fix_s
+    weight = np.clip(s / 0.5, 0.0, 1.0)[:, None]
+    return Trajectory(traj.stamps_s, weight * traj.positions_xyz, traj.quats_xyzw, name=name)
+
+
+def dual_ekf_without_truth(
+    *, jump: bool = True, reference: str = "rtk_gnss"
+) -> ExperimentReportData:
+    """A user's robot: the RTK fixes (from the first fix on) or a reference file (the whole
+    run) as the reference, no LiDAR, no landmarks, no truth; ekf_local (wheels + IMU) and
+    ekf_global (+ GNSS, which starts at the origin 3 s before the first fix when ``jump``)."""
+    rng = np.random.default_rng(7)
+    truth = transformed(thesis_drive(), geometry.yaw_rotation(0.0), np.array([4.0, 2.0, 0.0]))
+    fix_s = T0_S + 3.0
+    assert truth.stamps_s is not None
+    rtk = noisy(truth.select(np.flatnonzero(truth.stamps_s >= fix_s)), rng, 0.01, 0.0, "rtk_gnss")
+    ref = rtk if reference == "rtk_gnss" else noisy(truth, rng, 0.01, 0.0, name=reference)
+    local = _odom_frame(noisy(truth, rng, 0.02, 0.001, name="ekf_local"), "ekf_local")
+    smooth = noisy(truth, rng, 0.01, 0.001, name="ekf_global")
+    ekf_global = _jump_to_first_fix(smooth, fix_s, "ekf_global") if jump else smooth
+    references = {reference: ref}
+    estimates = {"ekf_local": local, "ekf_global": ekf_global}
+    options = EvaluationOptions(align=AlignMethod.POSYAW, t_max_diff=0.02, rpe_deltas=())
+    evaluations = {
+        reference: {"posyaw": {n: evaluate(ref, t, options) for n, t in estimates.items()}}
+    }
+    return ExperimentReportData(
+        title="vinenav experiment: my_robot",
+        description="Experiment 'my_robot' on the recording my_robot.bag.",
+        landmarks_xy=np.zeros((0, 2)),
+        references=references,
+        estimates=estimates,
+        evaluations=evaluations,
+        primary_alignment="posyaw",
+        gnss_fix_quality=Series(rtk.stamps_s, np.full(len(rtk), 4.0)),
+        thesis_tables=False,
+        reference=reference,
+        gnss_filters=("ekf_global",),
+        gnss_first_fix_s=fix_s,
+        t_max_diff_s=0.02,
+    )
+
+
+def test_dual_ekf_run_without_truth_or_lidar_says_only_what_it_had(tmp_path: Path) -> None:
+    """No sentence may speak of a LiDAR reference, landmarks or a missing GPS filter when the
+    run had no LiDAR, no landmarks and an ekf_global fusing GNSS; the reference is named."""
+    data = dual_ekf_without_truth(jump=False)
+    page = read_page(write_experiment_report(tmp_path, data))
+    text = " ".join(" ".join(page.text).split())
+    assert "LiDAR" not in text and "landmark" not in text and "ekf_gps" not in text
+    assert (
+        "This run has no true pose (truth): the estimates are compared with the RTK-fixed GNSS "
+        "fixes." in text
+    )
+    assert "n = poses paired by nearest stamp within t_max_diff_s = 0.02 s" in text
+    assert "References (wide lines; rtk_gnss dashed) and estimates" in text
+    conclusion = " ".join(page.conclusion.split())
+    rmse = _ate(data.evaluations["rtk_gnss"]["posyaw"]["ekf_global"]).rmse
+    verdict = "meets" if rmse <= RTK_LEVEL_BOUND_M else "does not meet"
+    assert f"The filter that fuses GNSS, ekf_global, {verdict} the RTK-level bound" in conclusion
+    assert f"{rmse:.3g} m" in conclusion
+    assert "gnss-start" not in page.ids  # a filter that starts on its fixes gets no note
+
+
+@pytest.mark.parametrize("reference", ["rtk_gnss", "file"])
+def test_a_gnss_filter_whose_error_is_its_start_gets_a_note(tmp_path: Path, reference) -> None:
+    data = dual_ekf_without_truth(jump=True, reference=reference)
+    ev = data.evaluations[reference]["posyaw"]["ekf_global"]
+    stamps, errors = ev.ref.stamps_s, ev.ate.trans_m
+    assert stamps is not None
+    start = stamps < (data.gnss_first_fix_s or 0.0) + 2.0
+    share = np.sum(errors[start] ** 2) / np.sum(errors**2)
+    assert share > 0.5  # the data are what the case says
+    page = read_page(write_experiment_report(tmp_path, data))
+    assert "gnss-start" in page.ids
+    text = " ".join(" ".join(page.text).split())
+    rmse = lambda e: float(np.sqrt(np.mean(e**2)))  # noqa: E731
+    against = "the RTK-fixed GNSS fixes" if reference == "rtk_gnss" else "the given reference file"
+    assert (
+        f"ekf_global against {against}: {100 * share:.0f} % of its squared ATE "
+        f"comes from its start, the {int(start.sum())} poses up to 2 s after the first GNSS fix"
+    ) in text
+    before = stamps < (data.gnss_first_fix_s or 0.0)
+    if reference == "rtk_gnss":  # the RTK fixes begin with the first fix
+        assert not before.any() and "no pose before the fix" in text
+    else:  # the file covers the 3 s at the origin
+        assert before.sum() == 60
+        assert f"60 poses before the fix (ATE RMSE {rmse(errors[before]):.3g} m)" in text
+    assert f"ATE RMSE {rmse(errors[start]):.3g} m (max {np.max(errors[start]):.3g} m)" in text
+    assert f"{rmse(errors[~start]):.3g} m over the {int((~start).sum())} poses after it" in text
+    assert "ekf_local against" not in text  # fuses no GNSS
+    # The scores are unchanged: Table 2 still holds the full ATE.
+    row = page.row("table2", reference_key(reference), estimate="ekf_global")
+    assert row.cells[2] == f"{rmse(errors):.6f}"

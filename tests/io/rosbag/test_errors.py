@@ -126,3 +126,18 @@ def test_of_several_bags_the_bad_one_is_named(test_data: Path, tmp_path: Path) -
         assert _one_error(read, [good, tmp_path / "gone.bag"]).path == str(tmp_path / "gone.bag")
     with pytest.raises(InputError, match="no bag given"):
         list_topics([])
+
+
+def test_a_bag_that_does_not_open_says_how_to_reindex_it(test_data: Path, tmp_path: Path) -> None:
+    """A cut-short ROS 1 bag (its index lost) names ``rosbag reindex``; a rosbag2 recording
+    whose storage is damaged, ``ros2 bag reindex``; the message stays one line."""
+    ros1 = tmp_path / "trunc.bag"
+    ros1.write_bytes((test_data / "robot_localization" / "test2.bag").read_bytes()[:300_000])
+    error = _one_error(list_topics, ros1)
+    assert "Bag index looks damaged" in str(error)
+    assert f"`rosbag reindex {ros1}` may rebuild its index" in str(error)
+    ros2 = _bag_of_unknown_type(tmp_path / "ros2")
+    (ros2 / "ros2.db3").write_bytes(b"not sqlite at all" * 64)
+    error = _one_error(list_topics, ros2)
+    assert f"`ros2 bag reindex {ros2}` may rebuild its index" in str(error)
+    assert "\n" not in str(error)
