@@ -37,6 +37,7 @@ def _result() -> ExperimentResult:
         },
         notes=["vo skipped: no camera"],
         gnss_degraded=GnssDegraded([[1.0, 2.5]], 1.5, {"ekf": 0.4}),
+        t_max_diff_s=0.02,
     )  # fmt: skip
 
 
@@ -49,6 +50,13 @@ def test_json_layout_is_summary_json():
     assert ekf["by_alignment"] == {"se3": {"vs_truth": _score(0.3).to_json()}}
     assert data["gnss_degraded"] == {"intervals_s": [[1.0, 2.5]], "seconds": 1.5,
                                      "max_error_m": {"ekf": 0.4}}  # fmt: skip
+    assert data["t_max_diff_s"] == 0.02  # the association window of every score's n
+
+
+def test_a_summary_without_the_window_still_reads():
+    data = _result().to_json()
+    del data["t_max_diff_s"]
+    assert ExperimentResult.from_json(data).t_max_diff_s is None
 
 
 def test_round_trip_through_json_text_is_equal():

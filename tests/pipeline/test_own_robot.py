@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from html import unescape
 import re
 import shutil
 from pathlib import Path
@@ -95,6 +96,23 @@ def test_jackal_recording_with_its_description(test_data: Path, cache_dir: Path,
     # The wheel estimate is compared with ekf_local: a difference, labelled as one.
     assert outcome.result.references() == ["ekf_local"]
     assert outcome.result.ate_rmse("wheel", "ekf_local") is not None
+    # Every sentence is about this run: no LiDAR, no landmarks, ekf_global skipped, the window.
+    for absent in ("LiDAR", "landmark", "reflective", "thesis_replica"):
+        assert absent not in page, absent
+    assert "Filters: ekf_local, ekf_global (skipped: its topics ['/odometry/gps']" in unescape(page)
+    assert "compared with ekf_local, another estimate (differences, not errors)" in page
+    assert "within t_max_diff_s = 0.02 s" in page and summary["t_max_diff_s"] == 0.02
+
+
+def test_a_recording_run_without_an_experiment_is_named_after_the_recording(test_data: Path):
+    from vinenav.commands.experiment import _experiment_config
+
+    bag = test_data / "robot_localization" / "test2.bag"
+    assert _experiment_config(None, bag, None, None).name == "test2"
+    assert _experiment_config(None, bag, None, ["name=field_day"]).name == "field_day"
+    given = CONFIGS_DIR / "experiments" / "thesis_replica.yaml"
+    assert _experiment_config(given, bag, None, None).name == "thesis_replica"  # the user's YAML
+    assert _experiment_config(None, None, None, None).name == "thesis_replica"  # the simulation
 
 
 def test_jackal_recording_with_another_robots_description(test_data: Path, tmp_path: Path):
@@ -305,6 +323,10 @@ def test_without_truth_the_rtk_fixes_are_the_reference(native_and_foreign, cache
     assert vs_rtk is not None and vs_truth is not None and vs_rtk < 0.05
     page = (root / "report_rtk" / "index.html").read_text(encoding="utf-8")
     assert 'data-reference="rtk_gnss"' in page
+    # The page names the reference it had, and the GNSS filter, and nothing it did not have.
+    assert "LiDAR" not in page and "There is no GPS filter" not in page
+    assert "the estimates are compared with the RTK-fixed GNSS fixes." in page
+    assert "The filter that fuses GNSS, ekf_gps, meets the RTK-level bound" in page
     # A reference file (the truth as TUM) gives the truth's numbers, under the file's name.
     truth = root / "mocap_run.tum"
     shutil.copy(root / "report_native" / "truth.tum", truth)
@@ -325,6 +347,8 @@ def test_without_truth_the_rtk_fixes_are_the_reference(native_and_foreign, cache
         out_dir=root / "report_clash", cache_dir=cache_dir))  # fmt: skip
     assert clash.result.ate_rmse("ekf_gps", "wheel_2") == pytest.approx(vs_truth, abs=1e-6)
     assert clash.result.ate_rmse("wheel", "wheel_2") is not None
+    page = (root / "report_file" / "index.html").read_text(encoding="utf-8")
+    assert f"the reference file {truth}." in page  # which file, not only that one was given
 
 
 def test_constant_transforms_on_tf_are_mounts_and_moving_ones_are_not():
