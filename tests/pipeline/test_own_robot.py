@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import json
 import math
-from html import unescape
 import re
 import shutil
+from html import unescape
 from pathlib import Path
 
 import numpy as np
