@@ -6,13 +6,14 @@ import os
 import re
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from vinenav.errors import InputError, RepeatedStampsWarning
+from vinenav.errors import InputError, NonUnitQuaternionWarning, RepeatedStampsWarning
 from vinenav.io import trajectories
 from vinenav.io.trajectories import (
     detect_format,
@@ -90,7 +91,13 @@ def test_read_tum_values_name_and_separators(tmp_path: Path, slow: bool) -> None
         + "  2.5,4,5,6, 0,0,1,0  \n"
         + "\t3.5\t7 , 8 ,9 0.5 0.5 0.5 0.5\n"
     )
-    traj = read_tum(write_text(tmp_path / "run_01.txt", text))
+    path = write_text(tmp_path / "run_01.txt", text)
+    with pytest.warns(NonUnitQuaternionWarning) as caught:  # the norm-2 quaternion of line 3/4
+        traj = read_tum(path)
+    assert len(caught) == 1
+    line = 4 if slow else 3
+    assert f"{path}: 1 line(s) hold a quaternion" in str(caught[0].message)
+    assert f"the worst 2 at line {line}; each is normalised" in str(caught[0].message)
     assert traj.name == "run_01"
     assert traj.frame_id == ""
     np.testing.assert_array_equal(traj.stamps_s, [1.5, 2.5, 3.5])
@@ -98,7 +105,8 @@ def test_read_tum_values_name_and_separators(tmp_path: Path, slow: bool) -> None
     np.testing.assert_array_equal(
         traj.quats_xyzw, [[0, 0, 0, 1], [0, 0, 1, 0], [0.5, 0.5, 0.5, 0.5]]
     )
-    assert read_tum(tmp_path / "run_01.txt", name="est").name == "est"
+    with pytest.warns(NonUnitQuaternionWarning):
+        assert read_tum(tmp_path / "run_01.txt", name="est").name == "est"
 
 
 def test_read_tum_fast_and_slow_paths_agree_bit_for_bit(tmp_path: Path) -> None:
@@ -473,8 +481,10 @@ def test_read_euroc_bad_line(
 ) -> None:
     text = EUROC_HEADER + EUROC_LINES[0] + "\n" + EUROC_LINES[1] + "\n" + bad_line + "\n"
     path = write_text(tmp_path / "gt.csv", text + (" \n" if slow else ""))
-    with pytest.raises(InputError) as excinfo:
-        read_euroc(path)
+    with warnings.catch_warnings():  # the lines' quaternions are not unit (norm 0.95)
+        warnings.simplefilter("ignore", NonUnitQuaternionWarning)
+        with pytest.raises(InputError) as excinfo:
+            read_euroc(path)
     assert_input_error(excinfo, path, 4, field, *fragments)
 
 
