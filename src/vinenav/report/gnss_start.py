@@ -56,7 +56,8 @@ def start_note(ev: EstimateEvaluation, first_fix_s: float, against: str) -> str 
     return (
         f"{ev.name} against {against}: {100.0 * share:.0f} % of its squared ATE comes from its "
         f"start, the {int(start.sum())} poses up to {SETTLE_S:g} s after the first GNSS fix "
-        f"({first_fix_s - t0:.1f} s after its first associated pose; {before_text}): ATE RMSE "
+        f"(which came {first_fix_s - t0:.1f} s after its first scored pose; {before_text}): "
+        "ATE RMSE "
         f"{_rmse(errors[start]):.3g} m (max {float(np.max(errors[start])):.3g} m) over the "
         f"start, {_rmse(errors[~start]):.3g} m over the {int((~start).sum())} poses after it. "
         "The scores include the start."
