@@ -590,6 +590,7 @@ def test_dual_ekf_run_without_truth_or_lidar_says_only_what_it_had(tmp_path: Pat
     page = read_page(write_experiment_report(tmp_path, data))
     text = " ".join(" ".join(page.text).split())
     assert "LiDAR" not in text and "landmark" not in text and "ekf_gps" not in text
+    assert "the thesis'" not in text and "Figs. 57" not in text  # not the thesis replica
     assert (
         "This run has no true pose (truth): the estimates are compared with the RTK-fixed GNSS "
         "fixes." in text

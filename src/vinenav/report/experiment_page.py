@@ -230,8 +230,8 @@ def _data_files(out_dir: Path) -> list[str]:
 REFERENCE_BANNERS = {
     "none": "No ground truth. This recording has no true pose, no GNSS and no reference file, "
     "so nothing on this page measures accuracy: the tables give the differences between the "
-    "estimates and one filter (not errors), the figures the trajectories and each sensor's "
-    "innovation consistency (NIS).",
+    "estimates and one filter (not errors) and each sensor's innovation consistency (NIS), "
+    "the figures the trajectories.",
     "gnss": "Weak reference: every GNSS fix of the recording (no true pose, no RTK fixed "
     "solution). Its own error (metres for a single fix) is in every number, and the filters "
     "that fuse GNSS are scored against their own input.",
