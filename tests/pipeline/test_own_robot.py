@@ -99,7 +99,8 @@ def test_jackal_recording_with_its_description(test_data: Path, cache_dir: Path,
     # Every sentence is about this run: no LiDAR, no landmarks, ekf_global skipped, the window.
     for absent in ("LiDAR", "landmark", "reflective", "thesis_replica"):
         assert absent not in page, absent
-    assert "Filters: ekf_local, ekf_global (skipped: its topics ['/odometry/gps']" in unescape(page)
+    skipped = f"Filters: ekf_local, ekf_global (skipped: {plan.planned('ekf_global').reason})."
+    assert skipped in unescape(page)
     assert "compared with ekf_local, another estimate (differences, not errors)" in page
     assert "within t_max_diff_s = 0.02 s" in page and summary["t_max_diff_s"] == 0.02
 

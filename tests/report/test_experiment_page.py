@@ -576,7 +576,9 @@ def dual_ekf_without_truth(
         primary_alignment="posyaw",
         gnss_fix_quality=Series(rtk.stamps_s, np.full(len(rtk), 4.0)),
         thesis_tables=False,
-        reference=reference,
+        reference="rtk_gnss" if reference == "rtk_gnss" else "file",
+        reference_name=reference,
+        reference_file=None if reference == "rtk_gnss" else Path(f"/data/{reference}.tum"),
         gnss_filters=("ekf_global",),
         gnss_first_fix_s=fix_s,
         t_max_diff_s=0.02,
@@ -605,7 +607,7 @@ def test_dual_ekf_run_without_truth_or_lidar_says_only_what_it_had(tmp_path: Pat
     assert "gnss-start" not in page.ids  # a filter that starts on its fixes gets no note
 
 
-@pytest.mark.parametrize("reference", ["rtk_gnss", "file"])
+@pytest.mark.parametrize("reference", ["rtk_gnss", "mocap_run"])
 def test_a_gnss_filter_whose_error_is_its_start_gets_a_note(tmp_path: Path, reference) -> None:
     data = dual_ekf_without_truth(jump=True, reference=reference)
     ev = data.evaluations[reference]["posyaw"]["ekf_global"]
@@ -618,7 +620,7 @@ def test_a_gnss_filter_whose_error_is_its_start_gets_a_note(tmp_path: Path, refe
     assert "gnss-start" in page.ids
     text = " ".join(" ".join(page.text).split())
     rmse = lambda e: float(np.sqrt(np.mean(e**2)))  # noqa: E731
-    against = "the RTK-fixed GNSS fixes" if reference == "rtk_gnss" else "the given reference file"
+    against = "the RTK-fixed GNSS fixes" if reference == "rtk_gnss" else "the reference mocap_run"
     assert (
         f"ekf_global against {against}: {100 * share:.0f} % of its squared ATE "
         f"comes from its start, the {int(start.sum())} poses up to 2 s after the first GNSS fix"
@@ -626,7 +628,14 @@ def test_a_gnss_filter_whose_error_is_its_start_gets_a_note(tmp_path: Path, refe
     before = stamps < (data.gnss_first_fix_s or 0.0)
     if reference == "rtk_gnss":  # the RTK fixes begin with the first fix
         assert not before.any() and "no pose before the fix" in text
-    else:  # the file covers the 3 s at the origin
+    else:  # the file covers the 3 s at the origin; the page names it
+        assert "the estimates are compared with the reference file /data/mocap_run.tum." in text
+        assert "the trajectory file given with --reference: /data/mocap_run.tum." in text
+        assert (
+            page.conclusion.split("Conclusion", 1)[1]
+            .strip()
+            .startswith("ekf_local is the most accurate filter against the reference mocap_run")
+        )
         assert before.sum() == 60
         assert f"60 poses before the fix (ATE RMSE {rmse(errors[before]):.3g} m)" in text
     assert f"ATE RMSE {rmse(errors[start]):.3g} m (max {np.max(errors[start]):.3g} m)" in text

@@ -82,7 +82,6 @@ def _experiment_config(
         if experiment is None:  # the default experiment's robot is the simulator's
             extra["robot"] = None
             extra.setdefault("name", bag.stem or bag.resolve().name)  # not 'thesis_replica'
-
     if robot is not None:
         extra["robot"] = str(robot if is_shipped_name(robot) else robot.resolve())
     if reference is not None:

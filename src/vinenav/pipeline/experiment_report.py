@@ -162,4 +162,5 @@ def report_data(
         gnss_first_fix_s=gnss_first_fix_s(folders, quality),
         t_max_diff_s=config.t_max_diff_s,
         reference_file=config.reference if plan.reference == "file" else None,
+        reference_name=plan.reference_name,
     )

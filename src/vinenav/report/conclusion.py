@@ -236,7 +236,7 @@ def conclusion_sentences(data: ExperimentReportData) -> list[str]:
     ``data.thesis_tables`` is set.
     """
     primary = _primary(data)
-    reference = _main_reference(primary, data.reference)
+    reference = _main_reference(primary, data.reference_name or data.reference)
     if data.reference == "none":
         return _no_truth_sentences(primary)
     if reference is None:

@@ -56,6 +56,8 @@ class ExperimentReportData:
         t_max_diff_s: the association window of every score (s): poses are paired when their
             stamps differ by at most this; ``None`` when not known.
         reference_file: the trajectory file given as the reference (``reference == "file"``).
+        reference_name: the name of the run's reference in ``evaluations`` (a reference file's
+            stem; ``""``: the same as ``reference``).
     """
 
     title: str
@@ -78,3 +80,4 @@ class ExperimentReportData:
     gnss_first_fix_s: float | None = None
     t_max_diff_s: float | None = None
     reference_file: Path | None = None
+    reference_name: str = ""

@@ -251,10 +251,10 @@ def association_words(t_max_diff_s: float | None) -> str:
 
 def _reference_words(data: ExperimentReportData, reference: str) -> str:
     """A reference in words, with the path of a reference file."""
-    words = reference_description(reference)
-    if reference == "file" and data.reference_file is not None:
-        return f"{words} {data.reference_file}"
-    return words
+    named = reference in ("file", data.reference_name)
+    if data.reference == "file" and named and data.reference_file is not None:
+        return f"the reference file {data.reference_file}"
+    return reference_description(reference)
 
 
 def _banner(data: ExperimentReportData) -> str:
@@ -308,7 +308,7 @@ def write_experiment_report(out_dir: Path, data: ExperimentReportData) -> Path:
         "total_seconds": float(sum(data.stage_seconds.values())),
         "notes": list(data.notes),
         "primary_alignment": data.primary_alignment,
-        "group_descriptions": {reference_key(r): reference_description(r) for r in evaluated},
+        "group_descriptions": {reference_key(r): _reference_words(data, r) for r in evaluated},
         "has_truth": STAGES.truth in evaluated,
         "no_truth_note": no_truth_note(data, evaluated),
         "association": association_words(data.t_max_diff_s),
