@@ -269,3 +269,37 @@ def test_both_commands_help_names_the_association_windows():
     experiment = " ".join(vinenav("experiment", "--help").stdout.split())
     assert "default 0.01" in evaluate and "0.02 s" in evaluate
     assert "t_max_diff_s (0.02 s" in experiment and "evo's 0.01 s" in experiment
+
+
+def test_fuse_resolves_relative_topics_and_takes_ros_remappings(tmp_path: Path):
+    """robot_localization's own ``ekf.yaml`` reads ``example/odom`` (relative): vinenav fuse
+    resolves it as a node in the root namespace does, names the sensor when the recording lacks
+    it, and takes ``FROM:=TO`` words after the bag as a ROS node takes remappings."""
+    data = Path(__file__).parent / "data" / "robot_localization"
+    params = tmp_path / "ekf_example.yaml"
+    params.write_text(
+        "ekf_se:\n  frequency: 30\n  two_d_mode: true\n  odom0: example/odom\n"
+        "  odom0_config: [false, false, false, false, false, false, true, true, false,\n"
+        "                 false, false, true, false, false, false]\n"
+    )
+    missing = vinenav("fuse", data / "test2.bag", "--params", params)
+    assert missing.returncode == 2, missing.stderr
+    assert missing.stderr.strip().splitlines() == [
+        f"vinenav: error: {params}: field 'odom0': /example/odom is not in the recording (its "
+        "topics: /imu/data (sensor_msgs/msg/Imu), /jackal_velocity_controller/odom "
+        "(nav_msgs/msg/Odometry)); remap it with /example/odom:=TOPIC after the bag, as for a "
+        "ROS node"
+    ]
+    wheels = "/jackal_velocity_controller/odom"
+    remapped = vinenav("fuse", data / "test2.bag", "--params", params,
+                       f"example/odom:={wheels}", "--final-pose")  # fmt: skip
+    assert remapped.returncode == 0, remapped.stderr
+    direct = tmp_path / "direct.yaml"
+    direct.write_text(params.read_text().replace("example/odom", wheels))
+    same = vinenav("fuse", data / "test2.bag", "--params", direct, "--final-pose")
+    final = [line for line in remapped.stdout.splitlines() if line.startswith("final_position")]
+    assert final and final == [
+        line for line in same.stdout.splitlines() if line.startswith("final_position")
+    ]
+    bad = vinenav("fuse", data / "test2.bag", "--params", params, "example/odom:=")
+    assert bad.returncode == 2 and "expected FROM:=TO" in bad.stderr

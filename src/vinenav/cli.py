@@ -23,7 +23,7 @@ from vinenav.commands.common import (
     progress_bar,
     reports_errors,
 )
-from vinenav.errors import VinenavError
+from vinenav.errors import InputError, VinenavError
 from vinenav.evaluation.alignment import AlignMethod
 from vinenav.evaluation.association import AssociationMode
 from vinenav.evaluation.evaluate import THESIS_RE_LENGTHS_M, EvaluationOptions
@@ -270,8 +270,10 @@ def fuse_command(
     bags: Annotated[
         list[str],
         typer.Argument(
-            help="ROS 1 or ROS 2 bags (read together in record order), and --static-tf groups.",
-            metavar="BAG [BAG ...]",
+            help="ROS 1 or ROS 2 bags (read together in record order), --static-tf groups, and "
+            "FROM:=TO topic remappings (a filter written for example/odom reads /odom with "
+            "example/odom:=/odom, as for a ROS node).",
+            metavar="BAG [BAG ...] [FROM:=TO ...]",
         ),
     ],
     params: Annotated[
@@ -306,9 +308,14 @@ def fuse_command(
     from vinenav.pipeline.fuse import FuseRequest, run_fuse
     from vinenav.pipeline.static_tf import static_transforms_from_words
 
-    bag_paths, transforms = static_transforms_from_words(bags)
+    remap = tuple((word.split(":=", 1)[0], word.split(":=", 1)[1]) for word in bags if ":=" in word)
+    for source, target in remap:
+        if not source or not target:
+            raise InputError(f"expected FROM:=TO with two topic names, got {source}:={target}")
+    bag_paths, transforms = static_transforms_from_words([w for w in bags if ":=" not in w])
     request = FuseRequest(
         bag_paths=bag_paths,
+        remap=remap,
         params_path=params,
         node=node,
         tum_path=tum,

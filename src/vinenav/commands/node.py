@@ -54,7 +54,7 @@ def register(app: typer.Typer) -> None:
         wheel_params: Annotated[
             Path | None,
             typer.Option(
-                help="Wheel odometry parameters (as vinenav wheel-odom --params): turn "
+                help="Wheel odometry parameters (as vinenav wheel-odom --config): turn "
                 "/wheel/joint_states into odometry/wheel in this node.",
             ),
         ] = None,

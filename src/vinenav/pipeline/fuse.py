@@ -22,7 +22,12 @@ from vinenav import interrupts
 from vinenav.errors import InputError
 from vinenav.filter_params import FilterParams
 from vinenav.io.rl_params import read_rl_params
-from vinenav.io.rosbag.read import bag_time_range, read_sensor_messages, read_static_transforms
+from vinenav.io.rosbag.read import (
+    bag_time_range,
+    list_topics,
+    read_sensor_messages,
+    read_static_transforms,
+)
 from vinenav.io.rosbag.write import BagWriter
 from vinenav.io.trajectories import write_tum
 from vinenav.output_files import Output, bag_kind, check_outputs
@@ -46,7 +51,8 @@ class FuseRequest:
         strict: unknown keys in the parameter YAML are errors instead of warnings.
         overwrite: replace existing outputs (see :mod:`vinenav.output_files`).
         remap: ``(from, to)`` topic pairs applied to the parameter file's sensor topics (ROS
-            remapping: a filter written for ``/imu/data`` reads the robot's ``/imu/raw``).
+            remapping: a filter written for ``/imu/data`` reads the robot's ``/imu/raw``);
+            relative names resolve in the root namespace, as ``rosbag play`` publishes them.
     """
 
     bag_paths: Sequence[Path]
@@ -86,13 +92,36 @@ class FuseOutcome:
     interrupted: bool = False
 
 
+def resolved_topic(name: str) -> str:
+    """A topic name as a node in the root namespace resolves it (a bag's names are absolute):
+    ``example/odom`` is ``/example/odom``."""
+    return name if name.startswith("/") else f"/{name}"
+
+
 def remapped(params: FilterParams, remap: dict[str, str]) -> FilterParams:
-    """``params`` with each sensor topic that ``remap`` names replaced (ROS remapping rules:
-    exact names, applied once)."""
-    if not remap:
-        return params
-    sensors = tuple(replace(s, topic=remap.get(s.topic, s.topic)) for s in params.sensors)
+    """``params`` with every sensor topic resolved (:func:`resolved_topic`) and each one that
+    ``remap`` names replaced (ROS remapping rules: names compared once resolved, applied once)."""
+    table = {resolved_topic(a): resolved_topic(b) for a, b in remap.items()}
+    sensors = tuple(
+        replace(s, topic=table.get(resolved_topic(s.topic), resolved_topic(s.topic)))
+        for s in params.sensors
+    )
     return replace(params, sensors=sensors)
+
+
+def _check_topics(config: FilterParams, request: FuseRequest) -> None:
+    """Every sensor topic is in the recording, else one line naming the sensor and what the
+    recording has (the words that remap it)."""
+    types = list_topics(request.bag_paths)
+    for sensor in config.sensors:
+        if sensor.topic not in types:
+            listed = ", ".join(f"{t} ({m})" for t, m in types.items())
+            raise InputError(
+                f"{sensor.topic} is not in the recording (its topics: {listed}); remap it with "
+                f"{sensor.topic}:=TOPIC after the bag, as for a ROS node",
+                path=request.params_path,
+                field=sensor.name,
+            )
 
 
 class _Collector:
@@ -147,6 +176,7 @@ def run_fuse(
     )
     if not config.sensors:
         raise InputError("no sensor inputs configured", path=request.params_path)
+    _check_topics(config, request)
     transforms = read_static_transforms(request.bag_paths) + list(request.static_transforms)
     collector = _Collector()
     warnings = [f"{request.params_path}: {warning}" for warning in config.warnings]
