@@ -11,6 +11,9 @@ CameraInfo stamped with the wall clock when published, the recording's mounts la
 ``/tf_static``. The filter does not fuse ``odometry/vo``: it is the same filter in both phases, so
 the difference is what the visual odometry's work costs it.
 
+``bench_node_vo.py [event]``: with ``event`` the node runs with ``--publish-on-measurement``
+(bench_node.py's event mode), else robot_localization's periodic cycle.
+
 Per phase: the filter latency as bench_node.py measures it (newest fused message's stamp to the
 estimate's receipt; the first second of each phase left out) and the CPU share of the node with
 its worker processes (and of the node alone); with VO: frames sent, ``odometry/vo`` messages
@@ -179,6 +182,9 @@ class Robot:
         return start, vo_start, end, cpu, sent
 
 
+EVENT_MODE = sys.argv[1:] == ["event"]
+
+
 def one_run(robot: Robot, frames: list[list[tuple[str, Any]]], work: Path) -> dict[str, float]:
     """A fresh node driven through both phases; its numbers."""
     params = work / "params.yaml"
@@ -187,7 +193,8 @@ def one_run(robot: Robot, frames: list[list[tuple[str, Any]]], work: Path) -> di
     with log_path.open("wb") as log:
         node = subprocess.Popen(
             [sys.executable, "-m", "vinenav", "node", "--params", str(params),
-             "--vo-params", str(CONFIGS / "husky_vo.yaml")],
+             "--vo-params", str(CONFIGS / "husky_vo.yaml"),
+             *(["--publish-on-measurement"] if EVENT_MODE else [])],
             stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
         )  # fmt: skip
     try:
@@ -227,8 +234,9 @@ def main() -> None:
     frames = [group for _, group in sorted(by_stamp.items()) if len(group) == 3]
     frames = frames[: int(PHASE_S * FPS)]
     static_tf = messages.static_tf_message(read_static_transforms(bag), 0.0)
+    mode = "event mode" if EVENT_MODE else "timer mode"
     print(f"{len(frames)} RGB-D frames of {bag}; {RUNS} runs of {PHASE_S:g} s without VO, then "
-          f"{PHASE_S:g} s with it; load average {os.getloadavg()[0]:.1f}")  # fmt: skip
+          f"{PHASE_S:g} s with it ({mode}); load average {os.getloadavg()[0]:.1f}")  # fmt: skip
     port = free_port()
     uri = f"http://127.0.0.1:{port}"
     work = Path(tempfile.mkdtemp(prefix="bench_node_vo_"))
