@@ -59,7 +59,8 @@ DURATION_S = 12.0
 RUNS = 6
 RL_BUILD = Path(os.environ.get("VINENAV_RL_ORACLE", Path.home() / ".cache/vinenav/rl-oracle"))
 RL_NODE = RL_BUILD / "devel" / "lib" / "robot_localization" / "ekf_localization_node"
-FREQUENCY_HZ = float(sys.argv[1]) if len(sys.argv) > 1 else 100.0  # (the filters' frequency)
+# (the filters' frequency; the argument is this script's own, not an importer's)
+FREQUENCY_HZ = float(sys.argv[1]) if __name__ == "__main__" and len(sys.argv) > 1 else 100.0
 PARAMS = {
     "frequency": FREQUENCY_HZ,
     "two_d_mode": True,
