@@ -303,3 +303,19 @@ def test_fuse_resolves_relative_topics_and_takes_ros_remappings(tmp_path: Path):
     ]
     bad = vinenav("fuse", data / "test2.bag", "--params", params, "example/odom:=")
     assert bad.returncode == 2 and "expected FROM:=TO" in bad.stderr
+
+
+@pytest.mark.parametrize(
+    ("words", "message"),
+    [
+        (["evaluate", str(GT), str(EST), "--bogus"], "No such option: --bogus"),
+        (["evaluate"], "Missing argument 'ref'"),
+        (["fuse", str(GT), "--params"], "Option '--params' requires an argument"),
+    ],
+)
+def test_a_bad_command_line_is_one_line_and_exit_2(words: list[str], message: str):
+    done = vinenav(*words)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], done.stderr
+    assert lines[0].startswith("vinenav") and ": error: " in lines[0] and "--help" in lines[0]

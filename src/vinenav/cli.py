@@ -378,13 +378,27 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     A signal that arrives before a command has started (while the arguments are parsed) ends
     the program with ``128 + signal`` too: typer would say 130 whatever the signal."""
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+
     interrupts.install()
     try:
         args = expand_multi_value(sys.argv[1:] if argv is None else argv)
-        app(args=args, prog_name="vinenav")
+        result = app(args=args, prog_name="vinenav", standalone_mode=False)
     except KeyboardInterrupt:
         raise SystemExit(interrupts.exit_code()) from None
-    except SystemExit as exc:
-        if exc.code == TYPER_INTERRUPTED and interrupts.interrupted():
-            raise SystemExit(interrupts.exit_code()) from None
+    except NoArgsIsHelpError:
+        app(args=args, prog_name="vinenav")  # the help, as typer shows it
         raise
+    except UsageError as exc:  # bad words on the command line: one line, as any bad input
+        command = exc.ctx.command_path if exc.ctx is not None else "vinenav"
+        typer.echo(
+            f"{command}: error: {exc.format_message()} (see '{command} --help')", err=True
+        )
+        raise SystemExit(exc.exit_code) from None
+    except ClickException as exc:
+        typer.echo(f"vinenav: error: {exc.format_message()}", err=True)
+        raise SystemExit(exc.exit_code) from None
+    code = result if isinstance(result, int) else 0
+    if code == TYPER_INTERRUPTED and interrupts.interrupted():
+        code = interrupts.exit_code()
+    raise SystemExit(code)
