@@ -391,9 +391,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         raise
     except UsageError as exc:  # bad words on the command line: one line, as any bad input
         command = exc.ctx.command_path if exc.ctx is not None else "vinenav"
-        typer.echo(
-            f"{command}: error: {exc.format_message()} (see '{command} --help')", err=True
-        )
+        typer.echo(f"{command}: error: {exc.format_message()} (see '{command} --help')", err=True)
         raise SystemExit(exc.exit_code) from None
     except ClickException as exc:
         typer.echo(f"vinenav: error: {exc.format_message()}", err=True)
