@@ -54,8 +54,13 @@ def wait_for(condition: object, proc: subprocess.Popen[str], timeout_s: float = 
 
 def cpu_seconds(pid: int) -> float:
     """User + system CPU time of a running process, seconds (from /proc)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    fields = _stat_fields(Path(f"/proc/{pid}/stat"))
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _stat_fields(stat: Path) -> list[str]:
+    """The fields of a ``/proc/PID/stat`` after the command name (state first)."""
+    return stat.read_text().rsplit(")", 1)[1].split()
 
 
 def group_is_gone(pgid: int, timeout_s: float = 20.0) -> bool:
@@ -152,7 +157,7 @@ def _group_size(pgid: int) -> int:
     count = 0
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
+            fields = _stat_fields(stat)
         except OSError:
             continue
         count += int(fields[2]) == pgid
