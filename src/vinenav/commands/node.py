@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from vinenav import interrupts
 from vinenav.commands.common import (
     RlDifferentialCovariance,
     RlUkfCorrection,
@@ -101,8 +102,9 @@ def register(app: typer.Typer) -> None:
         odometry the filters read (the dual-EKF pattern with navsat_transform, in one process;
         the visual odometry's tracker in a worker process).
         """
-        from vinenav.pipeline.node import NodeRequest, prepare_node
-        from vinenav.pipeline.static_tf import static_transforms_from_words
+        with interrupts.deferred():  # a signal inside a C extension's import is not a traceback
+            from vinenav.pipeline.node import NodeRequest, prepare_node
+            from vinenav.pipeline.static_tf import static_transforms_from_words
 
         rest, transforms = static_transforms_from_words(words or [])
         remaps = [str(w) for w in rest]
