@@ -27,7 +27,7 @@ live-demo: $(STAMP)
 test: $(STAMP)
 	@bash scripts/install_chromium.sh
 	@bash scripts/install_ros1.sh
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=20
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

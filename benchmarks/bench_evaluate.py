@@ -78,12 +78,13 @@ def write_big_pair(folder: Path) -> tuple[Path, Path]:
 
 def small_case() -> tuple[float, float, float]:
     """Median seconds of ``vinenav evaluate``, of ``evo_ape`` on the two fr1_xyz files, and of a
-    process that only imports numpy, typer and pydantic (the floor of any command built on them)."""
+    process that only imports numpy, typer and rich's console and table (the floor of any command
+    built on them that prints a table)."""
     folder = Path(__file__).resolve().parents[1] / "examples" / "tum_freiburg1_xyz"
     ref, est = folder / "freiburg1_xyz-groundtruth.txt", folder / "freiburg1_xyz-rgbdslam.txt"
     ours = [str(BIN / "vinenav"), "evaluate", str(ref), str(est), "--align", "se3", "--no-re"]
     evo = [str(BIN / "evo_ape"), "tum", str(ref), str(est), "-a", "--no_warnings", "--silent"]
-    floor = [str(BIN / "python"), "-c", "import numpy, typer, pydantic"]
+    floor = [str(BIN / "python"), "-c", "import numpy, typer, rich.console, rich.table"]
     return (
         median_of([ours], repeats=7)[0],
         median_of([evo], repeats=7)[0],
@@ -95,7 +96,7 @@ def main() -> None:
     ours_s, evo_s, floor_s = small_case()
     print(
         f"fr1_xyz (two small TUM files, ATE): vinenav {ours_s:.3f} s, evo_ape {evo_s:.3f} s, "
-        f"ratio {ours_s / evo_s:.3f} (goal <= 0.3); importing numpy, typer and pydantic alone "
+        f"ratio {ours_s / evo_s:.3f} (goal <= 0.3); importing numpy, typer and rich alone "
         f"{floor_s:.3f} s, ratio {floor_s / evo_s:.3f}"
     )
     with tempfile.TemporaryDirectory() as tmp:

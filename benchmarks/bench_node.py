@@ -39,6 +39,7 @@ the CPU share of each; the last line is the event mode's pooled median of the fi
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -262,6 +263,7 @@ def main() -> None:
         for proc in procs.values():
             stop(proc)
         stop(core)
+        shutil.rmtree(work, ignore_errors=True)  # ROS logs of the run: nothing to keep
     if "rl" not in who_runs:
         print(f"no robot_localization peer: {RL_NODE} is not built (tests/ros1 build it)")
     medians = {who: float(np.median(pooled[who])) for who in who_runs}

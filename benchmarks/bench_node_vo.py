@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -261,6 +262,7 @@ def main() -> None:
                   flush=True)  # fmt: skip
     finally:
         stop(core)
+        shutil.rmtree(work, ignore_errors=True)  # ROS logs of the run: nothing to keep
     median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared with other jobs)")
     print(f"node_latency_p99_without_vo {median['latency_p99_without_vo']:.2f} ms")

@@ -381,8 +381,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
 
     interrupts.install()
+    every_command = app.registered_commands
     try:
         args = expand_multi_value(sys.argv[1:] if argv is None else argv)
+        # typer builds the parameters of every command it holds before it runs one (~20 ms):
+        # it is handed only the one asked for, when the first word names one
+        asked = [command for command in every_command if command.name in args[:1]]
+        app.registered_commands = asked or every_command
         result = app(args=args, prog_name="vinenav", standalone_mode=False)
     except KeyboardInterrupt:
         raise SystemExit(interrupts.exit_code()) from None
@@ -396,6 +401,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     except ClickException as exc:
         typer.echo(f"vinenav: error: {exc.format_message()}", err=True)
         raise SystemExit(exc.exit_code) from None
+    finally:
+        app.registered_commands = every_command
     code = result if isinstance(result, int) else 0
     if code == TYPER_INTERRUPTED and interrupts.interrupted():
         code = interrupts.exit_code()
