@@ -84,3 +84,13 @@ def test_single_rotation_helpers_match_scipy():
     np.testing.assert_array_equal(geometry.rotation_from_quat(np.zeros(4)), np.eye(3))
     yaw = float(rng.uniform(-np.pi, np.pi))
     np.testing.assert_allclose(geometry.rotation_2d(yaw), geometry.yaw_rotation(yaw)[:2, :2])
+
+
+def test_skew_is_the_cross_product_and_the_derivative_of_a_rotation():
+    rng = np.random.default_rng(3)
+    v, w = rng.normal(size=3), rng.normal(size=3)
+    np.testing.assert_allclose(geometry.skew(v) @ w, np.cross(v, w), atol=1e-15)
+    np.testing.assert_array_equal(geometry.skew(v), -geometry.skew(v).T)
+    small = 1e-7 * rng.normal(size=3)  # Exp(δ) w ≈ w + δ × w
+    turned = Rotation.from_rotvec(small).apply(w)
+    np.testing.assert_allclose(turned - w, geometry.skew(small) @ w, atol=1e-13)

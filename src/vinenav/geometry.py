@@ -173,6 +173,12 @@ def wrap_angle(angles: Array) -> Array:
     return (np.asarray(angles) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def skew(vector: Array) -> Array:
+    """The cross-product matrix ``[v]×`` of a 3-vector: ``skew(v) @ w == np.cross(v, w)``."""
+    x, y, z = (float(c) for c in vector)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
 def rotation_2d(yaw_rad: float) -> Array:
     """The 2×2 rotation by ``yaw_rad`` (rad, counter-clockwise)."""
     c, s = np.cos(yaw_rad), np.sin(yaw_rad)

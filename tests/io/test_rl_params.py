@@ -151,7 +151,7 @@ def test_the_fused_preset_holds_its_tuned_noise():
     scales = {s.topic: s.covariance_scale for s in params.sensors}
     assert scales == {
         "/odometry/wheel": (1.0, 0.01, 1.0),
-        "/odometry/gps": (32.0, 1.0, 1.0),
+        "/odometry/gps": (16.0, 1.0, 1.0),
         "/odometry/vo": (1.0, 2.0, 1.0),
         "/imu/data": (1e4, 1.0, 1.0),
     }

@@ -180,3 +180,32 @@ def test_antenna_lever_arm_is_removed_with_the_robot_heading():
     antenna = np.array([5.0, 5.0, 0.0]) + Rotation.from_euler("z", math.pi / 2).apply(LEVER_ARM)
     out = navsat.update(fix_at(*antenna, frame="gps_link"))
     np.testing.assert_allclose(out.position_xyz, [5.0, 5.0, 0.0], atol=1e-6)
+
+
+def test_orientation_uncertainty_reaches_the_position_through_the_lever_arm():
+    """The added covariance equals the scatter of the removed offset ``R Exp(δθ) l`` when the
+    orientation error ``δθ`` (about base_link's axes) has the IMU's reported covariance, but for
+    the correlation of the horizontal and the vertical parts, which is left out (a two_d_mode
+    filter would make it indefinite)."""
+    transforms = make_drive(np.random.default_rng(0), duration_s=1.0).transforms
+    orientation_cov = np.array([[1e-4, 2e-5, 0.0], [2e-5, 4e-4, 0.0], [0.0, 0.0, 1.2e-3]])
+    imu = dataclasses.replace(imu_with_yaw(0.7), orientation_cov=orientation_cov)
+    fix = fix_at(3.0, -2.0, 0.0, frame="gps_link")
+    outs = {}
+    for flag in (True, False):
+        navsat = NavsatTransform(NavsatConfig(datum=DATUM, lever_arm_covariance=flag), transforms)
+        navsat.feed_imu(imu)
+        outs[flag] = navsat.update(fix)
+    added = outs[True].pose_cov[:3, :3] - outs[False].pose_cov[:3, :3]
+    errors = np.random.default_rng(1).multivariate_normal(np.zeros(3), orientation_cov, 200_000)
+    R = Rotation.from_euler("z", 0.7)
+    offsets = (R * Rotation.from_rotvec(errors)).apply(LEVER_ARM)
+    scatter = np.cov(offsets.T)
+    assert abs(scatter[0, 2]) > 1e-6  # there is an x-z correlation to leave out
+    scatter[:2, 2] = scatter[2, :2] = 0.0
+    np.testing.assert_allclose(added, scatter, rtol=0.02, atol=1e-7)  # sampling: 0.3 %
+    assert added[0, 0] > 1e-5 and np.allclose(outs[True].position_xyz, outs[False].position_xyz)
+    no_cov = dataclasses.replace(imu, orientation_cov=np.zeros((3, 3)))  # ROS: unknown
+    navsat = NavsatTransform(NavsatConfig(datum=DATUM), transforms)
+    navsat.feed_imu(no_cov)
+    np.testing.assert_array_equal(navsat.update(fix).pose_cov, outs[False].pose_cov)

@@ -169,4 +169,6 @@ def test_namespace_and_remapping_apply_to_the_relative_names(
         ros.wait_for_publisher(published)
         for topic in (subscribed, "/odom", "/imu", "/tf_static"):  # absolute names stay
             ros.wait_for_subscriber(topic, name)
+        # registered is not started: a SIGTERM before the start-up's last step is exit 143
+        ros.wait_for_log("vinenav", f"publishing {published}")
         assert ros.stop(node, signal.SIGTERM) == 0, ros.log("vinenav")

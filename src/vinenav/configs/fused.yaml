@@ -56,7 +56,12 @@ fused_ekf:
         # worst seed's ratio to the best single filter (ATE or in-outage max error) 2.47 against
         # 2.95 for x16 / x1e5 (x32 alone: 2.44, with higher mean ratios); x64 and up help the
         # short thesis run and hurt the outage. Neither meets issue #17's goal (README).
-        odom1_covariance_scale: [32.0, 1.0, 1.0]
+        # Now x16: the GNSS odometry's covariance carries the IMU orientation's uncertainty
+        # through the antenna lever arm (odometry/gnss.py), which doubles the reported variance
+        # of the RTK fixes (mean NEES 4.98 -> 2.45 and 3.22 -> 1.56 for 2 dof on
+        # tests/odometry/test_gnss_consistency.py's runs), so x16 of it is the x32 chosen above;
+        # not re-chosen on the tuning seeds.
+        odom1_covariance_scale: [16.0, 1.0, 1.0]
         odom2: /odometry/vo
         odom2_config: [false, false, false,
                        false, false, false,

@@ -105,6 +105,10 @@ def read_navsat_config(path: Path) -> NavsatConfig:
             raise InputError("unknown parameter", path=path, field=name)
         if name == "zero_altitude":
             kwargs[name] = bool(value)
+        elif name == "lever_arm_covariance":
+            if not isinstance(value, bool):
+                raise InputError("expected true or false", path=path, field=name)
+            kwargs[name] = value
         elif name in ("cartesian", "world_frame", "base_link_frame"):
             kwargs[name] = str(value)
         elif name == "rejected_qualities":

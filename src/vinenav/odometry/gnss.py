@@ -23,6 +23,11 @@ as are fixes of ``rejected_qualities``. Fix quality (:func:`fix_quality_of`: the
 log states, else inferred from the ``NavSatFix`` fields) is carried into the covariance:
 receivers' covariances are multiplied by ``quality_scale[fix_quality]`` and unknown covariances
 (type 0) are replaced by the nominal 1-σ of the quality (RTK fixed 2 cm … single 2.5 m).
+The lever arm is removed with an orientation that is itself uncertain: the IMU's reported
+orientation covariance, carried through the lever arm (``J Σ Jᵀ``, ``J = -R [l]×``), is added
+to the position covariance (``lever_arm_covariance``; navsat_transform leaves it out). With an
+RTK receiver it is not small: 0.5° of roll at 0.75 m of antenna height is 6.5 mm, as much as
+the receiver's own error (``tests/odometry/test_gnss_consistency.py``).
 :meth:`NavsatTransform.fix_from_world` is the inverse (filtered odometry → latitude/longitude),
 as ``navsat_transform`` publishes ``/gps/filtered``.
 """
@@ -122,6 +127,10 @@ class NavsatConfig:
         unobserved_variance: variance of orientation and twist (not measured), published so that
             nobody mistakes them for exact.
         datum_warning_distance_m: warn when the first fix is farther than this from a manual datum.
+        lever_arm_covariance: add the IMU orientation's own covariance, carried through the
+            antenna lever arm, to the position covariance (a vinenav extension: the antenna's
+            offset is removed with a rotation that is itself uncertain; navsat_transform leaves
+            it out, ``false`` to match it).
     """
 
     magnetic_declination_radians: float = 0.0
@@ -137,6 +146,7 @@ class NavsatConfig:
     min_variance_m2: float = 1e-6
     unobserved_variance: float = 1e6
     datum_warning_distance_m: float = 5000.0
+    lever_arm_covariance: bool = True
 
     def check(self) -> NavsatConfig:
         """Return ``self`` or raise :class:`InputError` naming the bad field."""
@@ -192,6 +202,7 @@ class NavsatTransform:
         self._imu_coming = imu_expected
         self._imu_expected = imu_expected and self.config.datum is None
         self._R_enu_base: Array | None = None
+        self._orientation_cov_base = np.zeros((3, 3))  # rad², about base_link's axes
         self._R_base_sensor: dict[str, Array] = {}
         self._datum: _Datum | None = None
         self.counts: Counter[str] = Counter()
@@ -238,6 +249,9 @@ class NavsatTransform:
             R_base_imu = np.eye(3) if tf is None else geometry.rotation_from_quat(tf.quat_xyzw)
             self._R_base_sensor[sample.frame_id] = R_base_imu
         self._R_enu_base = geometry.rotation_from_quat(sample.quat_xyzw) @ R_base_imu.T
+        cov = np.asarray(sample.orientation_cov, dtype=np.float64)
+        known = np.all(np.isfinite(cov)) and np.all(np.diag(cov) >= 0.0)
+        self._orientation_cov_base = R_base_imu @ cov @ R_base_imu.T if known else np.zeros((3, 3))
 
     @staticmethod
     def _cartesian(datum: _Datum, lat: float, lon: float, alt: float) -> tuple[Array, float]:
@@ -322,6 +336,7 @@ class NavsatTransform:
             self.counts[reason] += 1
             return None
         lever_arm = self._lever_arm(fix.frame_id)
+        lever_cov = np.zeros((3, 3))
         datum = self._datum
         if datum is None:
             if self._R_enu_base is None and self._imu_expected:
@@ -345,12 +360,16 @@ class NavsatTransform:
                 self._warn("no_orientation", "no IMU orientation: the antenna lever arm "
                            f"{lever_arm.tolist()} m is not removed")  # fmt: skip
             else:
-                position = position - datum.R_world_cart @ (R_cart_base @ lever_arm)
+                R_world_base = datum.R_world_cart @ R_cart_base
+                position = position - R_world_base @ lever_arm
+                if self.config.lever_arm_covariance:
+                    lever_cov = self._lever_arm_covariance(R_world_base, lever_arm)
         if self.config.zero_altitude:
             position[2] = 0.0
         R = datum.R_world_cart if gamma == 0.0 else datum.R_world_cart @ _rz(gamma)
         pose_cov = np.eye(6) * self.config.unobserved_variance
         pose_cov[:3, :3] = R @ self._enu_covariance(fix, quality) @ R.T
+        pose_cov[:3, :3] += lever_cov
         self.counts["used"] += 1
         self.qualities[quality] += 1
         self._last_stamp = fix.stamp_s
@@ -365,6 +384,19 @@ class NavsatTransform:
             angular_velocity=np.zeros(3),
             twist_cov=np.eye(6) * self.config.unobserved_variance,
         )
+
+    def _lever_arm_covariance(self, R_world_base: Array, lever_arm: Array) -> Array:
+        """World-frame covariance (m²) of the removed antenna offset ``R_world_base @ lever_arm``
+        when the orientation is off by a small rotation ``δθ`` about base_link's axes with the
+        IMU's covariance: ``R Exp(δθ) l ≈ R l - R [l]× δθ``, so ``J = -R [l]×``."""
+        jacobian = -R_world_base @ geometry.skew(lever_arm)
+        cov = jacobian @ self._orientation_cov_base @ jacobian.T
+        # Published without its horizontal-vertical correlation: a filter in two_d_mode
+        # (robot_localization's forceTwoD, and vinenav's) sets z's variance to 1e-6 and keeps
+        # z's correlations, which makes any x-z or y-z term an indefinite covariance (a pitch
+        # error moves a high antenna in x and z at once: the filter jumped by metres).
+        cov[:2, 2] = cov[2, :2] = 0.0
+        return cov
 
     def _check_distance_to_datum(
         self, fix: NavSatFixSample, origin: tuple[float, float, float]
