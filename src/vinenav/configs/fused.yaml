@@ -59,7 +59,7 @@ fused_ekf:
         # Now x16: the GNSS odometry's covariance carries the IMU orientation's uncertainty
         # through the antenna lever arm (odometry/gnss.py), which doubles the reported variance
         # of the RTK fixes (mean NEES 4.98 -> 2.45 and 3.22 -> 1.56 for 2 dof on
-        # tests/odometry/test_gnss_consistency.py's runs), so x16 of it is the x32 chosen above;
+        # tests/odometry/test_source_consistency.py's runs), so x16 of it is the x32 chosen above;
         # not re-chosen on the tuning seeds.
         odom1_covariance_scale: [16.0, 1.0, 1.0]
         odom2: /odometry/vo

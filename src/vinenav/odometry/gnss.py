@@ -27,7 +27,7 @@ The lever arm is removed with an orientation that is itself uncertain: the IMU's
 orientation covariance, carried through the lever arm (``J Σ Jᵀ``, ``J = -R [l]×``), is added
 to the position covariance (``lever_arm_covariance``; navsat_transform leaves it out). With an
 RTK receiver it is not small: 0.5° of roll at 0.75 m of antenna height is 6.5 mm, as much as
-the receiver's own error (``tests/odometry/test_gnss_consistency.py``).
+the receiver's own error (``tests/odometry/test_source_consistency.py``).
 :meth:`NavsatTransform.fix_from_world` is the inverse (filtered odometry → latitude/longitude),
 as ``navsat_transform`` publishes ``/gps/filtered``.
 """

@@ -1,5 +1,6 @@
-"""The GNSS odometry's covariance against the simulator's truth: mean NEES of its RTK-fixed
-positions on seeds that no constant of the front-end or of the simulator was chosen on.
+"""The sources' covariances against the simulator's truth, on seeds that no constant of the
+front-ends or of the simulator was chosen on: mean NEES of the GNSS odometry's RTK-fixed positions
+and of the IMU's orientation, which the filters fuse with the covariance it reports.
 
 The model has no tuned constant: the receiver's reported covariance (the simulator's RTK σ of 7 mm
 + 1 ppm) plus the IMU's reported orientation covariance carried through the antenna lever arm
@@ -8,7 +9,10 @@ roll and pitch and 2° in yaw: 7 and 6.5 mm at the antenna, as large as the rece
 The receiver's error is a Gauss-Markov process with a 30 s time constant, so over a 10-20 s run
 the mean NEES is not χ²-tight: the band is loose, and it still tells the two models apart
 (without the lever-arm term, the mean is 3.9-5.7 for 2 dof on seeds 21 and 22 of these presets,
-2.0-2.8 with it; ``benchmarks/bench_source_nees.py``).
+2.0-2.8 with it; ``benchmarks/bench_source_nees.py``). The IMU's orientation error is white
+noise plus a bias drawn per seed within its reported σ (3.2-4.1 for 3 dof on seeds 21 and 22).
+Not tested: the wheel odometry's yaw rate, whose σ (0.03 rad/s, a real skid-steer's slip) is far
+larger than the simulated Husky's error (mean NEES 0.00-0.27 for 1 dof: timid, README).
 """
 
 from __future__ import annotations
@@ -17,15 +21,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from vinenav.io.rosbag.read import read_samples
 from vinenav.odometry.gnss import FixQuality, fix_quality_of
 from vinenav.pipeline.frontends import GnssRequest, run_gnss
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
 from vinenav.recording import GNSS_ODOM_TOPIC, SIM_TOPICS
-from vinenav.types import NavSatFixSample, OdometrySample
+from vinenav.types import ImuSample, NavSatFixSample, OdometrySample
 
-DOF = 2  # x, y
+GNSS_DOF = 2  # x, y
+IMU_DOF = 3  # roll, pitch, yaw
 
 
 def _mean_nees(bag: Path, gnss_bag: Path) -> tuple[float, int]:
@@ -51,8 +57,24 @@ def _mean_nees(bag: Path, gnss_bag: Path) -> tuple[float, int]:
     return float(np.mean(values)), len(values)
 
 
+def _imu_mean_nees(bag: Path) -> float:
+    """Mean NEES of the IMU orientation (the rotation vector of ``R_trueᵀ R_imu``, rad)."""
+    truth = [m.sample for m in read_samples(bag, [SIM_TOPICS.ground_truth])]
+    stamps = np.array([s.stamp_s for s in truth])
+    values = []
+    for message in read_samples(bag, [SIM_TOPICS.imu]):
+        imu = message.sample
+        assert isinstance(imu, ImuSample)
+        true = truth[int(np.argmin(np.abs(stamps - imu.stamp_s)))]
+        assert isinstance(true, OdometrySample)
+        error = Rotation.from_quat(true.quat_xyzw).inv() * Rotation.from_quat(imu.quat_xyzw)
+        e = error.as_rotvec()
+        values.append(float(e @ np.linalg.solve(imu.orientation_cov, e)))
+    return float(np.mean(values))
+
+
 @pytest.mark.parametrize(("preset", "seed"), [("thesis_straight", 31), ("row_uturn_short", 32)])
-def test_rtk_positions_are_as_uncertain_as_they_report(tmp_path, preset, seed):
+def test_rtk_positions_and_imu_orientation_are_as_uncertain_as_they_report(tmp_path, preset, seed):
     bag = tmp_path / "run"
     run_simulate(SimulateRequest(out=bag, preset=preset, seed=seed, camera=False))
     run_gnss(GnssRequest(bag, out_bag=tmp_path / "honest"))
@@ -62,5 +84,6 @@ def test_rtk_positions_are_as_uncertain_as_they_report(tmp_path, preset, seed):
     honest, n = _mean_nees(bag, tmp_path / "honest")
     leaving_out, _ = _mean_nees(bag, tmp_path / "navsat_like")
     assert n > 40  # 5 Hz fixes, RTK-fixed after the receiver's start-up
-    assert 0.5 * DOF <= honest <= 1.75 * DOF
+    assert 0.5 * GNSS_DOF <= honest <= 1.75 * GNSS_DOF  # measured 2.45, 1.56 (4.98, 3.22 without)
     assert leaving_out > 1.4 * honest  # the orientation's share is not a rounding error
+    assert 0.5 * IMU_DOF <= _imu_mean_nees(bag) <= 1.75 * IMU_DOF  # measured 4.38, 2.78
