@@ -400,6 +400,7 @@ class MeasurementBuilder:
         if scale != 1.0:
             cov = cov * scale
         if self.config.two_d_mode:
+            self._check_planar_correlation(sensor, cov, mask, part)
             for i in TWO_D_STATES:
                 values[i] = 0.0
                 cov[i, i] = 1e-6
@@ -407,6 +408,31 @@ class MeasurementBuilder:
         return Measurement.from_state_vectors(
             stamp_s, values, cov, mask, threshold, f"{sensor.name}_{part}"
         )
+
+    def _check_planar_correlation(
+        self, sensor: SensorParams, cov: Array, mask: Array, part: str
+    ) -> None:
+        """Warn once per sensor part when a fused component's covariance correlates with one the
+        planar constraint replaces: robot_localization keeps those correlations while it sets
+        the constrained variances to 1e-6 (as this filter does), which leaves an indefinite
+        covariance. (The visual odometry's twist has such correlations: dropping them moved
+        the fused filter's ATE by under 0.1 mm on thesis_replica seeds 9, 10 and a gnss_outage
+        run, so the robot_localization behaviour stays.)"""
+        key = (sensor.name, f"planar-{part}")
+        if key in self._warned:
+            return
+        planar = np.zeros(len(mask), dtype=bool)
+        planar[list(TWO_D_STATES)] = True
+        fused = mask & ~planar
+        if np.any(np.abs(cov[np.ix_(fused, planar)]) > 0.0):
+            self._warned.add(key)
+            self.warn(
+                f"{sensor.name} ({sensor.topic}) {part}: its covariance correlates fused "
+                "components with z/roll/pitch (or their rates), whose variances two_d_mode sets "
+                "to 1e-6: the result is an indefinite covariance, as in robot_localization "
+                "(harmless when the correlations are small; a GNSS covariance correlating x "
+                "with z threw a simulated run by metres)"
+            )
 
 
 def check_sample(sensor: SensorParams, sample: object) -> bool:
