@@ -17,6 +17,12 @@ fused_ekf:
         filter_type: ekf
         frequency: 30.0
         sensor_timeout: 0.1
+        # Live (`vinenav node`), the visual odometry reaches the filter late by its tracking time
+        # (0.1-0.45 s in `make live-demo` on a loaded 2-core machine): keep 1 s of history and
+        # rewind for a late message instead of fusing it into a newer state. Offline the
+        # messages come in stamp order and none is late: no effect there.
+        smooth_lagged_data: true
+        history_length: 1.0
         # Planar: no sensor here measures z or vz, and in 3-D mode the unmeasured vertical states
         # drift (metres within seconds on a simulated 9 m run); the thesis compares positions only.
         two_d_mode: true
