@@ -2,9 +2,10 @@
 
 test2.bag (robot_localization's own regression bag, a Jackal: wheel odometry 50 Hz, IMU 50 Hz)
 plays once, at ``RATE`` times real time, against a roscore of the test's own; the real
-``ekf_localization_node`` / ``ukf_localization_node`` (two of them, from ../shared/oracles) and
-``vinenav node`` read the same ROS 1 YAML (robot_localization's test parameters) and the same
-static transform, publish on remapped topics, and one ``rosbag record`` keeps them all. The node
+``ekf_localization_node`` (two of them) and ``ukf_localization_node`` (from ../shared/oracles) and
+two ``vinenav node`` (EKF and UKF) read the same ROS 1 YAMLs (robot_localization's test
+parameters) and the same static transform, publish on remapped topics, and one ``rosbag record``
+keeps them all (one playback for both filter types: half the wall time of one each). The node
 must agree with robot_localization within its run-to-run spread (bound 0.02 m RMSE: two of its
 real-time EKF runs end 0.0095 m apart) and with offline ``vinenav fuse`` within
 :data:`OFFLINE_BOUND_M` (why not 0.01 m: see there). The numbers of each run are printed.
@@ -15,11 +16,11 @@ from __future__ import annotations
 import math
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 import yaml
 
 from tests.ros1.harness import (
@@ -72,52 +73,58 @@ def ros1_params(test_data: Path, filter_type: str, out: Path) -> dict[str, objec
     return flat
 
 
-def run_live(
-    test_data: Path, rl_build: Path, filter_type: str, tmp_path: Path
-) -> tuple[Path, Path, int, str]:
-    """Play test2.bag once into r_l and vinenav node; the recording, params, node exit code, log."""
-    params_path = tmp_path / "params.yaml"
-    params = ros1_params(test_data, filter_type, params_path)
+FILTER_TYPES = ("ekf", "ukf")
+
+
+def run_live(test_data: Path, rl_build: Path, tmp_path: Path) -> tuple[Path, dict[str, Path], int]:
+    """Play test2.bag once into r_l and vinenav node, EKF and UKF side by side (plus a second
+    r_l EKF: its own run-to-run spread); the recording, the params per filter type, and the
+    exit codes of the vinenav nodes (0 when both are 0)."""
     record = tmp_path / "live.bag"
+    params_paths: dict[str, Path] = {}
+    nodes: dict[str, subprocess.Popen[bytes]] = {}
     with ros_system(tmp_path) as ros:
         ros.set_param("/use_sim_time", True)
-        ros.set_param("/rl", params)
-        ros.set_param("/rl2", params)
         ros.start("static_tf", static_tf_args())
-        for rl in ("rl", "rl2"):  # two of them: robot_localization's own spread, same run
-            ros.start(
-                rl,
-                rl_node_args(
-                    rl_build,
-                    f"{filter_type}_localization_node",
-                    f"__name:={rl}",
-                    f"odometry/filtered:=/{rl}/odometry/filtered",
+        topics = ["/diagnostics"]
+        for filter_type in FILTER_TYPES:
+            params_paths[filter_type] = tmp_path / f"params_{filter_type}.yaml"
+            params = ros1_params(test_data, filter_type, params_paths[filter_type])
+            peers = ("rl_ekf", "rl_ekf2") if filter_type == "ekf" else ("rl_ukf",)
+            for rl in peers:
+                ros.set_param(f"/{rl}", params)
+                ros.start(
+                    rl,
+                    rl_node_args(
+                        rl_build,
+                        f"{filter_type}_localization_node",
+                        f"__name:={rl}",
+                        f"odometry/filtered:=/{rl}/odometry/filtered",
+                        f"/tf:=/{rl}/tf",  # (nobody else needs their odom -> base_link)
+                    ),
+                )
+                topics.append(f"/{rl}/odometry/filtered")
+            extra = ["--rl-ukf-correction"] if filter_type == "ukf" else []
+            nodes[filter_type] = ros.start(
+                f"vinenav_{filter_type}",
+                vinenav_node_args(
+                    "--params",
+                    str(params_paths[filter_type]),
+                    *extra,
+                    f"__name:=vinenav_{filter_type}",
+                    f"odometry/filtered:=/vinenav_{filter_type}/odometry/filtered",
+                    f"/tf:=/vinenav_{filter_type}/tf",
                 ),
             )
-        extra = ["--rl-ukf-correction"] if filter_type == "ukf" else []
-        node = ros.start(
-            "vinenav",
-            vinenav_node_args(
-                "--params",
-                str(params_path),
-                *extra,
-                "__name:=vinenav",
-                "odometry/filtered:=/vinenav/odometry/filtered",
-                "/tf:=/vinenav/tf",  # (one odom -> base_link publisher on /tf: r_l's)
-            ),
-        )
+            topics.append(f"/vinenav_{filter_type}/odometry/filtered")
         recorder = ros.start(
-            "record",
-            ["rosbag", "record", "-O", str(record), "__name:=record",
-             "/rl/odometry/filtered", "/rl2/odometry/filtered", "/vinenav/odometry/filtered",
-             "/diagnostics"],
-        )  # fmt: skip
-        for who in ("/rl", "/rl2", "/vinenav"):
+            "record", ["rosbag", "record", "-O", str(record), "__name:=record", *topics]
+        )
+        for who in ("/rl_ekf", "/rl_ekf2", "/rl_ukf", "/vinenav_ekf", "/vinenav_ukf"):
             ros.wait_for_subscriber("/imu/data", who)
             ros.wait_for_subscriber("/jackal_velocity_controller/odom", who)
-        ros.wait_for_subscriber("/vinenav/odometry/filtered", "/record")
-        ros.wait_for_subscriber("/rl/odometry/filtered", "/record")
-        ros.wait_for_subscriber("/rl2/odometry/filtered", "/record")
+        for topic in topics[1:]:
+            ros.wait_for_subscriber(topic, "/record")
         bag = test_data / "robot_localization" / "test2.bag"
         play = ros.start(
             "play",
@@ -136,17 +143,21 @@ def run_live(
             ],
         )
         assert play.wait(300) == 0, ros.log("play")
-        time.sleep(1.0)  # (wall time for the last messages to reach the node and the recorder)
-        assert node.poll() is None, ros.log("vinenav")
-        code = ros.stop(node, signal.SIGINT)
+        time.sleep(1.0)  # (wall time for the last messages to reach the nodes and the recorder)
+        codes = {}
+        for filter_type in FILTER_TYPES:
+            name = f"vinenav_{filter_type}"
+            assert nodes[filter_type].poll() is None, ros.log(name)
+            codes[filter_type] = ros.stop(nodes[filter_type], signal.SIGINT)
+            assert codes[filter_type] == 0, ros.log(name)
         ros.stop(recorder, signal.SIGINT)
-        return record, params_path, code, ros.log("vinenav")
+        return record, params_paths, max(codes.values())
 
 
 def offline(test_data: Path, params_path: Path, filter_type: str) -> tuple[np.ndarray, np.ndarray]:
     """``vinenav fuse`` on the same bag, YAML and transform, as (stamps, positions)."""
     _, transforms = static_transforms_from_words(["--static-tf", *STATIC_TF])
-    tum = params_path.parent / "offline.tum"
+    tum = params_path.parent / f"offline_{filter_type}.tum"
     request = FuseRequest(
         [test_data / "robot_localization" / "test2.bag"],
         params_path,
@@ -160,27 +171,28 @@ def offline(test_data: Path, params_path: Path, filter_type: str) -> tuple[np.nd
     return traj.stamps_s, traj.positions_xyz
 
 
-@pytest.mark.parametrize("filter_type", ["ekf", "ukf"])
-def test_node_agrees_with_robot_localization_and_offline_fuse(
-    test_data, rl_oracle, filter_type, tmp_path
-):
-    record, params_path, code, log = run_live(test_data, rl_oracle, filter_type, tmp_path)
-    assert code == 0, log
-    rl = positions_by_stamp(record, "/rl/odometry/filtered")
-    node = positions_by_stamp(record, "/vinenav/odometry/filtered")
-    off = offline(test_data, params_path, filter_type)
-    rl_rmse, n_rl = rmse_on_common_stamps(node, rl)
-    off_rmse, n_off = rmse_on_common_stamps(node, off)
-    final_gap = float(np.linalg.norm(node[1][-1] - rl[1][-1]))
-    rl_off_rmse, _ = rmse_on_common_stamps(rl, off)
-    rl_spread, _ = rmse_on_common_stamps(rl, positions_by_stamp(record, "/rl2/odometry/filtered"))
-    print(
-        f"{filter_type}: node vs r_l RMSE {rl_rmse:.4f} m over {n_rl} stamps (final {final_gap:.4f}"
-        f" m); node vs offline fuse {off_rmse:.4f} m over {n_off}; r_l vs offline "
-        f"{rl_off_rmse:.4f} m; r_l vs a second r_l {rl_spread:.4f} m; node {len(node[0])} "
-        f"states, r_l {len(rl[0])}"
+def test_node_agrees_with_robot_localization_and_offline_fuse(test_data, rl_oracle, tmp_path):
+    record, params_paths, code = run_live(test_data, rl_oracle, tmp_path)
+    assert code == 0
+    rl_ekf = positions_by_stamp(record, "/rl_ekf/odometry/filtered")
+    rl_spread, _ = rmse_on_common_stamps(
+        rl_ekf, positions_by_stamp(record, "/rl_ekf2/odometry/filtered")
     )
-    assert n_rl > 0.9 * len(rl[0]) and n_off > 0.9 * len(off[0])
-    assert rl_rmse < RL_SPREAD_BOUND_M
-    assert off_rmse < OFFLINE_BOUND_M
-    assert math.isfinite(final_gap)
+    for filter_type in FILTER_TYPES:
+        rl = positions_by_stamp(record, f"/rl_{filter_type}/odometry/filtered")
+        node = positions_by_stamp(record, f"/vinenav_{filter_type}/odometry/filtered")
+        off = offline(test_data, params_paths[filter_type], filter_type)
+        rl_rmse, n_rl = rmse_on_common_stamps(node, rl)
+        off_rmse, n_off = rmse_on_common_stamps(node, off)
+        final_gap = float(np.linalg.norm(node[1][-1] - rl[1][-1]))
+        rl_off_rmse, _ = rmse_on_common_stamps(rl, off)
+        print(
+            f"{filter_type}: node vs r_l RMSE {rl_rmse:.4f} m over {n_rl} stamps (final "
+            f"{final_gap:.4f} m); node vs offline fuse {off_rmse:.4f} m over {n_off}; r_l vs "
+            f"offline {rl_off_rmse:.4f} m; node {len(node[0])} states, r_l {len(rl[0])}"
+        )
+        assert n_rl > 0.9 * len(rl[0]) and n_off > 0.9 * len(off[0]), filter_type
+        assert rl_rmse < RL_SPREAD_BOUND_M, filter_type
+        assert off_rmse < OFFLINE_BOUND_M, filter_type
+        assert math.isfinite(final_gap)
+    print(f"r_l EKF vs a second r_l EKF in the same run: {rl_spread:.4f} m")
