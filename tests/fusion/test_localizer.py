@@ -302,10 +302,11 @@ def test_innovation_statistics_of_a_consistent_filter_match_chi_square():
     assert 93.0 < summary["in_band_pct"] < 97.0
 
 
-@pytest.mark.parametrize("xz", [0.0, 2e-4])
-def test_a_correlation_with_a_planar_constraint_is_named_once(xz):
+@pytest.mark.parametrize(("xz", "named"), [(0.0, 0), (1e-8, 0), (2e-4, 1)])
+def test_a_correlation_with_a_planar_constraint_is_named_once(xz, named):
     """two_d_mode replaces z's variance by 1e-6 and keeps its correlations (as robot_localization
-    does): with x-z 2e-4 and x 1e-3 the measurement covariance is indefinite (det < 0)."""
+    does): with x 1e-3, an x-z correlation of 2e-4 leaves an indefinite covariance (1e-3 * 1e-6 <
+    (2e-4)²), one of 1e-8 does not."""
     sensor = SensorParams("pose0", "pose", "/gps", POSE_XY)
     loc = Localizer(config(sensor, two_d_mode=True))
     cov = np.diag([1e-3, 1e-3, 4e-3, 1e6, 1e6, 1e6])
@@ -315,6 +316,5 @@ def test_a_correlation_with_a_planar_constraint_is_named_once(xz):
         for k in range(5)
     ]
     run(loc, [("pose0", s, s.stamp_s) for s in samples])
-    named = [w for w in loc.warnings if "pose0 (/gps)" in w and "indefinite" in w]
-    assert len(named) == (1 if xz else 0), loc.warnings
-    assert np.linalg.det(np.array([[1e-3, xz], [xz, 1e-6]])) < 0.0 or not xz
+    said = [w for w in loc.warnings if "pose0 (/gps)" in w and "indefinite" in w]
+    assert len(said) == named, loc.warnings

@@ -185,8 +185,9 @@ def test_antenna_lever_arm_is_removed_with_the_robot_heading():
 def test_orientation_uncertainty_reaches_the_position_through_the_lever_arm():
     """The added covariance equals the scatter of the removed offset ``R Exp(δθ) l`` when the
     orientation error ``δθ`` (about base_link's axes) has the IMU's reported covariance, but for
-    the correlation of the horizontal and the vertical parts, which is left out (a two_d_mode
-    filter would make it indefinite)."""
+    the correlation of the horizontal and the vertical parts, which is folded into the diagonal
+    (a two_d_mode filter would make it indefinite); a huge or malformed orientation covariance
+    stays bounded and positive."""
     transforms = make_drive(np.random.default_rng(0), duration_s=1.0).transforms
     orientation_cov = np.array([[1e-4, 2e-5, 0.0], [2e-5, 4e-4, 0.0], [0.0, 0.0, 1.2e-3]])
     imu = dataclasses.replace(imu_with_yaw(0.7), orientation_cov=orientation_cov)
@@ -201,9 +202,21 @@ def test_orientation_uncertainty_reaches_the_position_through_the_lever_arm():
     R = Rotation.from_euler("z", 0.7)
     offsets = (R * Rotation.from_rotvec(errors)).apply(LEVER_ARM)
     scatter = np.cov(offsets.T)
-    assert abs(scatter[0, 2]) > 1e-6  # there is an x-z correlation to leave out
-    scatter[:2, 2] = scatter[2, :2] = 0.0
+    assert abs(scatter[0, 2]) > 1e-6  # there is an x-z correlation to fold
+    for i in (0, 1):
+        scatter[[i, 2], [i, 2]] += abs(scatter[i, 2])
+        scatter[i, 2] = scatter[2, i] = 0.0
     np.testing.assert_allclose(added, scatter, rtol=0.02, atol=1e-7)  # sampling: 0.3 %
+    assert np.linalg.eigvalsh(added - np.cov(offsets.T)).min() > -1e-7  # an upper bound
+    for bad in (
+        np.diag([1e-4, 1e-4, 1e6]),
+        np.array([[1e-4, -1.0, 0], [-1.0, 1e-4, 0], [0, 0, 1e-4]]),
+    ):
+        navsat = NavsatTransform(NavsatConfig(datum=DATUM), transforms)
+        navsat.feed_imu(dataclasses.replace(imu, orientation_cov=bad))
+        extra = navsat.update(fix).pose_cov[:3, :3] - outs[False].pose_cov[:3, :3]
+        values = np.linalg.eigvalsh(extra)
+        assert values.min() > -1e-12 and values.max() <= 2.0 * LEVER_ARM @ LEVER_ARM, bad
     assert added[0, 0] > 1e-5 and np.allclose(outs[True].position_xyz, outs[False].position_xyz)
     no_cov = dataclasses.replace(imu, orientation_cov=np.zeros((3, 3)))  # ROS: unknown
     navsat = NavsatTransform(NavsatConfig(datum=DATUM), transforms)

@@ -9,7 +9,7 @@ roll and pitch and 2° in yaw: 7 and 6.5 mm at the antenna, as large as the rece
 The receiver's error is a Gauss-Markov process with a 30 s time constant, so over a 10-20 s run
 the mean NEES is not χ²-tight: the band is loose, and it still tells the two models apart
 (without the lever-arm term, the mean is 3.9-5.7 for 2 dof on seeds 21 and 22 of these presets,
-2.0-2.8 with it; ``benchmarks/bench_source_nees.py``). The IMU's orientation error is white
+1.9-2.6 with it; ``benchmarks/bench_source_nees.py``). The IMU's orientation error is white
 noise plus a bias drawn per seed within its reported σ (3.2-4.1 for 3 dof on seeds 21 and 22).
 Not tested: the wheel odometry's yaw rate, whose σ (0.03 rad/s, a real skid-steer's slip) is far
 larger than the simulated Husky's error (mean NEES 0.00-0.27 for 1 dof: timid, README).
@@ -84,6 +84,6 @@ def test_rtk_positions_and_imu_orientation_are_as_uncertain_as_they_report(tmp_p
     honest, n = _mean_nees(bag, tmp_path / "honest")
     leaving_out, _ = _mean_nees(bag, tmp_path / "navsat_like")
     assert n > 40  # 5 Hz fixes, RTK-fixed after the receiver's start-up
-    assert 0.5 * GNSS_DOF <= honest <= 1.75 * GNSS_DOF  # measured 2.45, 1.56 (4.98, 3.22 without)
+    assert 0.5 * GNSS_DOF <= honest <= 1.75 * GNSS_DOF  # measured 2.32, 1.48 (4.98, 3.22 without)
     assert leaving_out > 1.4 * honest  # the orientation's share is not a rounding error
     assert 0.5 * IMU_DOF <= _imu_mean_nees(bag) <= 1.75 * IMU_DOF  # measured 4.38, 2.78

@@ -76,10 +76,10 @@ def ros1_params(test_data: Path, filter_type: str, out: Path) -> dict[str, objec
 FILTER_TYPES = ("ekf", "ukf")
 
 
-def run_live(test_data: Path, rl_build: Path, tmp_path: Path) -> tuple[Path, dict[str, Path], int]:
+def run_live(test_data: Path, rl_build: Path, tmp_path: Path) -> tuple[Path, dict[str, Path]]:
     """Play test2.bag once into r_l and vinenav node, EKF and UKF side by side (plus a second
-    r_l EKF: its own run-to-run spread); the recording, the params per filter type, and the
-    exit codes of the vinenav nodes (0 when both are 0)."""
+    r_l EKF: its own run-to-run spread); the recording and the params per filter type. Each
+    vinenav node must still run at the end and stop with exit code 0."""
     record = tmp_path / "live.bag"
     params_paths: dict[str, Path] = {}
     nodes: dict[str, subprocess.Popen[bytes]] = {}
@@ -144,14 +144,12 @@ def run_live(test_data: Path, rl_build: Path, tmp_path: Path) -> tuple[Path, dic
         )
         assert play.wait(300) == 0, ros.log("play")
         time.sleep(1.0)  # (wall time for the last messages to reach the nodes and the recorder)
-        codes = {}
         for filter_type in FILTER_TYPES:
             name = f"vinenav_{filter_type}"
             assert nodes[filter_type].poll() is None, ros.log(name)
-            codes[filter_type] = ros.stop(nodes[filter_type], signal.SIGINT)
-            assert codes[filter_type] == 0, ros.log(name)
+            assert ros.stop(nodes[filter_type], signal.SIGINT) == 0, ros.log(name)
         ros.stop(recorder, signal.SIGINT)
-        return record, params_paths, max(codes.values())
+        return record, params_paths
 
 
 def offline(test_data: Path, params_path: Path, filter_type: str) -> tuple[np.ndarray, np.ndarray]:
@@ -172,8 +170,7 @@ def offline(test_data: Path, params_path: Path, filter_type: str) -> tuple[np.nd
 
 
 def test_node_agrees_with_robot_localization_and_offline_fuse(test_data, rl_oracle, tmp_path):
-    record, params_paths, code = run_live(test_data, rl_oracle, tmp_path)
-    assert code == 0
+    record, params_paths = run_live(test_data, rl_oracle, tmp_path)
     rl_ekf = positions_by_stamp(record, "/rl_ekf/odometry/filtered")
     rl_spread, _ = rmse_on_common_stamps(
         rl_ekf, positions_by_stamp(record, "/rl_ekf2/odometry/filtered")
@@ -195,4 +192,7 @@ def test_node_agrees_with_robot_localization_and_offline_fuse(test_data, rl_orac
         assert rl_rmse < RL_SPREAD_BOUND_M, filter_type
         assert off_rmse < OFFLINE_BOUND_M, filter_type
         assert math.isfinite(final_gap)
-    print(f"r_l EKF vs a second r_l EKF in the same run: {rl_spread:.4f} m")
+    print(
+        f"r_l EKF vs a second r_l EKF in the same run: {rl_spread:.4f} m; load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )

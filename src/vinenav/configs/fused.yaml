@@ -64,7 +64,7 @@ fused_ekf:
         # short thesis run and hurt the outage. Neither meets issue #17's goal (README).
         # Now x16: the GNSS odometry's covariance carries the IMU orientation's uncertainty
         # through the antenna lever arm (odometry/gnss.py), which doubles the reported variance
-        # of the RTK fixes (mean NEES 4.98 -> 2.45 and 3.22 -> 1.56 for 2 dof on
+        # of the RTK fixes (mean NEES 4.98 -> 2.32 and 3.22 -> 1.48 for 2 dof on
         # tests/odometry/test_source_consistency.py's runs), so x16 of it is the x32 chosen above;
         # not re-chosen on the tuning seeds.
         odom1_covariance_scale: [16.0, 1.0, 1.0]

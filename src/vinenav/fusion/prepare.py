@@ -412,24 +412,30 @@ class MeasurementBuilder:
     def _check_planar_correlation(
         self, sensor: SensorParams, cov: Array, mask: Array, part: str
     ) -> None:
-        """Warn once per sensor part when a fused component's covariance correlates with one the
-        planar constraint replaces: robot_localization keeps those correlations while it sets
-        the constrained variances to 1e-6 (as this filter does), which leaves an indefinite
-        covariance. (The visual odometry's twist has such correlations: dropping them moved
-        the fused filter's ATE by under 0.1 mm on thesis_replica seeds 9, 10 and a gnss_outage
-        run, so the robot_localization behaviour stays.)"""
+        """Warn once per sensor part when the covariance two_d_mode builds is indefinite: the
+        planar constraint sets the constrained variances to 1e-6 and keeps their correlations
+        with the fused components (robot_localization's forceTwoD does the same, and so does this
+        filter), so a correlation larger than that leaves a negative eigenvalue. (The visual
+        odometry's twist has such correlations: dropping them moved the fused filter's ATE by
+        under 0.1 mm on thesis_replica seeds 9, 10 and a gnss_outage run, so the
+        robot_localization behaviour stays.)"""
         key = (sensor.name, f"planar-{part}")
         if key in self._warned:
             return
         planar = np.zeros(len(mask), dtype=bool)
         planar[list(TWO_D_STATES)] = True
         fused = mask & ~planar
-        if np.any(np.abs(cov[np.ix_(fused, planar)]) > 0.0):
+        if not np.any(cov[np.ix_(fused, planar)]):
+            return
+        used = fused | planar
+        built = cov[np.ix_(used, used)].copy()
+        built[planar[used], planar[used]] = 1e-6
+        if np.linalg.eigvalsh(built).min() < 0.0:
             self._warned.add(key)
             self.warn(
                 f"{sensor.name} ({sensor.topic}) {part}: its covariance correlates fused "
                 "components with z/roll/pitch (or their rates), whose variances two_d_mode sets "
-                "to 1e-6: the result is an indefinite covariance, as in robot_localization "
+                "to 1e-6: the covariance fused is indefinite, as in robot_localization "
                 "(harmless when the correlations are small; a GNSS covariance correlating x "
                 "with z threw a simulated run by metres)"
             )

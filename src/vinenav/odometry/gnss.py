@@ -161,6 +161,22 @@ class NavsatConfig:
         return self
 
 
+def _orientation_covariance(reported: Array, R_base_imu: Array) -> Array:
+    """An IMU's orientation covariance (rad², 3x3) about base_link's axes: symmetrised, its
+    negative eigenvalues clipped to 0; zero when unknown (ROS: all zeros) or not finite.
+
+    ROS leaves the axes of ``orientation_covariance`` unstated; they are taken as the sensor's
+    (rotated here by its mount), as robot_localization does. (The simulator perturbs its IMU about
+    the world's axes; for a nearly level robot with equal roll and pitch σ the two agree.)"""
+    cov = np.asarray(reported, dtype=np.float64)
+    if not np.all(np.isfinite(cov)):
+        return np.zeros((3, 3))
+    values, vectors = np.linalg.eigh(0.5 * (cov + cov.T))
+    cov = (vectors * np.maximum(values, 0.0)) @ vectors.T
+    rotated: Array = R_base_imu @ cov @ R_base_imu.T
+    return rotated
+
+
 def _rz(angle: float) -> Array:
     """Rotation matrix about +z by ``angle`` rad."""
     c, s = math.cos(angle), math.sin(angle)
@@ -249,9 +265,7 @@ class NavsatTransform:
             R_base_imu = np.eye(3) if tf is None else geometry.rotation_from_quat(tf.quat_xyzw)
             self._R_base_sensor[sample.frame_id] = R_base_imu
         self._R_enu_base = geometry.rotation_from_quat(sample.quat_xyzw) @ R_base_imu.T
-        cov = np.asarray(sample.orientation_cov, dtype=np.float64)
-        known = np.all(np.isfinite(cov)) and np.all(np.diag(cov) >= 0.0)
-        self._orientation_cov_base = R_base_imu @ cov @ R_base_imu.T if known else np.zeros((3, 3))
+        self._orientation_cov_base = _orientation_covariance(sample.orientation_cov, R_base_imu)
 
     @staticmethod
     def _cartesian(datum: _Datum, lat: float, lon: float, alt: float) -> tuple[Array, float]:
@@ -388,14 +402,23 @@ class NavsatTransform:
     def _lever_arm_covariance(self, R_world_base: Array, lever_arm: Array) -> Array:
         """World-frame covariance (m²) of the removed antenna offset ``R_world_base @ lever_arm``
         when the orientation is off by a small rotation ``δθ`` about base_link's axes with the
-        IMU's covariance: ``R Exp(δθ) l ≈ R l - R [l]× δθ``, so ``J = -R [l]×``."""
+        IMU's covariance: ``R Exp(δθ) l ≈ R l - R [l]× δθ``, so ``J = -R [l]×``.
+
+        Its eigenvalues are capped at ``|l|²``: the offset's error cannot outgrow the arm (an
+        IMU that reports its yaw as unknown, 1e6 rad², must not make the fix worthless). Its
+        horizontal-vertical correlations are folded into the diagonal (``|c|`` added to both
+        variances, which bounds the full matrix from above): a filter in two_d_mode
+        (robot_localization's forceTwoD, and vinenav's) sets z's variance to 1e-6 and keeps z's
+        correlations, which turns any x-z or y-z term into an indefinite covariance (a pitch
+        error moves a high antenna in x and z at once: a fused filter jumped by metres)."""
         jacobian = -R_world_base @ geometry.skew(lever_arm)
-        cov = jacobian @ self._orientation_cov_base @ jacobian.T
-        # Published without its horizontal-vertical correlation: a filter in two_d_mode
-        # (robot_localization's forceTwoD, and vinenav's) sets z's variance to 1e-6 and keeps
-        # z's correlations, which makes any x-z or y-z term an indefinite covariance (a pitch
-        # error moves a high antenna in x and z at once: the filter jumped by metres).
-        cov[:2, 2] = cov[2, :2] = 0.0
+        values, vectors = np.linalg.eigh(jacobian @ self._orientation_cov_base @ jacobian.T)
+        cov: Array = (vectors * np.minimum(values, float(lever_arm @ lever_arm))) @ vectors.T
+        for i in (0, 1):
+            c = abs(float(cov[i, 2]))
+            cov[i, i] += c
+            cov[2, 2] += c
+            cov[i, 2] = cov[2, i] = 0.0
         return cov
 
     def _check_distance_to_datum(
