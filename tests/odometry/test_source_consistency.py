@@ -1,6 +1,7 @@
 """The sources' covariances against the simulator's truth, on seeds that no constant of the
-front-ends or of the simulator was chosen on: mean NEES of the GNSS odometry's RTK-fixed positions
-and of the IMU's orientation, which the filters fuse with the covariance it reports.
+front-ends or of the simulator was chosen on: mean NEES of the GNSS odometry's RTK-fixed positions,
+of the IMU's orientation, which the filters fuse with the covariance it reports, and of the wheel
+odometry's forward speed.
 
 The model has no tuned constant: the receiver's reported covariance (the simulator's RTK σ of 7 mm
 + 1 ppm) plus the IMU's reported orientation covariance carried through the antenna lever arm
@@ -11,8 +12,10 @@ the mean NEES is not χ²-tight: the band is loose, and it still tells the two m
 (without the lever-arm term, the mean is 3.9-5.7 for 2 dof on seeds 21 and 22 of these presets,
 1.9-2.6 with it; ``benchmarks/bench_source_nees.py``). The IMU's orientation error is white
 noise plus a bias drawn per seed within its reported σ (3.2-4.1 for 3 dof on seeds 21 and 22).
-Not tested: the wheel odometry's yaw rate, whose σ (0.03 rad/s, a real skid-steer's slip) is far
-larger than the simulated Husky's error (mean NEES 0.00-0.27 for 1 dof: timid, README).
+The wheel speed's σ (5 % of the speed plus 1 cm/s, a real Husky's) is up to 1.5x timid on these
+runs (NEES 0.46-1.02 for 1 dof), hence the band's lower end of 1/3. Not tested: the wheel yaw
+rate, whose σ (0.03 rad/s, a real skid-steer's slip) is far larger than the simulated Husky's
+error (mean NEES 0.00-0.27 for 1 dof: timid, README).
 """
 
 from __future__ import annotations
@@ -25,9 +28,9 @@ from scipy.spatial.transform import Rotation
 
 from vinenav.io.rosbag.read import read_samples
 from vinenav.odometry.gnss import FixQuality, fix_quality_of
-from vinenav.pipeline.frontends import GnssRequest, run_gnss
+from vinenav.pipeline.frontends import GnssRequest, WheelOdomRequest, run_gnss, run_wheel_odometry
 from vinenav.pipeline.simulate import SimulateRequest, run_simulate
-from vinenav.recording import GNSS_ODOM_TOPIC, SIM_TOPICS
+from vinenav.recording import GNSS_ODOM_TOPIC, SIM_TOPICS, WHEEL_ODOM_TOPIC
 from vinenav.types import ImuSample, NavSatFixSample, OdometrySample
 
 GNSS_DOF = 2  # x, y
@@ -73,8 +76,23 @@ def _imu_mean_nees(bag: Path) -> float:
     return float(np.mean(values))
 
 
+def _wheel_speed_mean_nees(bag: Path, wheel_bag: Path) -> float:
+    """Mean NEES (1 dof) of the wheel odometry's forward speed, m/s, against the true one."""
+    truth = [m.sample for m in read_samples(bag, [SIM_TOPICS.ground_truth])]
+    stamps = np.array([s.stamp_s for s in truth])
+    values = []
+    for message in read_samples(wheel_bag, [WHEEL_ODOM_TOPIC]):
+        out = message.sample
+        assert isinstance(out, OdometrySample)
+        true = truth[int(np.argmin(np.abs(stamps - out.stamp_s)))]
+        assert isinstance(true, OdometrySample)
+        error = out.linear_velocity[0] - true.linear_velocity[0]
+        values.append(float(error**2 / out.twist_cov[0, 0]))
+    return float(np.mean(values))
+
+
 @pytest.mark.parametrize(("preset", "seed"), [("thesis_straight", 31), ("row_uturn_short", 32)])
-def test_rtk_positions_and_imu_orientation_are_as_uncertain_as_they_report(tmp_path, preset, seed):
+def test_sources_are_as_uncertain_as_they_report(tmp_path, preset, seed):
     bag = tmp_path / "run"
     run_simulate(SimulateRequest(out=bag, preset=preset, seed=seed, camera=False))
     run_gnss(GnssRequest(bag, out_bag=tmp_path / "honest"))
@@ -87,3 +105,6 @@ def test_rtk_positions_and_imu_orientation_are_as_uncertain_as_they_report(tmp_p
     assert 0.5 * GNSS_DOF <= honest <= 1.75 * GNSS_DOF  # measured 2.32, 1.48 (4.98, 3.22 without)
     assert leaving_out > 1.4 * honest  # the orientation's share is not a rounding error
     assert 0.5 * IMU_DOF <= _imu_mean_nees(bag) <= 1.75 * IMU_DOF  # measured 4.38, 2.78
+    run_wheel_odometry(WheelOdomRequest(bag, out_bag=tmp_path / "wheel"))
+    wheel = _wheel_speed_mean_nees(bag, tmp_path / "wheel")
+    assert 1.0 / 3.0 <= wheel <= 1.75  # 1 dof; measured 0.81, 0.60 (0.46 straight, 1.02 turning)
