@@ -21,11 +21,13 @@ error (mean NEES 0.00-0.27 for 1 dof: timid, README).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from vinenav.evaluation.association import nearest_indices
 from vinenav.io.rosbag.read import read_samples
 from vinenav.odometry.gnss import FixQuality, fix_quality_of
 from vinenav.pipeline.frontends import GnssRequest, WheelOdomRequest, run_gnss, run_wheel_odometry
@@ -37,55 +39,56 @@ GNSS_DOF = 2  # x, y
 IMU_DOF = 3  # roll, pitch, yaw
 
 
-def _mean_nees(bag: Path, gnss_bag: Path) -> tuple[float, int]:
+class Truth:
+    """The simulator's ``/ground_truth/odom`` of a recording, read once, at the nearest stamp."""
+
+    def __init__(self, bag: Path) -> None:
+        self.odom = [m.sample for m in read_samples(bag, [SIM_TOPICS.ground_truth])]
+        self.stamps = np.array([s.stamp_s for s in self.odom])
+
+    def at(self, stamps_s: list[float]) -> list[OdometrySample]:
+        _, nearest = nearest_indices(np.asarray(stamps_s), self.stamps, np.inf)
+        return [self.odom[i] for i in nearest]
+
+
+def _samples(bag: Path, topic: str) -> list[Any]:
+    return [m.sample for m in read_samples(bag, [topic])]
+
+
+def _mean_nees(bag: Path, gnss_bag: Path, truth: Truth) -> tuple[float, int]:
     """Mean NEES (x, y) of the RTK-fixed GNSS odometry in ``gnss_bag``, and how many fixes."""
-    truth = [m.sample for m in read_samples(bag, [SIM_TOPICS.ground_truth])]
-    stamps = np.array([s.stamp_s for s in truth])
     fixed = {
-        m.sample.stamp_s
-        for m in read_samples(bag, [SIM_TOPICS.gnss])
-        if isinstance(m.sample, NavSatFixSample)
-        and fix_quality_of(m.sample) == FixQuality.RTK_FIXED
+        fix.stamp_s
+        for fix in _samples(bag, SIM_TOPICS.gnss)
+        if isinstance(fix, NavSatFixSample) and fix_quality_of(fix) == FixQuality.RTK_FIXED
     }
+    outs = [o for o in _samples(gnss_bag, GNSS_ODOM_TOPIC) if o.stamp_s in fixed]
     values = []
-    for message in read_samples(gnss_bag, [GNSS_ODOM_TOPIC]):
-        out = message.sample
+    for out, true in zip(outs, truth.at([o.stamp_s for o in outs]), strict=True):
         assert isinstance(out, OdometrySample)
-        if out.stamp_s not in fixed:
-            continue
-        true = truth[int(np.argmin(np.abs(stamps - out.stamp_s)))]
-        assert isinstance(true, OdometrySample)
         error = (out.position_xyz - true.position_xyz)[:2]
         values.append(float(error @ np.linalg.solve(out.pose_cov[:2, :2], error)))
     return float(np.mean(values)), len(values)
 
 
-def _imu_mean_nees(bag: Path) -> float:
+def _imu_mean_nees(bag: Path, truth: Truth) -> float:
     """Mean NEES of the IMU orientation (the rotation vector of ``R_trueᵀ R_imu``, rad)."""
-    truth = [m.sample for m in read_samples(bag, [SIM_TOPICS.ground_truth])]
-    stamps = np.array([s.stamp_s for s in truth])
+    imus = _samples(bag, SIM_TOPICS.imu)
     values = []
-    for message in read_samples(bag, [SIM_TOPICS.imu]):
-        imu = message.sample
+    for imu, true in zip(imus, truth.at([i.stamp_s for i in imus]), strict=True):
         assert isinstance(imu, ImuSample)
-        true = truth[int(np.argmin(np.abs(stamps - imu.stamp_s)))]
-        assert isinstance(true, OdometrySample)
         error = Rotation.from_quat(true.quat_xyzw).inv() * Rotation.from_quat(imu.quat_xyzw)
         e = error.as_rotvec()
         values.append(float(e @ np.linalg.solve(imu.orientation_cov, e)))
     return float(np.mean(values))
 
 
-def _wheel_speed_mean_nees(bag: Path, wheel_bag: Path) -> float:
+def _wheel_speed_mean_nees(wheel_bag: Path, truth: Truth) -> float:
     """Mean NEES (1 dof) of the wheel odometry's forward speed, m/s, against the true one."""
-    truth = [m.sample for m in read_samples(bag, [SIM_TOPICS.ground_truth])]
-    stamps = np.array([s.stamp_s for s in truth])
+    outs = _samples(wheel_bag, WHEEL_ODOM_TOPIC)
     values = []
-    for message in read_samples(wheel_bag, [WHEEL_ODOM_TOPIC]):
-        out = message.sample
+    for out, true in zip(outs, truth.at([o.stamp_s for o in outs]), strict=True):
         assert isinstance(out, OdometrySample)
-        true = truth[int(np.argmin(np.abs(stamps - out.stamp_s)))]
-        assert isinstance(true, OdometrySample)
         error = out.linear_velocity[0] - true.linear_velocity[0]
         values.append(float(error**2 / out.twist_cov[0, 0]))
     return float(np.mean(values))
@@ -99,12 +102,13 @@ def test_sources_are_as_uncertain_as_they_report(tmp_path, preset, seed):
     navsat_like = tmp_path / "navsat_like.yaml"
     navsat_like.write_text("lever_arm_covariance: false\n")
     run_gnss(GnssRequest(bag, params_path=navsat_like, out_bag=tmp_path / "navsat_like"))
-    honest, n = _mean_nees(bag, tmp_path / "honest")
-    leaving_out, _ = _mean_nees(bag, tmp_path / "navsat_like")
+    truth = Truth(bag)
+    honest, n = _mean_nees(bag, tmp_path / "honest", truth)
+    leaving_out, _ = _mean_nees(bag, tmp_path / "navsat_like", truth)
     assert n > 40  # 5 Hz fixes, RTK-fixed after the receiver's start-up
     assert 0.5 * GNSS_DOF <= honest <= 1.75 * GNSS_DOF  # measured 2.32, 1.48 (4.98, 3.22 without)
     assert leaving_out > 1.4 * honest  # the orientation's share is not a rounding error
-    assert 0.5 * IMU_DOF <= _imu_mean_nees(bag) <= 1.75 * IMU_DOF  # measured 4.38, 2.78
+    assert 0.5 * IMU_DOF <= _imu_mean_nees(bag, truth) <= 1.75 * IMU_DOF  # measured 4.38, 2.78
     run_wheel_odometry(WheelOdomRequest(bag, out_bag=tmp_path / "wheel"))
-    wheel = _wheel_speed_mean_nees(bag, tmp_path / "wheel")
+    wheel = _wheel_speed_mean_nees(tmp_path / "wheel", truth)
     assert 1.0 / 3.0 <= wheel <= 1.75  # 1 dof; measured 0.81, 0.60 (0.46 straight, 1.02 turning)

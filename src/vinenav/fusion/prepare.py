@@ -39,6 +39,8 @@ from vinenav.types import ImuSample, OdometrySample, PoseSample, TwistSample
 
 Sample = ImuSample | OdometrySample | PoseSample | TwistSample
 TWO_D_STATES = (model.Z, model.ROLL, model.PITCH, model.VZ, model.VROLL, model.VPITCH, model.AZ)
+_PLANAR = np.isin(np.arange(STATE_SIZE), TWO_D_STATES)
+""":data:`TWO_D_STATES` as a mask of the state vector."""
 _SCALE_SLOT = {"pose": 0, "twist": 1, "accel": 2}
 _EXPECTED = {
     "odom": OdometrySample,
@@ -422,14 +424,12 @@ class MeasurementBuilder:
         key = (sensor.name, f"planar-{part}")
         if key in self._warned:
             return
-        planar = np.zeros(len(mask), dtype=bool)
-        planar[list(TWO_D_STATES)] = True
-        fused = mask & ~planar
-        if not np.any(cov[np.ix_(fused, planar)]):
+        fused = np.asarray(mask, dtype=bool) & ~_PLANAR
+        if not np.any(cov[np.ix_(fused, _PLANAR)]):
             return
-        used = fused | planar
+        used = fused | _PLANAR
         built = cov[np.ix_(used, used)].copy()
-        built[planar[used], planar[used]] = 1e-6
+        built[_PLANAR[used], _PLANAR[used]] = 1e-6
         if np.linalg.eigvalsh(built).min() < 0.0:
             self._warned.add(key)
             self.warn(

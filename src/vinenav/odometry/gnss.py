@@ -161,6 +161,13 @@ class NavsatConfig:
         return self
 
 
+def _clip_eigenvalues(matrix: Array, low: float, high: float) -> Array:
+    """The symmetric part of ``matrix`` with its eigenvalues clipped to ``[low, high]``."""
+    values, vectors = np.linalg.eigh(0.5 * (matrix + matrix.T))
+    clipped: Array = (vectors * np.clip(values, low, high)) @ vectors.T
+    return clipped
+
+
 def _orientation_covariance(reported: Array, R_base_imu: Array) -> Array:
     """An IMU's orientation covariance (rad², 3x3) about base_link's axes: symmetrised, its
     negative eigenvalues clipped to 0; zero when unknown (ROS: all zeros) or not finite.
@@ -171,9 +178,7 @@ def _orientation_covariance(reported: Array, R_base_imu: Array) -> Array:
     cov = np.asarray(reported, dtype=np.float64)
     if not np.all(np.isfinite(cov)):
         return np.zeros((3, 3))
-    values, vectors = np.linalg.eigh(0.5 * (cov + cov.T))
-    cov = (vectors * np.maximum(values, 0.0)) @ vectors.T
-    rotated: Array = R_base_imu @ cov @ R_base_imu.T
+    rotated: Array = R_base_imu @ _clip_eigenvalues(cov, 0.0, np.inf) @ R_base_imu.T
     return rotated
 
 
@@ -218,7 +223,8 @@ class NavsatTransform:
         self._imu_coming = imu_expected
         self._imu_expected = imu_expected and self.config.datum is None
         self._R_enu_base: Array | None = None
-        self._orientation_cov_base = np.zeros((3, 3))  # rad², about base_link's axes
+        self._orientation_cov_imu = np.zeros((3, 3))  # rad², the IMU's latest, as reported
+        self._R_base_imu = np.eye(3)  # its mount
         self._R_base_sensor: dict[str, Array] = {}
         self._datum: _Datum | None = None
         self.counts: Counter[str] = Counter()
@@ -265,7 +271,8 @@ class NavsatTransform:
             R_base_imu = np.eye(3) if tf is None else geometry.rotation_from_quat(tf.quat_xyzw)
             self._R_base_sensor[sample.frame_id] = R_base_imu
         self._R_enu_base = geometry.rotation_from_quat(sample.quat_xyzw) @ R_base_imu.T
-        self._orientation_cov_base = _orientation_covariance(sample.orientation_cov, R_base_imu)
+        self._orientation_cov_imu = sample.orientation_cov  # (checked when a fix needs it)
+        self._R_base_imu = R_base_imu
 
     @staticmethod
     def _cartesian(datum: _Datum, lat: float, lon: float, alt: float) -> tuple[Array, float]:
@@ -412,8 +419,10 @@ class NavsatTransform:
         correlations, which turns any x-z or y-z term into an indefinite covariance (a pitch
         error moves a high antenna in x and z at once: a fused filter jumped by metres)."""
         jacobian = -R_world_base @ geometry.skew(lever_arm)
-        values, vectors = np.linalg.eigh(jacobian @ self._orientation_cov_base @ jacobian.T)
-        cov: Array = (vectors * np.minimum(values, float(lever_arm @ lever_arm))) @ vectors.T
+        orientation_cov = _orientation_covariance(self._orientation_cov_imu, self._R_base_imu)
+        cov = _clip_eigenvalues(
+            jacobian @ orientation_cov @ jacobian.T, -np.inf, float(lever_arm @ lever_arm)
+        )
         for i in (0, 1):
             c = abs(float(cov[i, 2]))
             cov[i, i] += c
